@@ -1,0 +1,70 @@
+"""The controller interface shared by the compiled simulator and plain Python.
+
+A controller is a pure step kernel
+
+    step(t, meas, params, state, out) -> None
+
+with ``t`` the sample time [s], ``meas`` the measurement vector (compression [m], force
+[N], gauge pressure [Pa], flow meter [SLPM]; indices ``M_*`` in
+:mod:`pneuhaptic.sim.kernels`), ``params`` a float64 array of settings, ``state`` a float64
+array it may update in place, and ``out`` the command vector it fills (inlet and outlet
+duty [0-1], desired flow [m^3/s], desired force [N], status flags). Kernels are
+``numba.njit`` functions so that the whole loop compiles; the same function runs from
+Python through its ``py_func`` and is the unit that a later C export translates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """A step kernel with its parameter array and initial state.
+
+    Attributes
+    ----------
+    kernel : numba dispatcher
+        ``step(t, meas, params, state, out)``.
+    params : ndarray
+        Settings the kernel reads.
+    state0 : ndarray
+        Initial state (copied per run).
+    name : str
+        Short name for logs and reports.
+    metadata : dict
+        Human-readable settings recorded with the run.
+    """
+
+    kernel: Any
+    params: np.ndarray
+    state0: np.ndarray
+    name: str
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def python_step(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
+        """The same kernel as an interpreted Python function (for stepping by hand)."""
+        return self.kernel.py_func
+
+
+class ControllerFactory(Protocol):
+    """Anything that builds a :class:`CompiledController` for a given sample rate."""
+
+    def build(self, sample_rate_hz: float) -> CompiledController:
+        """Return the kernel, parameters and initial state at ``sample_rate_hz`` [Hz]."""
+        ...
+
+
+class PythonController(Protocol):
+    """A controller prototyped in plain Python (slower; see :func:`simulate`).
+
+    Called once per sample with the time [s] and the measurement vector; fills ``out``.
+    """
+
+    def __call__(self, t: float, meas: np.ndarray, out: np.ndarray) -> None:
+        """Fill ``out`` (duties 0-1, desired flow, desired force, status)."""
+        ...

@@ -1,0 +1,235 @@
+"""Duty-cycle flow maps of the PWM valves (paper eqs. 6-7) from bench flow logs.
+
+For each sample, the Lohm value that delivers the measured flow at the measured pressures
+is found from the Lee law (:func:`~pneuhaptic.plant.valves.lohm_from_flow`; absolute
+pressures, K = 271 for air, ``f_T`` at the gas temperature):
+
+* outlet (``--valve out``): bladder -> atmosphere,
+* inlet (``--valve in``): supply (``supply_psi`` column or flag) -> bladder.
+
+The power model ``DC = a L^(-b) + c`` [%] is then fitted to the valve's duty by nonlinear
+least squares on the duty residual (the RMSE is in duty points, as the paper reports it).
+For a given b the model is linear in (a, c), so a grid over b with linear solves gives
+the start of ``scipy.optimize.least_squares``.
+
+Only samples where the flow is measurable are used: the valve's duty > 0, the reading above
+the meter's noise floor and below its full scale (saturated readings are excluded and
+counted), a pressure drop of at least ``min_drop_psi``, and at least ``settle_s`` after a
+step of the duty (the meter's response time; the inlet test steps the duty from 0).
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+from scipy import optimize
+
+from ..control.allocation import FlowMap
+from ..errors import IdentificationError, PneuhapticWarning
+from ..plant.valves import K_AIR, lohm_from_flow, temperature_factor
+
+
+@dataclass(frozen=True)
+class FlowSelection:
+    """Counts of the samples the fit used and excluded."""
+
+    n_total: int
+    n_used: int
+    n_saturated: int
+    n_below_floor: int
+    n_closed: int
+    n_small_drop: int
+    n_settling: int = 0
+
+
+class PowerFlowModel:
+    """Estimator of ``DC = a L^(-b) + c`` (paper eqs. 6-7).
+
+    Parameters
+    ----------
+    valve : {"in", "out"}
+    atmosphere_psia : float
+        Local atmosphere [psia].
+    supply_psig : float
+        Supply pressure for the inlet when the log has no ``supply_psi`` column [psi].
+    lee_k : float
+        Lee gas constant (271 for air).
+    temperature_f : float
+        Gas temperature for f_T [degF] (70 gives f_T = 1).
+    flow_floor_lpm, flow_full_scale_lpm : float
+        Meter noise floor and full scale [SLPM].
+    min_drop_psi : float
+        Smallest pressure drop across the valve for a usable sample [psi].
+    settle_s : float
+        Samples closer than this to a duty step (> 5 points) are excluded [s].
+
+    Fitted attributes: ``a_``, ``b_``, ``c_``, ``rmse_pct_``, ``n_samples_``,
+    ``selection_``, ``map_`` (a :class:`~pneuhaptic.control.allocation.FlowMap`).
+    """
+
+    def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = 14.696,
+                 supply_psig: float = 10.0, lee_k: float = K_AIR, temperature_f: float = 70.0,
+                 flow_floor_lpm: float = 0.4, flow_full_scale_lpm: float = 20.0,
+                 min_drop_psi: float = 0.5, settle_s: float = 0.15,
+                 pwm_hz: float | None = None) -> None:
+        if valve not in ("in", "out"):
+            raise IdentificationError(f"valve={valve!r}: expected 'in' or 'out'")
+        self.valve = valve
+        self.atmosphere_psia = atmosphere_psia
+        self.supply_psig = supply_psig
+        self.lee_k = lee_k
+        self.temperature_f = temperature_f
+        self.flow_floor_lpm = flow_floor_lpm
+        self.flow_full_scale_lpm = flow_full_scale_lpm
+        self.min_drop_psi = min_drop_psi
+        self.settle_s = settle_s
+        self.pwm_hz = pwm_hz
+
+    @property
+    def duty_column(self) -> str:
+        """The log column with this valve's duty."""
+        return "duty_in_pct" if self.valve == "in" else "duty_out_pct"
+
+    def required_columns(self) -> list[str]:
+        """Columns a log must have."""
+        return ["pressure_psi", "flow_lpm", self.duty_column]
+
+    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log"):
+        """Duty [%] and effective Lohm of the usable samples, and the selection counts."""
+        p = frame["pressure_psi"].to_numpy(float) + self.atmosphere_psia
+        q = frame["flow_lpm"].to_numpy(float)
+        duty = frame[self.duty_column].to_numpy(float)
+        if self.valve == "out":
+            up, down = p, np.full_like(p, self.atmosphere_psia)
+        else:
+            sup = (frame["supply_psi"].to_numpy(float) if "supply_psi" in frame.columns
+                   else np.full_like(p, self.supply_psig))
+            up, down = sup + self.atmosphere_psia, p
+        closed = ~(duty > 0)
+        saturated = ~closed & (q >= 0.98 * self.flow_full_scale_lpm)
+        floor = ~closed & ~saturated & (q <= self.flow_floor_lpm)
+        small = ~closed & ~saturated & ~floor & ((up - down) < self.min_drop_psi)
+        settling = ~(closed | saturated | floor | small) & self._settling(frame, duty)
+        use = ~(closed | saturated | floor | small | settling)
+        sel = FlowSelection(len(frame), int(use.sum()), int(saturated.sum()), int(floor.sum()),
+                            int(closed.sum()), int(small.sum()), int(settling.sum()))
+        if sel.n_saturated:
+            warnings.warn(f"{source}: excluded {sel.n_saturated} sample(s) with the flow meter "
+                          f"saturated (>= {0.98 * self.flow_full_scale_lpm:.3g} L/min)",
+                          PneuhapticWarning, stacklevel=3)
+        f_t = temperature_factor(self.temperature_f)
+        lohm = lohm_from_flow(up[use], down[use], q[use], self.lee_k, f_t)
+        return duty[use], lohm, sel
+
+    def _settling(self, frame: pd.DataFrame, duty: np.ndarray) -> np.ndarray:
+        if "time_s" not in frame.columns or self.settle_s <= 0:
+            return np.zeros(duty.size, dtype=bool)
+        t = frame["time_s"].to_numpy(float)
+        steps = np.flatnonzero(np.abs(np.diff(duty)) > 5.0) + 1
+        out = np.zeros(duty.size, dtype=bool)
+        if steps.size:
+            last = np.searchsorted(steps, np.arange(duty.size), side="right") - 1
+            has = last >= 0
+            since = np.full(duty.size, np.inf)
+            since[has] = t[has] - t[steps[last[has]]]
+            out = since < self.settle_s
+        return out
+
+    def fit(self, frame: pd.DataFrame, *, source: str = "log") -> PowerFlowModel:
+        """Fit the power model to a bench flow log (canonical columns)."""
+        duty, lohm, sel = self.lohm_samples(frame, source=source)
+        ok = np.isfinite(lohm) & (lohm > 0)
+        duty, lohm = duty[ok], lohm[ok]
+        if duty.size < 10:
+            raise IdentificationError(
+                f"{source}: only {duty.size} sample(s) with measurable flow through the "
+                f"{self.valve}let valve ({sel.n_below_floor} below the meter floor of "
+                f"{self.flow_floor_lpm} L/min, {sel.n_saturated} saturated, {sel.n_closed} with "
+                f"the valve closed). Record flow_lpm with the valve open and flow between "
+                f"{self.flow_floor_lpm} and {self.flow_full_scale_lpm} L/min")
+        self.a_, self.b_, self.c_ = _fit_power(duty, lohm)
+        resid = self.a_ * lohm ** (-self.b_) + self.c_ - duty
+        self.rmse_pct_ = float(np.sqrt(np.mean(resid**2)))
+        self.n_samples_ = int(duty.size)
+        self.selection_ = sel
+        self.duty_ = duty
+        self.lohm_ = lohm
+        return self
+
+    def _check(self) -> None:
+        if not hasattr(self, "a_"):
+            raise IdentificationError("this PowerFlowModel is not fitted yet; call fit first")
+
+    @property
+    def map_(self) -> FlowMap:
+        """The fitted map as a :class:`FlowMap`."""
+        self._check()
+        return FlowMap(self.a_, self.b_, min(max(self.c_, 0.0), 99.0))
+
+    def predict(self, lohm):
+        """Duty [%] for an effective resistance [Lohm]."""
+        self._check()
+        return self.a_ * np.asarray(lohm, float) ** (-self.b_) + self.c_
+
+    def score(self, frame: pd.DataFrame) -> float:
+        """Duty RMSE [%] on another log."""
+        duty, lohm, _ = self.lohm_samples(frame)
+        ok = np.isfinite(lohm)
+        return float(np.sqrt(np.mean((self.predict(lohm[ok]) - duty[ok]) ** 2)))
+
+    def to_json_dict(self) -> dict:
+        """The ``identify flow --json`` object."""
+        self._check()
+        sel = self.selection_
+        return {"valve": self.valve, "a": self.a_, "b": self.b_, "c": self.c_, "K": self.lee_k,
+                "f_T": temperature_factor(self.temperature_f),
+                "p_atm_psia": self.atmosphere_psia, "supply_psi": self.supply_psig,
+                "pwm_hz": self.pwm_hz, "rmse_pct": self.rmse_pct_,
+                "n_samples": self.n_samples_,
+                "excluded": {"saturated": sel.n_saturated, "below_floor": sel.n_below_floor,
+                             "settling": sel.n_settling,
+                             "valve_closed": sel.n_closed, "small_drop": sel.n_small_drop}}
+
+    def save(self, path: str | Path) -> None:
+        """Write the fitted model as JSON."""
+        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+
+    @classmethod
+    def load(cls, path: str | Path) -> PowerFlowModel:
+        """Read a model written by :meth:`save`."""
+        from ..io.models import load_json
+
+        d = load_json(path, ("valve", "a", "b", "c"))
+        m = cls(d["valve"], atmosphere_psia=d.get("p_atm_psia", 14.696),
+                supply_psig=d.get("supply_psi", 10.0), lee_k=d.get("K", K_AIR))
+        m.a_, m.b_, m.c_ = float(d["a"]), float(d["b"]), float(d["c"])
+        m.rmse_pct_ = float(d.get("rmse_pct", np.nan))
+        m.n_samples_ = int(d.get("n_samples", 0))
+        m.selection_ = FlowSelection(0, m.n_samples_, 0, 0, 0, 0)
+        return m
+
+
+def _fit_power(duty: np.ndarray, lohm: np.ndarray) -> tuple[float, float, float]:
+    best = None
+    for b in np.linspace(0.3, 1.6, 27):
+        basis = np.column_stack([lohm ** (-b), np.ones_like(lohm)])
+        coef, *_ = np.linalg.lstsq(basis, duty, rcond=None)
+        sse = float(np.sum((basis @ coef - duty) ** 2))
+        if coef[0] > 0 and (best is None or sse < best[0]):
+            best = (sse, coef[0], b, coef[1])
+    if best is None:
+        raise IdentificationError("flow fit: the duty does not rise with flow; check the duty "
+                                  "and flow columns belong to the same valve")
+    _, a0, b0, c0 = best
+
+    def resid(x):
+        return np.exp(x[0]) * lohm ** (-x[1]) + x[2] - duty
+
+    res = optimize.least_squares(resid, [np.log(a0), b0, c0], method="lm")
+    return float(np.exp(res.x[0])), float(res.x[1]), float(res.x[2])

@@ -1,0 +1,134 @@
+"""Bladder volume V(z) and contact area A(z) from a sealed compression (gas law).
+
+With all valves closed the air mass is fixed, and a polytropic compression gives
+``V(z) / V0 = (P0 / P(z))^(1/n)`` (absolute pressures; n = 1.4 for a fast, adiabatic
+compression, 1.0 for a slow, isothermal one). This fixes the volume only up to the scale
+V0. The scale comes from the force model: the contact area is its pressure derivative
+``A(z) = dF/dP``, so the swept volume ``V0 - V(z) = integral_0^z A`` is known in absolute
+terms, and V0 is the least-squares solution of ``V0 (1 - r(z)) = swept(z)``. The area is
+then also estimated from the data alone, ``A = -dV/dz`` of a cubic fit to V(z): agreement
+with the force model's area checks both models.
+
+The sliding-mode controller needs V_min and V_max over the workspace and an upper bound
+A_b,u of the contact area (reported with a 10 % margin).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import integrate
+
+from ..errors import IdentificationError
+from ..units import PA_PER_PSI
+from .force import PAPER_EQ4, PolynomialForceModel
+
+
+class VolumeModel:
+    """Estimator of V(z) from a sealed compression; fitted ``v0_m3_``, ``v_min_m3_``,
+    ``v_max_m3_``, ``area_max_m2_``, ``z_mm_``, ``volume_m3_``, ``area_m2_``."""
+
+    def __init__(self, *, polytropic_exponent: float = 1.4, atmosphere_psia: float = 14.696,
+                 force_model: PolynomialForceModel | None = None, area_margin: float = 0.10):
+        if not 1.0 <= polytropic_exponent <= 1.67:
+            raise IdentificationError(
+                f"polytropic_exponent={polytropic_exponent}: expected 1.0 (isothermal) to 1.67")
+        self.polytropic_exponent = polytropic_exponent
+        self.atmosphere_psia = atmosphere_psia
+        self.force_model = PAPER_EQ4 if force_model is None else force_model
+        self.area_margin = area_margin
+
+    def fit(self, z_mm, p_psi, *, source: str = "log") -> VolumeModel:
+        """Fit from compression [mm] and gauge pressure [psi] samples of a sealed test."""
+        z = np.asarray(z_mm, float)
+        p = np.asarray(p_psi, float) + self.atmosphere_psia
+        ok = np.isfinite(z) & np.isfinite(p)
+        z, p = z[ok], p[ok]
+        if z.size < 20:
+            raise IdentificationError(f"{source}: {z.size} valid samples; a sealed compression "
+                                      "needs at least 20")
+        if np.ptp(z) < 2.0:
+            raise IdentificationError(f"{source}: the compression spans {np.ptp(z):.3g} mm; "
+                                      "compress the sealed bladder by several mm")
+        if np.ptp(p) < 0.5:
+            raise IdentificationError(
+                f"{source}: the pressure changes by only {np.ptp(p):.3g} psi. Is the bladder "
+                "sealed (all valves closed) during the compression?")
+        p0 = float(np.median(p[z <= z.min() + 0.05]))
+        contact = z > 0.05
+        zc, pc = z[contact], p[contact]
+        r = (p0 / pc) ** (1.0 / self.polytropic_exponent)
+        fm = self.force_model
+        grid = np.linspace(0.0, max(zc.max(), 1e-3), 401)
+        area_n_psi = fm.d_dp(grid, 0.0)
+        swept = integrate.cumulative_trapezoid(area_n_psi, grid, initial=0.0) / PA_PER_PSI * 1e-3
+        swept_c = np.interp(zc, grid, swept)
+        x = 1.0 - r
+        denom = float(x @ x)
+        if denom <= 0:
+            raise IdentificationError(f"{source}: the pressure does not rise with compression")
+        v0 = float(x @ swept_c) / denom
+        if not v0 > 0:
+            raise IdentificationError(f"{source}: the fitted volume is not positive ({v0:.3g} m^3)")
+        v = v0 * r
+        coef = np.polyfit(zc, v, 3)
+        zg = np.linspace(0.0, float(zc.max()), 41)
+        vg = np.polyval(coef, zg)
+        ag = -np.polyval(np.polyder(coef), zg)
+        self.p0_psia_ = p0
+        self.v0_m3_ = v0
+        self.v_max_m3_ = float(max(v0, vg.max()))
+        self.v_min_m3_ = float(v.min())
+        self.z_mm_ = zg
+        self.volume_m3_ = vg
+        self.area_m2_ = np.maximum(ag, 0.0)
+        self.area_model_m2_ = fm.d_dp(zg, 0.0) / PA_PER_PSI
+        self.area_max_m2_ = float(max(self.area_m2_.max(), self.area_model_m2_.max())
+                                  * (1.0 + self.area_margin))
+        self.n_samples_ = int(zc.size)
+        self.rmse_m3_ = float(np.sqrt(np.mean((v0 * x - swept_c) ** 2)))
+        return self
+
+    def _check(self) -> None:
+        if not hasattr(self, "v0_m3_"):
+            raise IdentificationError("this VolumeModel is not fitted yet; call fit first")
+
+    def predict(self, z_mm):
+        """Volume [m^3] at compression [mm] (interpolated on the fitted curve)."""
+        self._check()
+        return np.interp(z_mm, self.z_mm_, self.volume_m3_)
+
+    def to_json_dict(self) -> dict:
+        """The ``identify volume --json`` object (volumes in mL, areas in mm^2)."""
+        self._check()
+        return {"V0_mL": self.v0_m3_ * 1e6, "V_min_mL": self.v_min_m3_ * 1e6,
+                "V_max_mL": self.v_max_m3_ * 1e6, "A_max_mm2": self.area_max_m2_ * 1e6,
+                "polytropic_exponent": self.polytropic_exponent, "p0_psia": self.p0_psia_,
+                "n_samples": self.n_samples_, "rmse_mL": self.rmse_m3_ * 1e6,
+                "z_mm": self.z_mm_.tolist(), "volume_mL": (self.volume_m3_ * 1e6).tolist(),
+                "area_mm2": (self.area_m2_ * 1e6).tolist(),
+                "area_force_model_mm2": (self.area_model_m2_ * 1e6).tolist()}
+
+    def save(self, path: str | Path) -> None:
+        """Write the fit as JSON."""
+        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+
+    @classmethod
+    def load(cls, path: str | Path) -> VolumeModel:
+        """Read a fit written by :meth:`save`."""
+        from ..io.models import load_json
+
+        d = load_json(path, ("V0_mL", "V_min_mL", "V_max_mL", "A_max_mm2", "z_mm", "volume_mL"))
+        m = cls(polytropic_exponent=float(d.get("polytropic_exponent", 1.4)))
+        m.v0_m3_ = d["V0_mL"] * 1e-6
+        m.v_min_m3_ = d["V_min_mL"] * 1e-6
+        m.v_max_m3_ = d["V_max_mL"] * 1e-6
+        m.area_max_m2_ = d["A_max_mm2"] * 1e-6
+        m.z_mm_ = np.asarray(d["z_mm"], float)
+        m.volume_m3_ = np.asarray(d["volume_mL"], float) * 1e-6
+        m.area_m2_ = np.asarray(d.get("area_mm2", []), float) * 1e-6
+        m.p0_psia_ = float(d.get("p0_psia", 14.696))
+        m.n_samples_ = int(d.get("n_samples", 0))
+        return m

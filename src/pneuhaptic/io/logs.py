@@ -1,0 +1,358 @@
+"""Bench logs: the column convention, writing (atomic, with a metadata sidecar) and reading.
+
+Column names carry their unit as a suffix. Readers convert every understood suffix to the
+canonical unit of the paper, so the identification code sees one convention:
+
+==============  ===========================================================
+canonical       also understood
+==============  ===========================================================
+``*_s``         ``*_ms``
+``*_mm``        ``*_m``
+``*_psi``       gauge: ``*_kPa``, ``*_Pa``, ``*_bar``;
+                absolute (converted with the local atmosphere): ``*_psia``,
+                ``*_kPa_abs``, ``*_Pa_abs``
+``*_N``         ``*_kN``
+``*_lpm``       ``*_slpm`` (standard litres per minute)
+``*_pct``       ``*_frac`` (0-1)
+==============  ===========================================================
+
+Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 via SciPy, v7.3 via
+h5py) holding flat variables named like the columns (1xN or Nx1) or a ControlDesk-style
+struct (``X`` with the time base, ``Y`` an array of signals with ``Name`` and ``Data``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import warnings
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import LogFormatError, PneuhapticWarning
+from ..units import PA_PER_PSI
+
+DEFAULT_ATMOSPHERE_PSIA = 14.696
+
+# suffix -> (canonical suffix, scale, absolute?)
+_UNITS: dict[str, tuple[str, float, bool]] = {
+    "_kPa_abs": ("_psi", 1e3 / PA_PER_PSI, True),
+    "_Pa_abs": ("_psi", 1.0 / PA_PER_PSI, True),
+    "_psia": ("_psi", 1.0, True),
+    "_kPa": ("_psi", 1e3 / PA_PER_PSI, False),
+    "_bar": ("_psi", 1e5 / PA_PER_PSI, False),
+    "_psi": ("_psi", 1.0, False),
+    "_Pa": ("_psi", 1.0 / PA_PER_PSI, False),
+    "_slpm": ("_lpm", 1.0, False),
+    "_lpm": ("_lpm", 1.0, False),
+    "_pct": ("_pct", 1.0, False),
+    "_frac": ("_pct", 100.0, False),
+    "_kN": ("_N", 1e3, False),
+    "_N": ("_N", 1.0, False),
+    "_mm": ("_mm", 1.0, False),
+    "_ms": ("_s", 1e-3, False),
+    "_m": ("_mm", 1e3, False),
+    "_s": ("_s", 1.0, False),
+}
+_SUFFIXES = sorted(_UNITS, key=len, reverse=True)
+
+UNIT_HINT = {
+    "time_s": "time [s]",
+    "z_mm": "compression [mm] (or z_m)",
+    "pressure_psi": "bladder gauge pressure [psi] (or _kPa, _Pa; _psia for absolute)",
+    "force_N": "bladder force [N]",
+    "flow_lpm": "flow meter reading [standard L/min]",
+    "duty_in_pct": "inlet valve duty [%]",
+    "duty_out_pct": "outlet valve duty [%]",
+    "supply_psi": "supply gauge pressure [psi]",
+    "pressure_des_psi": "desired gauge pressure [psi]",
+    "force_des_N": "desired force [N]",
+}
+
+
+def canonical_name(name: str) -> tuple[str, float, bool]:
+    """Canonical column name, scale factor and absolute flag for a column name."""
+    for suf in _SUFFIXES:
+        if name.endswith(suf) and len(name) > len(suf):
+            canon, scale, absolute = _UNITS[suf]
+            return name[: -len(suf)] + canon, scale, absolute
+    return name, 1.0, False
+
+
+# ------------------------------------------------------------------------------- writing
+def write_log(frame: pd.DataFrame, path: str | Path, *, metadata: dict | None = None) -> Path:
+    """Write a log atomically (temporary name, then rename) with a JSON metadata sidecar.
+
+    The format follows the suffix: ``.csv`` or ``.parquet``. The sidecar is
+    ``<path>.json``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        frame.to_csv(tmp, index=False, float_format="%.9g")
+    elif suffix == ".parquet":
+        frame.to_parquet(tmp, index=False)
+    else:
+        raise LogFormatError(f"{path}: unknown log format {suffix!r}; use .csv or .parquet")
+    os.replace(tmp, path)
+    if metadata is not None:
+        side = path.with_name(path.name + ".json")
+        tmp_side = side.with_name(f".{side.name}.tmp{os.getpid()}")
+        tmp_side.write_text(json.dumps(metadata, indent=2, default=_json_default))
+        os.replace(tmp_side, side)
+    return path
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, float):
+        return str(obj)
+    return str(obj)
+
+
+def read_metadata(path: str | Path) -> dict:
+    """The JSON sidecar of a log, or an empty dict if there is none."""
+    side = Path(str(path) + ".json")
+    if not side.exists():
+        return {}
+    try:
+        return json.loads(side.read_text())
+    except json.JSONDecodeError as exc:
+        raise LogFormatError(f"{side}: metadata sidecar is not valid JSON ({exc})") from None
+
+
+# ------------------------------------------------------------------------------- reading
+def _read_raw(path: Path) -> pd.DataFrame:
+    if not path.exists():
+        raise LogFormatError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise LogFormatError(f"{path}: the file is empty; record a log with a header row and samples")
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".csv", ".txt", ".tsv"):
+            frame = pd.read_csv(path, sep=None if suffix != ".csv" else ",", engine="python"
+                                if suffix != ".csv" else "c")
+        elif suffix in (".parquet", ".pq"):
+            frame = pd.read_parquet(path)
+        elif suffix == ".mat":
+            frame = _read_mat(path)
+        else:
+            raise LogFormatError(
+                f"{path}: unknown log format {suffix!r}; expected .csv, .parquet or .mat")
+    except LogFormatError:
+        raise
+    except pd.errors.EmptyDataError:
+        raise LogFormatError(f"{path}: the file is empty; record a log with a header row") from None
+    except Exception as exc:  # parser errors of pandas/pyarrow/scipy/h5py
+        raise LogFormatError(f"{path}: cannot read as {suffix[1:]} ({exc})") from None
+    if frame.shape[0] == 0:
+        raise LogFormatError(f"{path}: the log has a header but no samples")
+    return frame
+
+
+def _mat_columns_v5(path: Path) -> dict[str, np.ndarray]:
+    from scipy.io import loadmat
+
+    raw = loadmat(path, squeeze_me=True, struct_as_record=False)
+    cols: dict[str, np.ndarray] = {}
+    for key, value in raw.items():
+        if key.startswith("__"):
+            continue
+        if hasattr(value, "_fieldnames"):
+            cols.update(_struct_signals(value))
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
+            cols[key] = np.asarray(value, dtype=float).ravel()
+        elif np.isscalar(value):
+            cols[key] = np.atleast_1d(np.asarray(value, dtype=float))
+    return cols
+
+
+def _struct_signals(st: Any) -> dict[str, np.ndarray]:
+    names = list(st._fieldnames)
+    cols: dict[str, np.ndarray] = {}
+    if "X" in names and "Y" in names:  # ControlDesk export
+        x = st.X
+        x = x if not isinstance(x, np.ndarray) else x.ravel()[0]
+        cols["time_s"] = np.asarray(x.Data, dtype=float).ravel()
+        for sig in np.atleast_1d(st.Y):
+            cols[str(sig.Name).split("/")[-1].strip('"')] = np.asarray(sig.Data, dtype=float).ravel()
+        return cols
+    for name in names:
+        value = getattr(st, name)
+        if isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
+            cols[name] = np.asarray(value, dtype=float).ravel()
+    return cols
+
+
+def _mat_columns_v73(path: Path) -> dict[str, np.ndarray]:
+    import h5py
+
+    cols: dict[str, np.ndarray] = {}
+    with h5py.File(path, "r") as f:
+        def visit(name: str, obj: Any) -> None:
+            if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "fiu" and not name.startswith("#"):
+                cols[name.split("/")[-1]] = np.asarray(obj[()], dtype=float).ravel()
+        f.visititems(visit)
+    return cols
+
+
+def _read_mat(path: Path) -> pd.DataFrame:
+    with open(path, "rb") as fh:
+        head = fh.read(128)
+    cols = _mat_columns_v73(path) if b"MATLAB 7.3" in head or head[:8] == b"\x89HDF\r\n\x1a\n" \
+        else _mat_columns_v5(path)
+    if not cols:
+        raise LogFormatError(f"{path}: no numeric variables found in the MAT file")
+    n = len(cols["time_s"]) if "time_s" in cols else max(len(v) for v in cols.values())
+    out = {}
+    for name, v in cols.items():
+        if len(v) == n:
+            out[name] = v
+        elif len(v) > 1:
+            # recorded at another rate over the same span: align onto the main clock
+            warnings.warn(f"{path}: {name} has {len(v)} samples, the time base {n}; "
+                          "aligned by linear interpolation over the same time span",
+                          PneuhapticWarning, stacklevel=3)
+            out[name] = np.interp(np.linspace(0, 1, n), np.linspace(0, 1, len(v)), v)
+    return pd.DataFrame(out)
+
+
+def _canonicalise(frame: pd.DataFrame, path: Path, atmosphere_psia: float,
+                  rename: dict[str, str]) -> pd.DataFrame:
+    frame = frame.rename(columns={k: v for k, v in rename.items() if k in frame.columns})
+    out: dict[str, pd.Series] = {}
+    for col in frame.columns:
+        name = str(col).strip()
+        canon, scale, absolute = canonical_name(name)
+        series = pd.to_numeric(frame[col], errors="coerce")
+        bad = int(series.isna().sum() - frame[col].isna().sum())
+        if bad:
+            warnings.warn(f"{path}: column {name!r} has {bad} non-numeric value(s); treated as "
+                          "missing", PneuhapticWarning, stacklevel=4)
+        values = series.to_numpy(dtype=float) * scale
+        if absolute:
+            values = values - atmosphere_psia
+        if canon in out and canon != name:
+            raise LogFormatError(f"{path}: columns {name!r} and another both map to {canon!r}; "
+                                 "keep one or rename with --columns")
+        out[canon] = pd.Series(values)
+    return pd.DataFrame(out)
+
+
+def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str] = (),
+             columns: dict[str, str] | None = None, resample_hz: float | None = None,
+             atmosphere_psia: float = DEFAULT_ATMOSPHERE_PSIA) -> pd.DataFrame:
+    """Read one or more logs into one frame in canonical units (samples pooled).
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        CSV, Parquet or MAT files.
+    required : iterable of str
+        Canonical columns the caller needs; a missing one raises LogFormatError naming it
+        and the unit expected.
+    columns : dict, optional
+        Renames applied before unit conversion (``{"old": "new"}``).
+    resample_hz : float, optional
+        Align every channel onto a uniform clock at this rate [Hz] by linear interpolation
+        over its own valid samples (for channels recorded at different rates).
+    atmosphere_psia : float
+        Local atmosphere for absolute pressure columns [psia].
+
+    Returns
+    -------
+    DataFrame
+        With a ``source`` column (file index) when several files are pooled. Rows with
+        NaN in a required column are dropped with a warning that counts them; duplicate
+        or backwards timestamps are dropped with a warning.
+    """
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    if not paths:
+        raise LogFormatError("no log file given")
+    required = list(required)
+    frames = []
+    for i, p in enumerate(paths):
+        path = Path(p)
+        frame = _canonicalise(_read_raw(path), path, atmosphere_psia, columns or {})
+        missing = [c for c in required if c not in frame.columns]
+        if missing:
+            hints = "; ".join(f"{c}: {UNIT_HINT.get(c, c)}" for c in missing)
+            raise LogFormatError(
+                f"{path}: missing column(s) {missing}. Record {hints}. Found columns "
+                f"{list(frame.columns)}; map other names with --columns old=new")
+        if resample_hz is not None:
+            frame = _resample(frame, path, resample_hz)
+        frame = _clean(frame, path, required)
+        frame["source"] = i
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _clean(frame: pd.DataFrame, path: Path, required: list[str]) -> pd.DataFrame:
+    check = [c for c in required if c in frame.columns]
+    if check:
+        finite = np.isfinite(frame[check].to_numpy(dtype=float)).all(axis=1)
+        n_bad = int((~finite).sum())
+        if n_bad:
+            warnings.warn(f"{path}: excluded {n_bad} of {len(frame)} sample(s) with NaN or "
+                          f"non-finite values in {check}", PneuhapticWarning, stacklevel=3)
+            frame = frame.loc[finite].reset_index(drop=True)
+    if "time_s" in frame.columns and len(frame) > 1:
+        t = frame["time_s"].to_numpy()
+        running_max = np.maximum.accumulate(np.where(np.isfinite(t), t, -np.inf))
+        ok = np.ones(len(t), dtype=bool)
+        ok[1:] = t[1:] > running_max[:-1]
+        n_bad = int((~ok).sum())
+        if n_bad:
+            warnings.warn(f"{path}: excluded {n_bad} sample(s) with duplicate or backwards "
+                          "timestamps", PneuhapticWarning, stacklevel=3)
+            frame = frame.loc[ok].reset_index(drop=True)
+    if len(frame) == 0:
+        raise LogFormatError(f"{path}: no valid samples left after excluding NaN rows")
+    return frame
+
+
+def _resample(frame: pd.DataFrame, path: Path, rate_hz: float) -> pd.DataFrame:
+    if not rate_hz > 0:
+        raise LogFormatError(f"--resample-hz={rate_hz}: expected a rate > 0 Hz")
+    if "time_s" not in frame.columns:
+        raise LogFormatError(f"{path}: resampling needs a time_s column")
+    t = frame["time_s"].to_numpy(dtype=float)
+    valid_t = np.isfinite(t)
+    t0, t1 = np.min(t[valid_t]), np.max(t[valid_t])
+    grid = np.arange(t0, t1 + 0.5 / rate_hz, 1.0 / rate_hz)
+    out = {"time_s": grid}
+    for col in frame.columns:
+        if col == "time_s":
+            continue
+        v = frame[col].to_numpy(dtype=float)
+        ok = valid_t & np.isfinite(v)
+        if ok.sum() < 2:
+            raise LogFormatError(f"{path}: column {col!r} has fewer than 2 valid samples to resample")
+        order = np.argsort(t[ok])
+        out[col] = np.interp(grid, t[ok][order], v[ok][order])
+    return pd.DataFrame(out)
+
+
+def parse_column_map(text: str | None) -> dict[str, str]:
+    """Parse ``old=new,old2=new2`` (the ``--columns`` flag)."""
+    if not text:
+        return {}
+    out = {}
+    for item in text.split(","):
+        m = re.fullmatch(r"\s*([^=]+?)\s*=\s*([^=]+?)\s*", item)
+        if not m:
+            raise LogFormatError(f"--columns: cannot parse {item!r}; expected old=new")
+        out[m.group(1)] = m.group(2)
+    return out

@@ -1,0 +1,57 @@
+"""Unit conversions used at the edges of the library.
+
+Everything inside pneuhaptic is SI (m, Pa absolute unless a name says ``gauge``, m^3/s,
+kg/s, N, s). The paper's units (mm, psi gauge, standard L/min, percent) appear only in
+CLI flags, log columns and reports; these helpers convert between the two.
+
+Standard conditions are the Lee Company's: 70 degF (294.26 K) and 14.7 psia, the
+conditions under which "standard litres per minute" (SLPM) in the Lohm laws are quoted.
+"""
+
+from __future__ import annotations
+
+PA_PER_PSI: float = 6894.757293168
+"""Pascal per pound-force per square inch."""
+
+M_PER_MM: float = 1e-3
+"""Metre per millimetre."""
+
+R_AIR_J_KG_K: float = 287.05
+"""Specific gas constant of dry air [J/(kg K)]."""
+
+STD_PRESSURE_PA: float = 14.7 * PA_PER_PSI
+"""Standard pressure of the Lee Lohm laws: 14.7 psia [Pa]."""
+
+STD_TEMPERATURE_K: float = (70.0 - 32.0) * 5.0 / 9.0 + 273.15
+"""Standard temperature of the Lee Lohm laws: 70 degF [K]."""
+
+STD_DENSITY_KG_M3: float = STD_PRESSURE_PA / (R_AIR_J_KG_K * STD_TEMPERATURE_K)
+"""Density of air at the standard conditions above [kg/m^3] (about 1.20)."""
+
+M3S_PER_LPM: float = 1e-3 / 60.0
+"""Cubic metre per second in one litre per minute."""
+
+
+def psi_to_pa(psi: float) -> float:
+    """Convert a pressure difference in psi to Pa."""
+    return psi * PA_PER_PSI
+
+
+def pa_to_psi(pa: float) -> float:
+    """Convert a pressure difference in Pa to psi."""
+    return pa / PA_PER_PSI
+
+
+def slpm_to_kg_s(slpm: float) -> float:
+    """Convert a standard volumetric flow [SLPM] to a mass flow [kg/s]."""
+    return slpm * M3S_PER_LPM * STD_DENSITY_KG_M3
+
+
+def kg_s_to_slpm(kg_s: float) -> float:
+    """Convert a mass flow [kg/s] to a standard volumetric flow [SLPM]."""
+    return kg_s / (M3S_PER_LPM * STD_DENSITY_KG_M3)
+
+
+def fahrenheit_to_kelvin(deg_f: float) -> float:
+    """Convert a temperature in degF to K."""
+    return (deg_f - 32.0) * 5.0 / 9.0 + 273.15
