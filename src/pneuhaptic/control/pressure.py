@@ -10,11 +10,16 @@ so that the loop gain is the crossover ``w_c`` [rad/s] whatever the pressure and
 
 Tuning (:func:`tune_crossover`): the loop's dead time is the PWM sample-and-hold (half a
 period on average) plus the valve's pull-in delay; the crossover is placed where that dead
-time costs 50 degrees of phase, ``w_c = (50 deg) / tau_dead``, with the integral corner a
-decade below. For 40 Hz PWM this gives w_c ~ 50 rad/s: a step settles without overshoot
-beyond a few percent. Lower PWM frequencies get proportionally lower gains, which is why
-the bandwidth falls with the PWM frequency (Fig. 8). Integration stops while the valves
-are saturated (no wind-up).
+time leaves a phase margin of 72 degrees, ``w_c = (90 - 72) deg / tau_dead``, with the
+integral corner at 5 % of w_c. One rule for every PWM frequency: lower frequencies have
+more dead time and get proportionally lower gains, which is why the bandwidth falls with
+the PWM frequency (Fig. 8). The paper does not document its pressure controller ("tuned for
+the best possible performance to a step input"); the margin of 72 degrees is the one for
+which the 40 Hz sweep on the twin gives the paper's 7.3 Hz (at 75 degrees it gives 6.2 Hz,
+at 65 degrees 10.4 Hz with a resonant peak), i.e. this constant is calibrated on Fig. 8,
+the twin's physical parameters are not. Small steps overshoot (about 25 % for 0.5 psi):
+the smallest air pulse the valves pass just past their dead band is a sizeable share of
+such a step. Integration stops while the valves are saturated (no wind-up).
 
 Parameter array: [n_ref, dt_ref, w_c, w_i, volume_m3, n_poly, p_atm_pa, <allocation 11>,
 reference samples [Pa gauge]...]. State: [integral].
@@ -57,7 +62,7 @@ def pressure_pi_step(t, meas, params, state, out):
 
 
 def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
-                   phase_margin_deg: float = 40.0) -> float:
+                   phase_margin_deg: float = 72.0) -> float:
     """Crossover [rad/s] that leaves ``phase_margin_deg`` after the dead time's phase lag.
 
     The loop is an integrator (90 deg) plus dead time ``1/(2 f_pwm) + pull-in delay``;

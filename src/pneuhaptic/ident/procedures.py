@@ -15,6 +15,7 @@ metadata dict; ``quick=True`` shortens the protocols for tests.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,17 +147,38 @@ def stepped_sine(frequencies_hz, *, offset_psi: float, amplitude_psi: float,
     return np.concatenate(refs), np.concatenate(freqs)
 
 
+def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationParams:
+    """Flow maps identified on the twin at its PWM frequency (short flow tests).
+
+    The maps' dead band and curvature depend on the PWM frequency (the valves' switching
+    times are fixed), so a controller at another frequency needs maps measured there.
+    """
+    from .flow import PowerFlowModel
+
+    env = params.environment
+    out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
+        outlet_flow_test(params, seed=seed, quick=True).frame)
+    inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
+                         supply_psig=env.supply_psig).fit(
+        inlet_flow_test(params, seed=seed, quick=True).frame)
+    return AllocationParams(inlet=inl.map_, outlet=out.map_, atmosphere_psia=env.atmosphere_psia,
+                            supply_psig=env.supply_psig, exhaust_psig=env.exhaust_psig)
+
+
 def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
                amplitude_psi: float = 1.0, f_start_hz: float = 0.5, f_ratio: float = 1.25,
                f_max_hz: float = 40.0, stop_gain_db: float = -10.0,
-               crossover_rad_s: float | None = None, seed: int = 0,
+               crossover_rad_s: float | None = None,
+               allocation: AllocationParams | None = None, seed: int = 0,
                quick: bool = False) -> BenchLog:
     """Closed-loop pressure frequency sweep of the uncompressed bladder.
 
     Frequencies rise geometrically by ``f_ratio`` from ``f_start_hz``; the sweep stops
     after the first frequency whose gain is below ``stop_gain_db`` (or at ``f_max_hz``).
     The pressure controller is tuned by :func:`~pneuhaptic.control.pressure.tune_crossover`
-    for the PWM frequency unless ``crossover_rad_s`` is given.
+    for the PWM frequency unless ``crossover_rad_s`` is given. It allocates flow with
+    ``allocation`` (identified flow maps); by default the maps are identified first on the
+    twin at the same PWM frequency (:func:`identified_allocation`), as on a real bench.
     """
     params = TwinParams() if params is None else params
     if amplitude_psi <= 0 or offset_psi - amplitude_psi < 0:
@@ -174,9 +196,7 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
     while freqs[-1] * f_ratio <= f_max_hz:
         freqs.append(freqs[-1] * f_ratio)
     w_c = crossover_rad_s or tune_crossover(params.pwm_hz, params.inlet.pull_in_delay_s)
-    env = params.environment
-    alloc = AllocationParams(atmosphere_psia=env.atmosphere_psia, supply_psig=env.supply_psig,
-                             exhaust_psig=env.exhaust_psig)
+    alloc = allocation or identified_allocation(params, seed=seed)
     cycles = 4 if quick else 6
     ref, fcol = stepped_sine(freqs, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
                              sample_hz=fs, cycles=cycles)
@@ -190,6 +210,8 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
     frame = _truncate_sweep(frame, stop_gain_db)
     meta = {"procedure": "sweep", "pwm_hz": params.pwm_hz, "offset_psi": offset_psi,
             "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
+            "inlet_map": dataclasses.asdict(alloc.inlet),
+            "outlet_map": dataclasses.asdict(alloc.outlet),
             "frequencies_hz": sorted(set(frame["sweep_freq_hz"]) - {0.0}),
             "params": params.to_dict()}
     return BenchLog(frame, meta)

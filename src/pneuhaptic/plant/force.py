@@ -15,7 +15,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wall_force_n(z_mm: float, c1: float, c2: float, c4: float) -> float:
     """Wall force F_kw(z) = F(z, 0) [N]; zero without contact."""
     if z_mm <= 0.0:
@@ -23,7 +23,7 @@ def wall_force_n(z_mm: float, c1: float, c2: float, c4: float) -> float:
     return z_mm * (c1 + z_mm * (c2 + z_mm * c4))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def quasi_static_force_n(z_mm: float, p_gauge_psi: float, c1: float, c2: float, c3: float,
                          c4: float, c5: float, c6: float) -> float:
     """Quasi-static force F(z, P) [N] at compression ``z_mm`` [mm], gauge pressure [psi].

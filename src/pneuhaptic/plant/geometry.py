@@ -21,7 +21,7 @@ from ..units import PA_PER_PSI
 _MM3_PER_M3_SCALE = 1e-3 / PA_PER_PSI  # (N mm / psi) -> m^3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_area_m2(z_mm: float, c3: float, c5: float, c6: float) -> float:
     """Contact area A(z) = dF/dP [m^2] at compression ``z_mm`` [mm]."""
     if z_mm <= 0.0:
@@ -29,7 +29,7 @@ def contact_area_m2(z_mm: float, c3: float, c5: float, c6: float) -> float:
     return (c3 * z_mm + c5 * z_mm * z_mm + c6 * z_mm * z_mm * z_mm) / PA_PER_PSI
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def swept_volume_m3(z_mm: float, c3: float, c5: float, c6: float) -> float:
     """Volume swept by the contact area from 0 to ``z_mm`` [m^3]."""
     if z_mm <= 0.0:
@@ -38,7 +38,7 @@ def swept_volume_m3(z_mm: float, c3: float, c5: float, c6: float) -> float:
     return (c3 * z2 / 2.0 + c5 * z2 * z_mm / 3.0 + c6 * z2 * z2 / 4.0) * _MM3_PER_M3_SCALE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def volume_m3(z_mm: float, v0_m3: float, c3: float, c5: float, c6: float) -> float:
     """Gas volume V(z) = V0 - swept volume [m^3]."""
     return v0_m3 - swept_volume_m3(z_mm, c3, c5, c6)

@@ -322,6 +322,8 @@ class TwinParams:
         PWM frequency of the valve drivers [Hz] (the paper used 10-50 Hz).
     max_step_s : float
         Largest integrator step [s]; steps also land on every valve switching edge.
+    integrator : {"rk4", "rk2"}
+        Classical Runge-Kutta or Heun's method between events.
     """
 
     bladder: BladderParams = field(default_factory=BladderParams)
@@ -331,8 +333,11 @@ class TwinParams:
     sensors: SensorParams = field(default_factory=SensorParams)
     pwm_hz: float = 40.0
     max_step_s: float = 5e-4
+    integrator: str = "rk4"
 
     def __post_init__(self) -> None:
+        if self.integrator not in ("rk4", "rk2"):
+            raise ParameterError(f"TwinParams.integrator={self.integrator!r}: expected 'rk4' or 'rk2'")
         if len(self.outlets) != 2:
             raise ParameterError(f"TwinParams.outlets: expected 2 valves, found {len(self.outlets)}")
         object.__setattr__(self, "outlets", tuple(self.outlets))
@@ -383,6 +388,8 @@ class TwinParams:
                         f"found {value!r}")
                 kwargs[key] = tuple(_build(ValveParams, v, source, f"outlets[{i}]")
                                     for i, v in enumerate(value))
+            elif key == "integrator":
+                kwargs[key] = str(value)
             else:
                 kwargs[key] = _number(value, source, key)
         try:
@@ -493,7 +500,18 @@ class P(IntEnum):
     FLOW_TAU = 50
     CTRL_DT = 51
     H_MAX = 52
-    SIZE = 53
+    # derived constants for the hot loop (Lee law with 2 K f_T / L folded in, psia)
+    LEE_IN = 53
+    LEE_OUT1 = 54
+    LEE_OUT2 = 55
+    LEE_LEAK = 56
+    P_SUP_PSIA = 57
+    P_EXH_PSIA = 58
+    P_ATM_PSIA = 59
+    HYST_LEN_INV = 60
+    FLOW_TAU_INV = 61
+    METHOD = 62
+    SIZE = 63
 
 
 VALVE_SIZE = 7
@@ -538,4 +556,15 @@ def pack_plant(params: TwinParams) -> np.ndarray:
     out[P.FLOW_TAU] = s.flow_time_constant_s
     out[P.CTRL_DT] = 1.0 / s.sample_rate_hz
     out[P.H_MAX] = params.max_step_s
+    two_k_ft = 2.0 * out[P.K_GAS] * out[P.F_T]
+    out[P.LEE_IN] = two_k_ft / params.inlet.lohm
+    out[P.LEE_OUT1] = two_k_ft / params.outlets[0].lohm
+    out[P.LEE_OUT2] = two_k_ft / params.outlets[1].lohm
+    out[P.LEE_LEAK] = two_k_ft / b.leak_lohm
+    out[P.P_SUP_PSIA] = e.atmosphere_psia + e.supply_psig
+    out[P.P_EXH_PSIA] = e.atmosphere_psia + e.exhaust_psig
+    out[P.P_ATM_PSIA] = e.atmosphere_psia
+    out[P.HYST_LEN_INV] = 1.0 / b.hysteresis_length_m
+    out[P.FLOW_TAU_INV] = 1.0 / s.flow_time_constant_s
+    out[P.METHOD] = 4.0 if params.integrator == "rk4" else 2.0
     return out

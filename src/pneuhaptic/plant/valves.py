@@ -90,6 +90,22 @@ def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
     return sign * q
 
 
+@njit(cache=True, inline="always")
+def lee_flow_coef(p_up_psia: float, p_down_psia: float, c2: float) -> float:
+    """:func:`lee_flow_slpm` with ``c2 = 2 K f_T / L`` folded in (the simulator's hot path)."""
+    if p_up_psia >= p_down_psia:
+        hi = p_up_psia
+        lo = p_down_psia
+        sign = 1.0
+    else:
+        hi = p_down_psia
+        lo = p_up_psia
+        sign = -1.0
+    if hi < CHOKED_RATIO * lo:
+        return sign * c2 * math.sqrt((hi - lo) * lo)
+    return sign * 0.5 * c2 * hi
+
+
 def lee_flow_slpm_handbook(p_up_psia: float, p_down_psia: float, lohm: float,
                            k_gas: float = K_AIR, f_t: float = 1.0) -> float:
     """Forward flow by the handbook's literal 1.9 rule [SLPM] (``p_up >= p_down``)."""

@@ -44,7 +44,7 @@ from numba import njit, prange
 from ..plant.force import quasi_static_force_n
 from ..plant.geometry import contact_area_m2, volume_m3
 from ..plant.params import VALVE_SIZE, P
-from ..plant.valves import lee_flow_slpm
+from ..plant.valves import lee_flow_coef
 from ..units import M3S_PER_LPM, PA_PER_PSI, R_AIR_J_KG_K, STD_DENSITY_KG_M3
 
 N_STATE = 6
@@ -53,8 +53,8 @@ V_X, V_A, V_FALL, V_PULL, V_RELEASE, V_COIL, V_I, V_TL = range(8)
 N_VSTATE = 8
 
 # setup array: experiment wiring (not twin parameters)
-S_REG_P = 0  # regulator port set pressure [Pa abs]
-S_REG_LOHM = 1  # regulator port resistance [Lohm]; inf = not connected
+S_REG_PSIA = 0  # regulator port set pressure [psia]
+S_REG_LEE = 1  # regulator port 2 K f_T / L [SLPM/psi]; 0 = not connected
 S_METER_PORT = 2  # 0 none, 1 meter in the supply line (inlet), 2 on the outlet port
 S_SIZE = 3
 
@@ -81,12 +81,13 @@ CHANNELS = (
 )
 N_CH = len(CHANNELS)
 KG_S_PER_SLPM = M3S_PER_LPM * STD_DENSITY_KG_M3
+INV_PSI = 1.0 / PA_PER_PSI
 INF = math.inf
 EPS_T = 1e-12
 
 
 # --------------------------------------------------------------------------- random numbers
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _next_u64(rng):
     """xorshift64* step; ``rng`` is a uint64 array of length 1 (thread-local state)."""
     x = rng[0]
@@ -97,12 +98,14 @@ def _next_u64(rng):
     return x * np.uint64(2685821657736338717)
 
 
-@njit(cache=True)
-def randn(rng) -> float:
-    """Standard normal sample (Box-Muller) from the thread-local generator ``rng``."""
+@njit(cache=True, inline="always")
+def randn2(rng):
+    """Two independent standard normal samples (Box-Muller) from the generator ``rng``."""
     u1 = ((_next_u64(rng) >> np.uint64(11)) + np.uint64(1)) * (1.0 / 9007199254740993.0)
     u2 = (_next_u64(rng) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    r = math.sqrt(-2.0 * math.log(u1))
+    a = 2.0 * math.pi * u2
+    return r * math.cos(a), r * math.sin(a)
 
 
 def seed_rng(seed: int) -> np.ndarray:
@@ -112,34 +115,37 @@ def seed_rng(seed: int) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- physics
-@njit(cache=True)
-def _port_flows(p, prm, setup, xin, xo1, xo2, out):
-    """Standard flows [SLPM]: out[0] inlet valve in, out[1] regulator in, out[2] outlets
-    out, out[3] leak out (each signed)."""
-    p_psia = p / PA_PER_PSI
-    k = prm[P.K_GAS]
-    ft = prm[P.F_T]
-    out[0] = 0.0
+@njit(cache=True, inline="always")
+def port_flows(p, prm, setup, xin, xo1, xo2):
+    """Standard flows [SLPM] at bladder pressure ``p`` [Pa abs]: inlet valve (into the
+    bladder), regulator port (into), outlet valves (out of), leak (out of); each signed."""
+    p_psia = p * INV_PSI
+    q_in = 0.0
     if xin > 0.0:
-        out[0] = xin * lee_flow_slpm(prm[P.P_SUP] / PA_PER_PSI, p_psia, prm[P.VALVES], k, ft)
-    out[1] = 0.0
-    if setup[S_REG_LOHM] < INF:
-        out[1] = lee_flow_slpm(setup[S_REG_P] / PA_PER_PSI, p_psia, setup[S_REG_LOHM], k, ft)
-    g = xo1 / prm[P.VALVES + VALVE_SIZE] + xo2 / prm[P.VALVES + 2 * VALVE_SIZE]
-    out[2] = 0.0
+        q_in = xin * lee_flow_coef(prm[P.P_SUP_PSIA], p_psia, prm[P.LEE_IN])
+    q_reg = 0.0
+    if setup[S_REG_LEE] > 0.0:
+        q_reg = lee_flow_coef(setup[S_REG_PSIA], p_psia, setup[S_REG_LEE])
+    g = xo1 * prm[P.LEE_OUT1] + xo2 * prm[P.LEE_OUT2]
+    q_out = 0.0
     if g > 0.0:
-        out[2] = g * lee_flow_slpm(p_psia, prm[P.P_EXH] / PA_PER_PSI, 1.0, k, ft)
-    out[3] = 0.0
-    if prm[P.LEAK_LOHM] < INF:
-        out[3] = lee_flow_slpm(p_psia, prm[P.P_ATM] / PA_PER_PSI, prm[P.LEAK_LOHM], k, ft)
+        q_out = lee_flow_coef(p_psia, prm[P.P_EXH_PSIA], g)
+    q_leak = 0.0
+    if prm[P.LEE_LEAK] > 0.0:
+        q_leak = lee_flow_coef(p_psia, prm[P.P_ATM_PSIA], prm[P.LEE_LEAK])
+    return q_in, q_reg, q_out, q_leak
 
 
-@njit(cache=True)
-def derivatives(y, z_mm, zdot, xin, xo1, xo2, prm, setup, flows, dy):
-    """Right-hand side dy/dt at compression ``z_mm`` [mm], velocity ``zdot`` [m/s] and valve
-    lifts ``xin, xo1, xo2`` [-]; ``flows`` is scratch of length 4 (port flows, SLPM)."""
-    p = y[0]
-    m = y[1]
+@njit(cache=True, inline="always")
+def _enthalpy_term(q, t_amb, temp):
+    return q * (t_amb if q > 0.0 else temp)
+
+
+@njit(cache=True, inline="always")
+def derivatives(p, m, h, meter, z_mm, zdot, xin, xo1, xo2, prm, setup):
+    """Right-hand side at compression ``z_mm`` [mm], velocity ``zdot`` [m/s] and valve
+    lifts ``xin, xo1, xo2`` [-]. Returns the derivatives of (P, m, h, meter, cumulative
+    mass in, cumulative mass out); the states are scalars so they stay in registers."""
     c3 = prm[P.C1 + 2]
     c5 = prm[P.C1 + 4]
     c6 = prm[P.C6]
@@ -147,38 +153,28 @@ def derivatives(y, z_mm, zdot, xin, xo1, xo2, prm, setup, flows, dy):
     vdot = -contact_area_m2(z_mm, c3, c5, c6) * zdot
     temp = p * v / (m * R_AIR_J_KG_K)
     t_amb = prm[P.T_AMB]
-    _port_flows(p, prm, setup, xin, xo1, xo2, flows)
-    m_in = (flows[0] + flows[1]) * KG_S_PER_SLPM
-    m_out = (flows[2] + flows[3]) * KG_S_PER_SLPM
-    enthalpy = 0.0  # sum of mdot_k T_k into the bladder
-    for j in range(4):
-        md = flows[j] * KG_S_PER_SLPM
-        if j >= 2:
-            md = -md
-        enthalpy += md * (t_amb if md > 0.0 else temp)
-    n = prm[P.N_POLY]
-    dy[0] = n / v * (R_AIR_J_KG_K * enthalpy - p * vdot) + p * (t_amb - temp) / temp * prm[P.HEAT_RATE]
-    dy[1] = m_in - m_out
-    h = y[2]
-    if z_mm > 0.0 and zdot != 0.0:
+    q_in, q_reg, q_out, q_leak = port_flows(p, prm, setup, xin, xo1, xo2)
+    # enthalpy carried in: inflow at ambient temperature, outflow at the bladder's
+    enthalpy = (_enthalpy_term(q_in, t_amb, temp) + _enthalpy_term(q_reg, t_amb, temp)
+                + _enthalpy_term(-q_out, t_amb, temp) + _enthalpy_term(-q_leak, t_amb, temp))
+    dp = prm[P.N_POLY] / v * (R_AIR_J_KG_K * KG_S_PER_SLPM * enthalpy - p * vdot)
+    if prm[P.HEAT_RATE] > 0.0:
+        dp += p * (t_amb - temp) / temp * prm[P.HEAT_RATE]
+    inflow = (q_in + q_reg) * KG_S_PER_SLPM
+    outflow = (q_out + q_leak) * KG_S_PER_SLPM
+    dh = 0.0
+    if z_mm > 0.0:
         if zdot > 0.0:
-            dy[2] = zdot / prm[P.HYST_LEN] * (1.0 - h)
-        else:
-            dy[2] = zdot / prm[P.HYST_LEN] * (1.0 + h)
-    else:
-        dy[2] = 0.0
+            dh = zdot * prm[P.HYST_LEN_INV] * (1.0 - h)
+        elif zdot < 0.0:
+            dh = zdot * prm[P.HYST_LEN_INV] * (1.0 + h)
     port = setup[S_METER_PORT]
-    q_meter = 0.0
-    if port == 1.0:
-        q_meter = flows[0]
-    elif port == 2.0:
-        q_meter = flows[2]
-    dy[3] = (q_meter - y[3]) / prm[P.FLOW_TAU]
-    dy[4] = m_in
-    dy[5] = m_out
+    q_meter = q_in if port == 1.0 else (q_out if port == 2.0 else 0.0)
+    dmeter = (q_meter - meter) * prm[P.FLOW_TAU_INV]
+    return dp, inflow - outflow, dh, dmeter, inflow, outflow
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bladder_force_n(y, z_mm, zdot, prm) -> float:
     """True force on the AFS load cell [N]: quasi-static + damping + hysteresis."""
     if z_mm <= 0.0:
@@ -189,7 +185,7 @@ def bladder_force_n(y, z_mm, zdot, prm) -> float:
     return fqs + prm[P.DAMPING] * zdot + y[2] * (prm[P.HYST_OFF] + prm[P.HYST_RATIO] * abs(fqs))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def temperature_k(y, z_mm, prm) -> float:
     """Gas temperature T = P V / (m R) [K]."""
     v = volume_m3(z_mm, prm[P.V0], prm[P.C1 + 2], prm[P.C1 + 4], prm[P.C6])
@@ -197,7 +193,7 @@ def temperature_k(y, z_mm, prm) -> float:
 
 
 # --------------------------------------------------------------------------- profile
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def profile_at(t, kt, kz, seg):
     """Compression [m] and velocity [m/s] at time ``t`` of the piecewise-linear profile
     (knot times ``kt`` [s], positions ``kz`` [m]). ``seg[0]`` caches the current segment
@@ -215,7 +211,7 @@ def profile_at(t, kt, kz, seg):
 
 
 # --------------------------------------------------------------------------- valves
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _valve_rate(vs, i, prm) -> float:
     k = P.VALVES + VALVE_SIZE * i
     if vs[i, V_A] == 1.0 and vs[i, V_X] < 1.0:
@@ -225,7 +221,7 @@ def _valve_rate(vs, i, prm) -> float:
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _coil_current(vs, i, t, prm) -> float:
     k = P.VALVES + VALVE_SIZE * i
     dt = t - vs[i, V_TL]
@@ -234,7 +230,7 @@ def _coil_current(vs, i, t, prm) -> float:
     return vs[i, V_I] * math.exp(-dt / prm[k + 2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _process_events(t, vs, pwm, cmd, prm):
     """Apply every valve/PWM event due at ``t``: coil switch-offs, the PWM period start
     (latching the commanded duties ``cmd`` and switching coils on), pull-ins, releases."""
@@ -285,17 +281,18 @@ def _process_events(t, vs, pwm, cmd, prm):
 
 
 # --------------------------------------------------------------------------- integrator
-@njit(cache=True)
+# Fast-math without the no-NaN/no-inf assumptions: events use inf for "none pending" and
+# the safeguards test for NaN, so only reassociation, contraction, reciprocal and
+# approximate-function flags are allowed.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
     """Integrate from ``t`` to ``t_end`` [s] with the commanded duties ``cmd`` (latched at
     PWM period starts). Steps land on every event. ``work`` is scratch of shape (8, 6)."""
     hmax = prm[P.H_MAX]
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    yt = work[4]
-    flows = work[5]
+    rk4 = prm[P.METHOD] == 4.0
     rates = work[6]
     while t < t_end - EPS_T:
         _process_events(t, vs, pwm, cmd, prm)
@@ -328,24 +325,45 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
         x0 = vs[0, V_X]
         x1 = vs[1, V_X]
         x2 = vs[2, V_X]
-        zmm = z0 * 1e3
-        derivatives(y, zmm, zd, x0, x1, x2, prm, setup, flows, k1)
+        r0 = rates[0]
+        r1 = rates[1]
+        r2 = rates[2]
         hh = 0.5 * h
-        for j in range(N_STATE):
-            yt[j] = y[j] + hh * k1[j]
-        zm = (z0 + zd * hh) * 1e3
-        derivatives(yt, zm, zd, x0 + rates[0] * hh, x1 + rates[1] * hh, x2 + rates[2] * hh,
-                    prm, setup, flows, k2)
-        for j in range(N_STATE):
-            yt[j] = y[j] + hh * k2[j]
-        derivatives(yt, zm, zd, x0 + rates[0] * hh, x1 + rates[1] * hh, x2 + rates[2] * hh,
-                    prm, setup, flows, k3)
-        for j in range(N_STATE):
-            yt[j] = y[j] + h * k3[j]
-        derivatives(yt, (z0 + zd * h) * 1e3, zd, x0 + rates[0] * h, x1 + rates[1] * h,
-                    x2 + rates[2] * h, prm, setup, flows, k4)
-        for j in range(N_STATE):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        p0 = y[0]
+        m0 = y[1]
+        h0 = y[2]
+        q0 = y[3]
+        zm0 = z0 * 1e3
+        zmh = (z0 + zd * hh) * 1e3
+        zm1 = (z0 + zd * h) * 1e3
+        a0, a1, a2, a3, a4, a5 = derivatives(p0, m0, h0, q0, zm0, zd, x0, x1, x2, prm, setup)
+        if rk4:
+            b0, b1, b2, b3, b4, b5 = derivatives(
+                p0 + hh * a0, m0 + hh * a1, h0 + hh * a2, q0 + hh * a3, zmh, zd,
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, prm, setup)
+            c0, c1, c2, c3, c4, c5 = derivatives(
+                p0 + hh * b0, m0 + hh * b1, h0 + hh * b2, q0 + hh * b3, zmh, zd,
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, prm, setup)
+            d0, d1, d2, d3, d4, d5 = derivatives(
+                p0 + h * c0, m0 + h * c1, h0 + h * c2, q0 + h * c3, zm1, zd,
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, prm, setup)
+            w = h / 6.0
+            y[0] = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
+            y[1] = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
+            y[2] = h0 + w * (a2 + 2.0 * (b2 + c2) + d2)
+            y[3] = q0 + w * (a3 + 2.0 * (b3 + c3) + d3)
+            y[4] += w * (a4 + 2.0 * (b4 + c4) + d4)
+            y[5] += w * (a5 + 2.0 * (b5 + c5) + d5)
+        else:  # Heun (explicit trapezoidal, RK2)
+            d0, d1, d2, d3, d4, d5 = derivatives(
+                p0 + h * a0, m0 + h * a1, h0 + h * a2, q0 + h * a3, zm1, zd,
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, prm, setup)
+            y[0] = p0 + hh * (a0 + d0)
+            y[1] = m0 + hh * (a1 + d1)
+            y[2] = h0 + hh * (a2 + d2)
+            y[3] = q0 + hh * (a3 + d3)
+            y[4] += hh * (a4 + d4)
+            y[5] += hh * (a5 + d5)
         for i in range(N_VALVES):
             x = vs[i, V_X] + rates[i] * h
             vs[i, V_X] = min(1.0, max(0.0, x))
@@ -358,14 +376,14 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
 
 
 # --------------------------------------------------------------------------- sensors
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _quantise(value, step):
     if step > 0.0:
         return round(value / step) * step
     return value
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_sensors(t, y, prm, kt, kz, seg, rng, meas, truth):
     """Fill ``meas`` (see M_*) with noisy, quantised readings at ``t``; ``truth`` receives
     (z [m], zdot [m/s], force [N], gauge pressure [Pa], temperature [K])."""
@@ -378,10 +396,15 @@ def sample_sensors(t, y, prm, kt, kz, seg, rng, meas, truth):
     truth[2] = f
     truth[3] = pg
     truth[4] = temperature_k(y, zmm, prm)
-    noise_z = prm[P.Z_NOISE] * randn(rng) if prm[P.Z_NOISE] > 0.0 else 0.0
-    noise_f = prm[P.F_NOISE] * randn(rng) if prm[P.F_NOISE] > 0.0 else 0.0
-    noise_p = prm[P.P_NOISE] * randn(rng) if prm[P.P_NOISE] > 0.0 else 0.0
-    noise_q = prm[P.FLOW_NOISE] * randn(rng) if prm[P.FLOW_NOISE] > 0.0 else 0.0
+    n_f, n_p = randn2(rng)
+    noise_f = prm[P.F_NOISE] * n_f
+    noise_p = prm[P.P_NOISE] * n_p
+    noise_z = 0.0
+    noise_q = 0.0
+    if prm[P.Z_NOISE] > 0.0 or (prm[P.FLOW_NOISE] > 0.0 and y[3] != 0.0):
+        n_z, n_q = randn2(rng)
+        noise_z = prm[P.Z_NOISE] * n_z
+        noise_q = prm[P.FLOW_NOISE] * n_q
     meas[M_Z] = _quantise(z + noise_z, prm[P.Z_RES])
     meas[M_F] = _quantise(f + noise_f, prm[P.F_RES])
     meas[M_P] = _quantise(pg + noise_p, prm[P.P_RES])
@@ -389,7 +412,7 @@ def sample_sensors(t, y, prm, kt, kz, seg, rng, meas, truth):
     meas[M_FLOW] = min(max(q, 0.0), prm[P.FLOW_FS])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record(log, k, t, meas, truth, out, y_prev4, y_prev5, y, dt_ctrl):
     log[k, 0] = t
     log[k, 1] = meas[M_Z] * 1e3
@@ -409,7 +432,7 @@ def _record(log, k, t, meas, truth, out, y_prev4, y_prev5, y, dt_ctrl):
     log[k, 15] = out[O_STATUS]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sanitize_command(out):
     """Clip duties to [0, 1]; a NaN duty becomes 0 (valve closed) and sets status bit 1."""
     for j in (O_DUTY_IN, O_DUTY_OUT):

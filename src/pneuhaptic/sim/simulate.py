@@ -47,13 +47,14 @@ class BenchSetup:
         """The setup array the kernels read."""
         s = np.zeros(K.S_SIZE)
         p_atm = params.environment.atmosphere_psia
-        if self.regulator_psig is None:
-            s[K.S_REG_LOHM] = math.inf
-        else:
+        if self.regulator_psig is not None:
             if self.regulator_psig + p_atm <= 0:
                 raise ParameterError(f"BenchSetup.regulator_psig={self.regulator_psig}: below vacuum")
-            s[K.S_REG_P] = (p_atm + self.regulator_psig) * PA_PER_PSI
-            s[K.S_REG_LOHM] = self.regulator_lohm
+            if not self.regulator_lohm > 0:
+                raise ParameterError(f"BenchSetup.regulator_lohm={self.regulator_lohm}: expected > 0")
+            s[K.S_REG_PSIA] = p_atm + self.regulator_psig
+            k_ft = params.environment.lee_k * math.sqrt(530.0 / (460.0 + params.environment.temperature_f))
+            s[K.S_REG_LEE] = 2.0 * k_ft / self.regulator_lohm
         ports = {"none": 0.0, "inlet": 1.0, "outlet": 2.0}
         if self.flow_meter not in ports:
             raise ParameterError(
