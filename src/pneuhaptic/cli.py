@@ -9,6 +9,7 @@ and warnings go to standard error. User mistakes end with a one-line error and e
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import warnings
@@ -263,6 +264,98 @@ def cmd_identify_volume(args) -> int:
     return 0
 
 
+def _models_from_args(args):
+    """Controller models from saved identification files (defaults: the paper's)."""
+    from .control.allocation import AllocationParams
+    from .control.smc import ControllerModels
+    from .ident.flow import PowerFlowModel
+    from .ident.force import PAPER_EQ4, PolynomialForceModel
+    from .ident.volume import VolumeModel
+
+    force = PolynomialForceModel.load(args.force_model) if args.force_model else PAPER_EQ4
+    alloc = AllocationParams(supply_psig=args.supply_psi)
+    if args.flow_in:
+        alloc = dataclasses.replace(alloc, inlet=PowerFlowModel.load(args.flow_in).map_)
+    if args.flow_out:
+        alloc = dataclasses.replace(alloc, outlet=PowerFlowModel.load(args.flow_out).map_)
+    if args.volume_model:
+        vol = VolumeModel.load(args.volume_model)
+        return ControllerModels.from_identified(force, vol, alloc)
+    return ControllerModels(force=force, allocation=alloc)
+
+
+def cmd_workspace(args) -> int:
+    from .ident.force import PolynomialForceModel
+    from .terrain.curves import get_curve
+    from .terrain.workspace import Workspace
+
+    model = PolynomialForceModel.load(args.model) if args.model else None
+    ws = Workspace.from_model(model, supply_psi=args.supply_psi, n_points=args.points)
+    out = ws.to_json_dict()
+    if args.curve:
+        out["outside"] = {c: ws.outside_ranges(get_curve(c)) for c in args.curve.split(",")}
+    if args.plot:
+        from .report.figures import workspace_figure
+
+        names = args.curve.split(",") if args.curve else ["C1", "C2", "C3", "C4"]
+        workspace_figure(ws, {n: get_curve(n) for n in names}, args.plot)
+    if args.json:
+        _emit_json(out)
+    else:
+        print(f"workspace of {'the paper eq. 4' if model is None else args.model} at 0-"
+              f"{args.supply_psi:g} psi")
+        step = max(1, len(ws.z_mm) // 10)
+        rows = zip(ws.z_mm[::step], ws.force_min_n[::step], ws.force_max_n[::step], strict=True)
+        for z, lo, hi in rows:
+            print(f"  z = {z:5.1f} mm: {lo:6.1f} .. {hi:6.1f} N")
+        for c, ranges in out.get("outside", {}).items():
+            text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
+            print(f"  {c} outside: {text or 'none'}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from .experiments.evaluate import evaluate, format_table1, table1
+    from .io.logs import write_log
+    from .progress import progress
+
+    params = _with_pwm(_params(args.params), args.pwm_hz)
+    models = _models_from_args(args)
+    curves = [c.strip() for c in args.curves.split(",") if c.strip()]
+    try:
+        rates = [float(r) for r in args.rates.split(",") if r.strip()]
+    except ValueError:
+        raise PneuhapticError(f"--rates={args.rates!r}: expected comma-separated rates in mm/s") from None
+    if not rates or any(not (0 < r <= 200) for r in rates):
+        raise PneuhapticError(f"--rates={args.rates!r}: expected rates in 0-200 mm/s")
+    results = evaluate(curves, rates, law=args.controller, params=params, models=models,
+                       cycles=args.cycles, hold_s=args.hold_s, jobs=args.jobs,
+                       progress=lambda it, total: progress(it, label="evaluate", total=total))
+    tab = table1(results)
+    if args.out:
+        out = Path(args.out)
+        for r in results:
+            write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.csv",
+                      metadata=r.metadata)
+        from .report.figures import time_response_figure, tracking_grid_figure
+        from .terrain.workspace import Workspace
+
+        ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+        tracking_grid_figure(ws, results, out / "figures" / "fig12_tracking.png")
+        for r in results:
+            if r.curve == "C3" and r.rate_mm_s in (2.0, 20.0):
+                no = 13 if r.rate_mm_s == 2.0 else 14
+                time_response_figure(r, out / "figures" / f"fig{no}_c3_{r.rate_mm_s:g}mms.png",
+                                     title=f"Fig. {no}: C3 at {r.rate_mm_s:g} mm/s")
+        (out / "table1.json").write_text(json.dumps({"table1": tab}, indent=2))
+        _info(f"wrote logs, figures and table1.json to {out}")
+    if args.json:
+        _emit_json({"table1": tab})
+    else:
+        print(format_table1(tab))
+    return 0
+
+
 # ------------------------------------------------------------------------------ parser
 def _log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     p.add_argument("logs", nargs="+" if many else 1, metavar="LOG",
@@ -342,6 +435,40 @@ def build_parser() -> argparse.ArgumentParser:
 
     ident = sub.add_parser("identify", help="fit models to bench logs").add_subparsers(
         dest="model", required=True)
+    p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)")
+    p.add_argument("--model", metavar="FORCE.json", help="force model (default: the paper's eq. 4)")
+    p.add_argument("--supply-psi", type=_positive("--supply-psi"), default=10.0,
+                   help="supply gauge pressure [psi] (default 10)")
+    p.add_argument("--points", type=int, default=41, help="grid points over 0-20 mm (>= 41)")
+    p.add_argument("--curve", metavar="C1,C3,...", help="report where these curves leave the band")
+    p.add_argument("--plot", metavar="PNG", help="write Fig. 11")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser("evaluate", help="closed-loop tracking of C1-C4 on the twin (Table 1)",
+                       description="For each curve and rate: hold 1 s, compress 20 mm, hold 1 s, "
+                                   "release, three cycles; the sliding-mode (or PD) controller "
+                                   "tracks the curve at 40 Hz PWM. Reports mean and std of "
+                                   "|F - F_des| [N] inside the workspace.")
+    p.add_argument("--curves", default="C1,C2,C3,C4",
+                   help="curves: C1-C4, library names or CSV files (z_mm, force_N)")
+    p.add_argument("--rates", default="2,4,8,20", help="compression rates [mm/s]")
+    p.add_argument("--controller", choices=["smc", "pd"], default="smc")
+    p.add_argument("--cycles", type=int, default=3, help="compression cycles (default 3)")
+    p.add_argument("--hold-s", type=float, default=1.0, help="holds [s] (default 1)")
+    p.add_argument("--force-model", metavar="FORCE.json", help="identified force model")
+    p.add_argument("--flow-in", metavar="FLOW.json", help="identified inlet map (default eq. 7)")
+    p.add_argument("--flow-out", metavar="FLOW.json", help="identified outlet map (default eq. 6)")
+    p.add_argument("--volume-model", metavar="VOLUME.json", help="identified volume bounds")
+    p.add_argument("--supply-psi", type=_positive("--supply-psi"), default=10.0,
+                   help="supply gauge pressure the controller assumes [psi]")
+    p.add_argument("--pwm-hz", type=_positive("--pwm-hz"), help="PWM frequency [Hz] (default 40)")
+    p.add_argument("--params", metavar="TOML", help="twin parameters")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--out", metavar="DIR", help="write logs, Figs. 12-14 and table1.json")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.set_defaults(func=cmd_evaluate)
+
     p = ident.add_parser("force", help="force polynomial F(z, P) (eq. 4)")
     _log_args(p)
     p.add_argument("--z-order", type=int, default=3, help="polynomial order in z (default 3)")

@@ -332,7 +332,7 @@ class TwinParams:
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
     sensors: SensorParams = field(default_factory=SensorParams)
     pwm_hz: float = 40.0
-    max_step_s: float = 5e-4
+    max_step_s: float = 1e-3
     integrator: str = "rk4"
 
     def __post_init__(self) -> None:

@@ -84,3 +84,71 @@ def bandwidth_figure(fits: dict[str, object], path, *, title: str = "Fig. 8: clo
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
+
+
+def workspace_figure(workspace, curves, path, *, title: str = "Fig. 11: haptic workspace and "
+                     "the desired curves") -> Path:
+    """Fig. 11: the workspace band (light green) and the desired curves."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.fill_between(workspace.z_mm, workspace.force_min_n, workspace.force_max_n,
+                    color="#b7e4b0", label=f"workspace (0-{workspace.supply_psi:g} psi)")
+    z = workspace.z_mm
+    for k, (name, c) in enumerate(curves.items()):
+        ax.plot(z, c.force_at(z), color=f"C{k}", lw=1.6, label=name)
+    ax.set_ylim(0, max(320.0, float(workspace.force_max_n.max()) * 1.1))
+    ax.set_xlabel("compression z [mm]")
+    ax.set_ylabel("force [N]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def tracking_grid_figure(workspace, results, path, *, title: str = "Fig. 12: force tracking "
+                         "on the four curves") -> Path:
+    """Fig. 12: for each curve (rows) and rate (columns), workspace, F_des and measured F."""
+    curves = sorted({r.curve for r in results})
+    rates = sorted({r.rate_mm_s for r in results})
+    fig, axes = plt.subplots(len(curves), len(rates), figsize=(2.6 * len(rates), 2.2 * len(curves)),
+                             squeeze=False, sharex=True, sharey=True)
+    by = {(r.curve, r.rate_mm_s): r for r in results}
+    for i, c in enumerate(curves):
+        for j, rate in enumerate(rates):
+            ax = axes[i][j]
+            ax.fill_between(workspace.z_mm, workspace.force_min_n, workspace.force_max_n,
+                            color="#b7e4b0")
+            r = by.get((c, rate))
+            if r is not None:
+                f = r.frame
+                zz = np.linspace(0, 20, 200)
+                ax.plot(f["z_mm"], f["force_N"], color="#ff8c1a", lw=0.6)
+                fd = np.interp(zz, f["z_mm"].sort_values(), f["force_des_N"].iloc[
+                    np.argsort(f["z_mm"].to_numpy())])
+                ax.plot(zz, fd, "k-", lw=1.0)
+                ax.set_title(f"{c}, {rate:g} mm/s: {r.mean_n:.1f} N", fontsize=8)
+            ax.set_ylim(0, 320)
+            ax.grid(alpha=0.3)
+            if i == len(curves) - 1:
+                ax.set_xlabel("z [mm]", fontsize=8)
+            if j == 0:
+                ax.set_ylabel("F [N]", fontsize=8)
+            ax.tick_params(labelsize=7)
+    fig.suptitle(title + " (green: workspace, black: desired, orange: measured)", fontsize=9)
+    return _save(fig, path)
+
+
+def time_response_figure(result, path, *, title: str) -> Path:
+    """Figs. 13-14: Q_des, F_des and F against time."""
+    f = result.frame
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.6), sharex=True)
+    a1.plot(f["time_s"], f["q_des_lpm"], color="C0", lw=0.8)
+    a1.set_ylabel("Q_des [L/min]")
+    a1.grid(alpha=0.3)
+    a2.plot(f["time_s"], f["force_des_N"], "k-", lw=1.0, label="F_des")
+    a2.plot(f["time_s"], f["force_N"], color="#ff8c1a", lw=0.7, label="F measured")
+    a2.set_ylabel("force [N]")
+    a2.set_xlabel("time [s]")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3)
+    a1.set_title(title)
+    return _save(fig, path)

@@ -287,7 +287,7 @@ def _process_events(t, vs, pwm, cmd, prm):
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
     """Integrate from ``t`` to ``t_end`` [s] with the commanded duties ``cmd`` (latched at
     PWM period starts). Steps land on every event. ``work`` is scratch of shape (8, 6)."""

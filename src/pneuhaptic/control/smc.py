@@ -1,0 +1,348 @@
+r"""Sliding-mode force tracking (paper eqs. 9-13) and the PD baseline, with the Fig. 10 chain.
+
+Signal chain, once per sample (all inside one compiled step kernel):
+
+1. measured z -> lookup table -> F_des, and dF_des/dt = (dF_des/dz) * z-dot with z-dot
+   from a first-order filtered difference of z (20 Hz), so the derivative of the desired
+   force does not differentiate force noise;
+2. measured force -> first-order low-pass filter at 40 Hz -> e = F - F_des (eq. 9);
+3. dead zone: for |e| below ``deadzone_n`` the valves stay shut. Default 0.5 N: three
+   standard deviations of the filtered load-cell noise (0.5 N white noise at 1 kHz through
+   the 40 Hz filter is 0.17 N);
+4. law -> desired flow Q_des [m^3/s at bladder conditions];
+5. Q_des -> duty through the identified maps (:mod:`.allocation`) -> PWM.
+
+Derivation of the gain rho (the sound bound used by default). With eq. 3,
+``F = f(z, P)`` and the gas law ``dP/dt = (n P / V)(Q - dV/dt)``, ``dV/dt = -A dz/dt``:
+
+    de/dt = f_z z' + f_P (n P / V)(Q + A z') - F_des'
+          = a + b Q - F_des',      a = f_z z' + (n P / V) A f_P z',   b = (n P / V) f_P
+
+(P absolute in the gas law, f_P = dF/dP > 0). With V = e^2 / 2 and |e| >> mu, so that
+tanh(e/mu) ~ sign(e), ``dV/dt = e (a - F_des') - b (rho + beta0)|e| < 0`` whenever
+``rho >= |a - F_des'| / b``. Over the model uncertainty (f between the bounds f_l and f_u,
+V between V_min and V_max, A below A_b,u) a sufficient choice is
+
+    rho = (|f_z|_u |z'| + n A_b,u |z'| P / V_min * f_P,u + |F_des'|) / b_min,
+    b_min = n P / V_max * f_P,l.
+
+The paper's eqs. 11-12 read ``rho = (a_max - F_des') / b_min`` with
+``a_max = z f_z,u + A_b,u |z'| P / V_min f_P,u``: eq. 12 multiplies f_z by z where the
+chain rule gives z', and without absolute values ``a_max - F_des'`` turns negative on a
+steep curve (C2's knee at 20 mm/s asks 562 N/s), so rho + beta0 can change sign and the
+law would inflate when it should vent. ``rho_form="paper"`` keeps that form (with the
+paper's b_min, without n) for comparison.
+
+Without contact f_P = 0 and b = 0: the force cannot be changed by pressure. f_P,l is
+therefore floored at its value at ``contact_floor_mm`` (1 mm), which bounds rho; with no
+contact the error is F_des - 0 and the law keeps the bladder's pressure where the curve
+will need it once contact is made.
+
+Units: Q in m^3/s, e in N, beta0 in m^3/s, mu in N (the paper's (1e-5, 5)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numba import njit
+
+from ..errors import ParameterError
+from ..ident.force import PAPER_EQ4, PolynomialForceModel
+from ..terrain.curves import TerrainCurve
+from ..units import PA_PER_PSI
+from .allocation import A_NPARAMS, AllocationParams, allocate
+from .base import CompiledController
+
+# parameter layout
+I_DT, I_BETA0, I_MU, I_DEADZONE, I_ALPHA_F, I_ALPHA_V, I_N, I_VMIN, I_VMAX, I_ABU = range(10)
+I_DELTA, I_BFLOOR, I_PATM, I_FORM, I_PMAX_IN, I_PHARD, I_KP, I_KD, I_LAW, I_LAMBDA = range(10, 20)
+I_COEF = 20  # 5 coefficients, paper basis (z, z2, zP, z3, z2P), z mm, P psi gauge
+I_ALLOC = I_COEF + 5
+I_CURVE = I_ALLOC + A_NPARAMS  # n, then z [m] x n, then F [N] x n
+# state layout
+S_FFILT, S_ZPREV, S_ZDOT, S_INIT, S_EPREV, S_EDOT = range(6)
+N_STATE = 6
+# status bits
+ST_INVALID = 2
+ST_OVERPRESSURE = 4
+ST_INFLOW_LIMIT = 8
+LAW_SMC = 0.0
+LAW_PD = 1.0
+
+
+@njit(cache=True, inline="always")
+def _lookup(z, params, base):
+    """F_des [N] and dF_des/dz [N/m] at z [m] from the table at ``params[base:]``."""
+    n = int(params[base])
+    zs = params[base + 1: base + 1 + n]
+    fs = params[base + 1 + n: base + 1 + 2 * n]
+    if z <= zs[0]:
+        return fs[0], 0.0
+    i = np.searchsorted(zs, z) - 1
+    if i >= n - 1:
+        i = n - 2
+    slope = (fs[i + 1] - fs[i]) / (zs[i + 1] - zs[i])
+    return fs[i] + slope * (z - zs[i]), slope
+
+
+@njit(cache=True, inline="always")
+def _force_partials(z_mm, p_psi, params):
+    """(dF/dz [N/mm], dF/dP [N/psi]) of the paper-basis polynomial."""
+    c1 = params[I_COEF]
+    c2 = params[I_COEF + 1]
+    c3 = params[I_COEF + 2]
+    c4 = params[I_COEF + 3]
+    c5 = params[I_COEF + 4]
+    dfdz = c1 + 2.0 * c2 * z_mm + c3 * p_psi + 3.0 * c4 * z_mm * z_mm + 2.0 * c5 * z_mm * p_psi
+    dfdp = c3 * z_mm + c5 * z_mm * z_mm
+    return dfdz, dfdp
+
+
+@njit(cache=True)
+def force_tracking_step(t, meas, params, state, out):
+    """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law."""
+    z = meas[0]
+    f = meas[1]
+    pg = meas[2]
+    p_atm = params[I_PATM]
+    # invalid samples: vent (safe state), report, and restart the filters afterwards
+    if not (math.isfinite(z) and math.isfinite(f) and math.isfinite(pg)):
+        out[0] = 0.0
+        out[1] = 1.0
+        out[4] = ST_INVALID
+        state[S_INIT] = 0.0
+        return
+    if pg > params[I_PHARD]:
+        out[0] = 0.0
+        out[1] = 1.0
+        out[4] = ST_OVERPRESSURE
+        return
+    dt = params[I_DT]
+    if state[S_INIT] == 0.0:
+        state[S_FFILT] = f
+        state[S_ZPREV] = z
+        state[S_ZDOT] = 0.0
+        state[S_INIT] = 1.0
+    # filters
+    state[S_FFILT] += params[I_ALPHA_F] * (f - state[S_FFILT])
+    zdot_raw = (z - state[S_ZPREV]) / dt
+    state[S_ZPREV] = z
+    state[S_ZDOT] += params[I_ALPHA_V] * (zdot_raw - state[S_ZDOT])
+    zdot = state[S_ZDOT]
+    f_des, slope = _lookup(z, params, I_CURVE)
+    fdes_dot = slope * zdot
+    e = state[S_FFILT] - f_des
+    out[3] = f_des
+    p_abs = pg + p_atm
+    if abs(e) < params[I_DEADZONE]:
+        q = 0.0
+        state[S_EPREV] = e
+    elif params[I_LAW] == LAW_PD:
+        edot_raw = (e - state[S_EPREV]) / dt
+        state[S_EPREV] = e
+        state[S_EDOT] += params[I_ALPHA_F] * (edot_raw - state[S_EDOT])
+        q = -(params[I_KP] * e + params[I_KD] * state[S_EDOT])
+    else:
+        state[S_EPREV] = e
+        z_mm = z * 1e3
+        p_psi = pg / PA_PER_PSI
+        dfdz, dfdp = _force_partials(z_mm, p_psi, params)
+        delta = params[I_DELTA]
+        dfdp_floor = params[I_BFLOOR]
+        dfdp_l = max((1.0 - delta) * dfdp, dfdp_floor) / PA_PER_PSI  # N/Pa
+        dfdp_u = max((1.0 + delta) * dfdp, dfdp_floor) / PA_PER_PSI
+        dfdz_u = (1.0 + delta) * abs(dfdz) * 1e3  # N/m
+        n = params[I_N]
+        if params[I_FORM] == 0.0:
+            b_min = n * p_abs / params[I_VMAX] * dfdp_l
+            a_bound = (dfdz_u * abs(zdot)
+                       + n * params[I_ABU] * abs(zdot) * p_abs / params[I_VMIN] * dfdp_u)
+            rho = (a_bound + abs(fdes_dot)) / b_min
+        else:  # the paper's eqs. 11-13 as printed
+            b_min = p_abs / params[I_VMAX] * dfdp_l
+            a_max = z * dfdz_u + params[I_ABU] * abs(zdot) * p_abs / params[I_VMIN] * dfdp_u
+            rho = (a_max - fdes_dot) / b_min
+        gain = rho + params[I_BETA0]
+        mu = params[I_MU]
+        lam = params[I_LAMBDA]
+        if lam > 0.0:
+            # balance condition: the linear slope (gain / phi) times the nominal b stays at lam
+            b_nom = n * p_abs / (0.5 * (params[I_VMIN] + params[I_VMAX])) * max(dfdp, dfdp_floor) / PA_PER_PSI
+            phi = b_nom * gain / lam
+            if phi > mu:
+                mu = phi
+        q = -gain * math.tanh(e / mu)
+    status = 0.0
+    if q > 0.0 and pg >= params[I_PMAX_IN]:
+        q = 0.0
+        status = ST_INFLOW_LIMIT
+    allocate(q, p_abs, params, I_ALLOC, out)
+    out[2] = q
+    out[4] = status
+
+
+@dataclass(frozen=True)
+class ControllerModels:
+    """What a force controller knows about the bladder (from identification).
+
+    Attributes
+    ----------
+    force : PolynomialForceModel
+        Eq. 4-form model with bounds (paper basis).
+    v_min_m3, v_max_m3 : float
+        Volume bounds over the workspace [m^3].
+    area_max_m2 : float
+        Upper bound A_b,u of the contact area [m^2].
+    polytropic_exponent : float
+    allocation : AllocationParams
+        Flow maps and pressures.
+    """
+
+    force: PolynomialForceModel = PAPER_EQ4
+    v_min_m3: float = 26.8e-6
+    v_max_m3: float = 70.0e-6
+    area_max_m2: float = 3.15e-3
+    polytropic_exponent: float = 1.4
+    allocation: AllocationParams = field(default_factory=AllocationParams)
+
+    def __post_init__(self) -> None:
+        for name in ("v_min_m3", "v_max_m3", "area_max_m2"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"ControllerModels.{name}={v!r}: expected > 0")
+        if self.v_min_m3 > self.v_max_m3:
+            raise ParameterError(f"ControllerModels: v_min_m3={self.v_min_m3} exceeds "
+                                 f"v_max_m3={self.v_max_m3}")
+        names = set(self.force.coef_)
+        if not names <= {"z", "z2", "zP", "z3", "z2P"}:
+            raise ParameterError(
+                f"ControllerModels.force: the controller needs the paper's basis (z, z2, zP, z3, "
+                f"z2P); the model has {sorted(names)}")
+
+    @classmethod
+    def from_identified(cls, force: PolynomialForceModel, volume, allocation: AllocationParams,
+                        *, polytropic_exponent: float = 1.4) -> ControllerModels:
+        """From fitted :class:`~pneuhaptic.ident.volume.VolumeModel` and force model."""
+        return cls(force, volume.v_min_m3_, volume.v_max_m3_, volume.area_max_m2_,
+                   polytropic_exponent, allocation)
+
+
+def _alpha(cutoff_hz: float, dt: float) -> float:
+    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
+    return dt / (tau + dt)
+
+
+@dataclass(frozen=True)
+class ForceController:
+    """Impedance-style force tracking of a terrain curve (Fig. 10) with the SMC or PD law.
+
+    Attributes
+    ----------
+    curve : TerrainCurve
+        Desired force against compression.
+    law : {"smc", "pd"}
+    beta0_m3_s, mu_n : float
+        SMC gains (paper: 1e-5 m^3/s and 5 N for C1-C3 at 2-8 mm/s).
+    rho_form : {"sound", "paper"}
+        The gain bound (see module doc).
+    kp_m3_s_per_n, kd_m3_per_n : float
+        PD gains: Q = -(kp e + kd de/dt).
+    deadzone_n, force_filter_hz, velocity_filter_hz : float
+    contact_floor_mm : float
+        Compression at which dF/dP is taken as the floor of f_P,l [mm].
+    max_inflow_psig, hard_limit_psig : float
+        No inflow above the first; vent regardless of the error above the second [psi].
+    models : ControllerModels
+    """
+
+    curve: TerrainCurve
+    law: Literal["smc", "pd"] = "smc"
+    beta0_m3_s: float = 1e-5
+    mu_n: float = 5.0
+    rho_form: Literal["sound", "paper"] = "sound"
+    kp_m3_s_per_n: float = 2.0e-6
+    kd_m3_per_n: float = 2.0e-8
+    deadzone_n: float = 0.5
+    force_filter_hz: float = 40.0
+    velocity_filter_hz: float = 20.0
+    contact_floor_mm: float = 1.0
+    max_inflow_psig: float | None = None
+    hard_limit_psig: float = 12.0
+    boundary_bandwidth_rad_s: float = 0.0
+    models: ControllerModels = field(default_factory=ControllerModels)
+
+    def __post_init__(self) -> None:
+        if self.law not in ("smc", "pd"):
+            raise ParameterError(f"ForceController.law={self.law!r}: expected 'smc' or 'pd'")
+        if self.rho_form not in ("sound", "paper"):
+            raise ParameterError(f"ForceController.rho_form={self.rho_form!r}: expected 'sound' or 'paper'")
+        for name in ("beta0_m3_s", "mu_n", "kp_m3_s_per_n"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ParameterError(
+                    f"ForceController.{name}={v!r}: expected a positive gain (a negative gain "
+                    "would push the force away from the curve)")
+        if self.beta0_m3_s > 1e-2:
+            raise ParameterError(
+                f"ForceController.beta0_m3_s={self.beta0_m3_s!r}: implausibly large; beta0 is in "
+                "m^3/s (the paper's 1e-5 m^3/s is 0.6 L/min). Was it given in L/min?")
+        if self.mu_n > 200:
+            raise ParameterError(f"ForceController.mu_n={self.mu_n!r} N: a boundary layer wider than "
+                                 "the workspace; mu is in N (the paper used 5)")
+        if self.kd_m3_per_n < 0 or self.deadzone_n < 0:
+            raise ParameterError("ForceController: kd_m3_per_n and deadzone_n must be >= 0")
+
+    def build(self, sample_rate_hz: float) -> CompiledController:
+        """Kernel, parameters and state at ``sample_rate_hz`` [Hz]."""
+        dt = 1.0 / sample_rate_hz
+        m = self.models
+        alloc = m.allocation
+        coefs = np.array(m.force.paper_form())
+        curve = self.curve.extended(30.0)
+        floor = float(m.force.d_dp(self.contact_floor_mm, 0.0))
+        if not floor > 0:
+            raise ParameterError("ForceController: the force model has no pressure authority at "
+                                 f"{self.contact_floor_mm} mm (dF/dP <= 0)")
+        p_max_in = alloc.supply_psig if self.max_inflow_psig is None else self.max_inflow_psig
+        head = np.zeros(I_COEF)
+        head[I_DT] = dt
+        head[I_BETA0] = self.beta0_m3_s
+        head[I_MU] = self.mu_n
+        head[I_DEADZONE] = self.deadzone_n
+        head[I_ALPHA_F] = _alpha(self.force_filter_hz, dt)
+        head[I_ALPHA_V] = _alpha(self.velocity_filter_hz, dt)
+        head[I_N] = m.polytropic_exponent
+        head[I_VMIN] = m.v_min_m3
+        head[I_VMAX] = m.v_max_m3
+        head[I_ABU] = m.area_max_m2
+        head[I_DELTA] = m.force.bound_fraction_
+        head[I_BFLOOR] = floor
+        head[I_PATM] = alloc.atmosphere_psia * PA_PER_PSI
+        head[I_FORM] = 0.0 if self.rho_form == "sound" else 1.0
+        head[I_PMAX_IN] = p_max_in * PA_PER_PSI
+        head[I_PHARD] = self.hard_limit_psig * PA_PER_PSI
+        head[I_KP] = self.kp_m3_s_per_n
+        head[I_KD] = self.kd_m3_per_n
+        head[I_LAW] = LAW_SMC if self.law == "smc" else LAW_PD
+        head[I_LAMBDA] = self.boundary_bandwidth_rad_s
+        params = np.concatenate([head, coefs, alloc.pack(), [curve.z_mm.size],
+                                 curve.z_mm * 1e-3, curve.force_n])
+        meta = {"kind": self.law, "curve": self.curve.name, "beta0_m3_s": self.beta0_m3_s,
+                "mu_N": self.mu_n, "rho_form": self.rho_form, "deadzone_N": self.deadzone_n,
+                "kp_m3_s_per_N": self.kp_m3_s_per_n, "kd_m3_per_N": self.kd_m3_per_n,
+                "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,
+                "max_inflow_psig": p_max_in}
+        return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta)
+
+
+def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:
+    """The paper's (beta0 [m^3/s], mu [N]) for a curve and compression rate (Sec. VI)."""
+    if rate_mm_s >= 20:
+        return 5e-5, 5.0
+    if curve_name.upper() == "C4":
+        return 3e-5, 5.0
+    return 1e-5, 5.0

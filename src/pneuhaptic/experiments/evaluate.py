@@ -1,0 +1,161 @@
+"""The paper's closed-loop evaluation (Table 1, Figs. 12-14) on the twin.
+
+Protocol (the paper does not spell it out; this is our reading of Sec. VI and Figs. 13-14):
+start at atmospheric pressure and z = 0, hold 1 s, compress 20 mm at the rate, hold 1 s,
+release at the rate, three cycles, then hold 1 s. The metric is the mean and standard
+deviation of |F - F_des| (measured force) over the samples whose (z, F_des) lie inside the
+workspace of the controller's force model, as in the paper; the number of those samples
+is reported with them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+
+import numpy as np
+import pandas as pd
+
+from ..control.smc import ControllerModels, ForceController, paper_gains
+from ..plant.params import TwinParams
+from ..sim.profiles import Profile
+from ..sim.simulate import simulate
+from ..terrain.curves import TerrainCurve, get_curve
+from ..terrain.workspace import Workspace
+
+PAPER_TABLE1 = {
+    "C1": {"2": (2.5, 2.1), "4": (3.2, 2.3), "8": (8.0, 7.5), "20": (22.3, 21.0)},
+    "C2": {"2": (2.7, 2.3), "4": (3.0, 2.8), "8": (6.8, 5.8), "20": (14.4, 10.2)},
+    "C3": {"2": (2.1, 2.0), "4": (2.2, 1.8), "8": (3.6, 3.3), "20": (8.6, 6.4)},
+    "C4": {"2": (4.8, 4.4), "4": (5.4, 4.1), "8": (10.0, 8.9), "20": (35.5, 34.1)},
+}
+"""The paper's Table 1: (mean, std) of the tracking error [N] by curve and rate [mm/s]."""
+
+
+@dataclass(frozen=True)
+class EvaluationCase:
+    """One curve at one rate."""
+
+    curve: TerrainCurve
+    rate_mm_s: float
+    law: str = "smc"
+    cycles: int = 3
+    hold_s: float = 1.0
+    depth_mm: float = 20.0
+    seed: int = 0
+
+
+@dataclass
+class CaseResult:
+    """Tracking statistics and the log of one case."""
+
+    curve: str
+    rate_mm_s: float
+    mean_n: float
+    std_n: float
+    n_samples: int
+    frame: pd.DataFrame
+    metadata: dict
+
+    def stats(self) -> dict:
+        """The Table 1 cell as JSON."""
+        return {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples}
+
+
+def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
+    """Mean and std of |F - F_des| [N] inside the workspace, and the sample count."""
+    z = frame["z_mm"].to_numpy()
+    fd = frame["force_des_N"].to_numpy()
+    inside = workspace.contains(z, fd) & (z > 0.05)
+    err = np.abs(frame["force_N"].to_numpy() - fd)[inside]
+    if err.size == 0:
+        return float("nan"), float("nan"), 0
+    return float(err.mean()), float(err.std()), int(err.size)
+
+
+def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
+             gains: dict | None = None) -> CaseResult:
+    """Simulate one case with the paper's gains for its curve and rate (or ``gains``)."""
+    beta0, mu = paper_gains(case.curve.name, case.rate_mm_s)
+    kw = {"beta0_m3_s": beta0, "mu_n": mu}
+    kw.update(gains or {})
+    ctrl = ForceController(case.curve, law=case.law, models=models, **kw)
+    profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
+                                   cycles=case.cycles, hold_s=case.hold_s)
+    result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
+                      seed=case.seed,
+                      metadata={"experiment": "evaluate", "curve": case.curve.name,
+                                "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
+                                "hold_s": case.hold_s})
+    frame = result.to_frame()
+    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    mean, std, n = tracking_stats(frame, ws)
+    return CaseResult(case.curve.name, case.rate_mm_s, mean, std, n, frame, result.metadata)
+
+
+def _run_star(args):
+    return run_case(*args)
+
+
+def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
+             rates_mm_s: Sequence[float] = (2, 4, 8, 20), *, law: str = "smc",
+             params: TwinParams | None = None, models: ControllerModels | None = None,
+             cycles: int = 3, hold_s: float = 1.0, jobs: int = 1, seed: int = 0,
+             progress=None) -> list[CaseResult]:
+    """Run every curve at every rate; ``jobs`` processes in parallel."""
+    params = TwinParams() if params is None else params
+    models = ControllerModels() if models is None else models
+    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed)
+             for c in curves for r in rates_mm_s]
+    work = [(c, params, models, None) for c in cases]
+    if jobs > 1 and len(cases) > 1:
+        with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
+            it = pool.map(_run_star, work)
+            results = list(progress(it, total=len(work)) if progress else it)
+    else:
+        it = (run_case(*w) for w in work)
+        results = list(progress(it, total=len(work)) if progress else it)
+    return results
+
+
+def table1(results: Sequence[CaseResult]) -> dict:
+    """``{"C1": {"2": {"mean_N", "std_N", "n_samples"}, ...}, ...}``."""
+    out: dict = {}
+    for r in results:
+        out.setdefault(r.curve, {})[_rate_key(r.rate_mm_s)] = r.stats()
+    return out
+
+
+def _rate_key(rate: float) -> str:
+    return str(int(rate)) if float(rate).is_integer() else str(rate)
+
+
+def paper_table1_json() -> dict:
+    """The paper's Table 1 in the same shape as :func:`table1`."""
+    return {c: {r: {"mean_N": m, "std_N": s} for r, (m, s) in row.items()}
+            for c, row in PAPER_TABLE1.items()}
+
+
+def format_table1(ours: dict, *, paper: dict | None = None) -> str:
+    """Text table: twin mean (std) and, where known, the paper's value side by side."""
+    paper = paper_table1_json() if paper is None else paper
+    curves = list(ours)
+    rates = sorted({r for c in curves for r in ours[c]}, key=float)
+    lines = ["rate [mm/s] | " + " | ".join(f"{c:^23}" for c in curves)]
+    lines.append("            | " + " | ".join(f"{'twin':^11} {'paper':^11}" for _ in curves))
+    for r in rates:
+        cells = []
+        for c in curves:
+            o = ours[c].get(r)
+            p = paper.get(c, {}).get(r)
+            ot = f"{o['mean_N']:4.1f} ({o['std_N']:4.1f})" if o else "    -      "
+            pt = f"{p['mean_N']:4.1f} ({p['std_N']:4.1f})" if p else "    -      "
+            cells.append(f"{ot} {pt}")
+        lines.append(f"{r:>11} | " + " | ".join(cells))
+    return "\n".join(lines)
+
+
+__all__ = ["EvaluationCase", "CaseResult", "evaluate", "run_case", "table1", "format_table1",
+           "PAPER_TABLE1", "paper_table1_json", "tracking_stats"]

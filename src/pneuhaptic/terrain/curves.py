@@ -1,0 +1,194 @@
+"""Haptic force-displacement curves: the paper's C1-C4 and a small terrain library.
+
+A :class:`TerrainCurve` maps bladder compression z [mm] to the force the bladder should
+display F_des [N] (the lookup table of the paper's Fig. 10); between table points it is
+linear, beyond the table it holds the end values' slope.
+
+The paper's curves (Fig. 11):
+
+* C1, ``concrete_foam_sole``: 28.1 N/mm from contact (a soft shoe sole on concrete, one of
+  four heel bladders in parallel giving 112.5 N/mm).
+* C2, ``beside_stone``: the same from a 5 mm offset (Fig. 9: the bladders beside a stone).
+* C3, ``dry_sand``: a shoe pressed into sand. The paper used a measured curve we do not
+  have. Substitute: Bekker's pressure-sinkage law ``p = k z^n`` with the exponent of dry
+  sand, n = 1.1 (Wong, *Theory of Ground Vehicles*, 4th ed., Table 2.3, LLL dry sand),
+  the modulus fixed so that the bladder's share of a heel strike, 250 N (a ~1,000 N heel
+  peak over four heel bladders, the top of the workspace), sinks the shoe by 20 mm, a
+  sinkage typical of walking on dry beach sand. Assumptions: one homogeneous layer, no
+  rate effects, loading branch only. The curve was fixed before any tracking result was
+  looked at; it starts below the bladder's wall force (F(3 mm) = 31 N), so the beginning
+  of C3 lies outside the workspace, as the paper reports for its own C3.
+* C4, ``stiff_offset``: 56.2 N/mm from a 9 mm offset.
+
+Further library entries: ``stone`` (the bladder on a stone: sole stiffness from contact)
+and ``grass_on_soil`` (a 6 mm turf layer at 4 N/mm over loam with Bekker n = 0.8 reaching
+220 N at 20 mm). Users add curves from CSV files with columns ``z_mm, force_N``.
+
+Curves are not capped: samples whose (z, F_des) lie outside the workspace are excluded
+from the tracking statistics, as in the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import PneuhapticError
+
+SAND_EXPONENT = 1.1
+SAND_FORCE_AT_20MM_N = 250.0
+
+
+def linear_offset_n(z_mm, stiffness_n_per_mm: float, offset_mm: float):
+    """Linear stiffness from an offset [N]: ``k (z - d)`` for z > d, else 0."""
+    z = np.asarray(z_mm, float)
+    return stiffness_n_per_mm * np.clip(z - offset_mm, 0.0, None)
+
+
+def bekker_sand_n(z_mm, *, exponent: float = SAND_EXPONENT,
+                  force_at_20mm_n: float = SAND_FORCE_AT_20MM_N):
+    """Bekker pressure-sinkage ``F = F20 (z / 20 mm)^n`` [N] (see module doc)."""
+    z = np.clip(np.asarray(z_mm, float), 0.0, None)
+    return force_at_20mm_n * (z / 20.0) ** exponent
+
+
+def grass_on_soil_n(z_mm, *, turf_mm: float = 6.0, turf_n_per_mm: float = 4.0,
+                    soil_exponent: float = 0.8, force_at_20mm_n: float = 220.0):
+    """Turf layer then soil [N]: linear and soft through the turf, Bekker beyond it."""
+    z = np.clip(np.asarray(z_mm, float), 0.0, None)
+    turf = turf_n_per_mm * np.minimum(z, turf_mm)
+    f_turf = turf_n_per_mm * turf_mm
+    soil_depth = 20.0 - turf_mm
+    soil = (force_at_20mm_n - f_turf) * (np.clip(z - turf_mm, 0, None) / soil_depth) ** soil_exponent
+    return turf + soil
+
+
+@dataclass(frozen=True)
+class TerrainCurve:
+    """A desired force-displacement curve (lookup table).
+
+    Attributes
+    ----------
+    name : str
+    z_mm : ndarray
+        Increasing compressions [mm], starting at 0.
+    force_n : ndarray
+        Desired force at each compression [N], >= 0.
+    description : str
+    """
+
+    name: str
+    z_mm: np.ndarray
+    force_n: np.ndarray
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        z = np.asarray(self.z_mm, float)
+        f = np.asarray(self.force_n, float)
+        where = f"curve {self.name!r}"
+        if z.ndim != 1 or z.shape != f.shape or z.size < 2:
+            raise PneuhapticError(f"{where}: expected at least 2 points of z_mm and force_N of equal length")
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(f))):
+            raise PneuhapticError(f"{where}: z_mm and force_N must be finite (found NaN/inf)")
+        if np.any(np.diff(z) <= 0):
+            i = int(np.argmax(np.diff(z) <= 0)) + 1
+            raise PneuhapticError(f"{where}: z_mm must increase; point {i} ({z[i]} mm) follows "
+                                  f"{z[i - 1]} mm")
+        if np.any(f < 0):
+            raise PneuhapticError(f"{where}: force_N must be >= 0 (found {f.min():.4g} N)")
+        if z[0] > 0 or z[-1] < 1.0:
+            raise PneuhapticError(f"{where}: z_mm must start at 0 mm and span at least 1 mm "
+                                  f"(found {z[0]:.4g} to {z[-1]:.4g} mm)")
+        if z[-1] > 100:
+            raise PneuhapticError(f"{where}: z_mm reaches {z[-1]:.4g} mm; is the column in um or m?")
+        object.__setattr__(self, "z_mm", z)
+        object.__setattr__(self, "force_n", f)
+
+    def force_at(self, z_mm):
+        """Desired force [N] at compression(s) [mm] (end slopes extrapolated)."""
+        z = np.asarray(z_mm, float)
+        f = np.interp(z, self.z_mm, self.force_n)
+        hi = z > self.z_mm[-1]
+        if np.any(hi):
+            slope = (self.force_n[-1] - self.force_n[-2]) / (self.z_mm[-1] - self.z_mm[-2])
+            f = np.where(hi, self.force_n[-1] + slope * (z - self.z_mm[-1]), f)
+        return np.where(z <= 0, self.force_n[0], f)
+
+    def extended(self, z_max_mm: float = 25.0) -> TerrainCurve:
+        """The table extended linearly to ``z_max_mm`` (for the controller's lookup)."""
+        if self.z_mm[-1] >= z_max_mm:
+            return self
+        z = np.append(self.z_mm, z_max_mm)
+        return TerrainCurve(self.name, z, self.force_at(z), self.description)
+
+    @classmethod
+    def from_csv(cls, path: str | Path, name: str | None = None) -> TerrainCurve:
+        """Read a curve from a CSV with columns ``z_mm, force_N`` (``#`` comment lines ok)."""
+        p = Path(path)
+        if not p.exists():
+            raise PneuhapticError(f"{p}: curve file not found")
+        try:
+            frame = pd.read_csv(p, comment="#")
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise PneuhapticError(f"{p}: cannot read curve CSV ({exc})") from None
+        missing = [c for c in ("z_mm", "force_N") if c not in frame.columns]
+        if missing:
+            raise PneuhapticError(f"{p}: missing column(s) {missing}; a curve file needs "
+                                  f"z_mm (compression, mm) and force_N (desired force, N), found "
+                                  f"{list(frame.columns)}")
+        z = pd.to_numeric(frame["z_mm"], errors="coerce").to_numpy()
+        f = pd.to_numeric(frame["force_N"], errors="coerce").to_numpy()
+        bad = ~(np.isfinite(z) & np.isfinite(f))
+        if bad.any():
+            raise PneuhapticError(f"{p}: line {int(np.argmax(bad)) + 2 + _comment_lines(p)}: "
+                                  "z_mm and force_N must be numbers")
+        desc = ""
+        first = p.read_text().splitlines()[0]
+        if first.startswith("#"):
+            desc = first.lstrip("# ").strip()
+        return cls(name or p.stem, z, f, desc)
+
+
+def _comment_lines(p: Path) -> int:
+    n = 0
+    for line in p.read_text().splitlines():
+        if line.startswith("#"):
+            n += 1
+        else:
+            break
+    return n
+
+
+def library() -> dict[str, TerrainCurve]:
+    """Every curve shipped in ``terrain/data`` by name."""
+    out = {}
+    data = resources.files("pneuhaptic.terrain") / "data"
+    for entry in sorted(data.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".csv"):
+            with resources.as_file(entry) as path:
+                curve = TerrainCurve.from_csv(path)
+            out[curve.name] = curve
+    return out
+
+
+PAPER_CURVES = {"C1": "concrete_foam_sole", "C2": "beside_stone", "C3": "dry_sand",
+                "C4": "stiff_offset"}
+"""The paper's curve names and their library entries."""
+
+
+def get_curve(name: str) -> TerrainCurve:
+    """A curve by paper name (C1-C4), library name, or path to a CSV file."""
+    lib = library()
+    key = PAPER_CURVES.get(name.upper(), name) if len(name) == 2 else name
+    if key in lib:
+        c = lib[key]
+        return TerrainCurve(name if name in PAPER_CURVES else c.name, c.z_mm, c.force_n,
+                            c.description)
+    if name.endswith(".csv") or Path(name).exists():
+        return TerrainCurve.from_csv(name)
+    raise PneuhapticError(f"unknown curve {name!r}; expected C1-C4, one of {sorted(lib)}, or a "
+                          "CSV file with z_mm, force_N")
