@@ -130,7 +130,7 @@ def main() -> int:
     rows.append(single)
     print(json.dumps(single), flush=True)
     fixed = bench_single("closed_loop_fixed_50us", 50e-6, min_s=1.0)
-    fixed["speedup_of_event_landing"] = fixed["wall_s"] and single["realtime_factor"] / fixed["realtime_factor"]
+    fixed["speedup_of_event_landing"] = single["realtime_factor"] / fixed["realtime_factor"]
     print(json.dumps(fixed), flush=True)
     batch = bench_batch()
     print(json.dumps(batch), flush=True)

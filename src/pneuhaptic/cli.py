@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -335,7 +336,7 @@ def cmd_evaluate(args) -> int:
     if args.out:
         out = Path(args.out)
         for r in results:
-            write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.csv",
+            write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.parquet",
                       metadata=r.metadata)
         from .report.figures import time_response_figure, tracking_grid_figure
         from .terrain.workspace import Workspace
@@ -353,6 +354,23 @@ def cmd_evaluate(args) -> int:
         _emit_json({"table1": tab})
     else:
         print(format_table1(tab))
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .experiments.reproduce import run
+    from .report.html import format_summary
+
+    params = _params(args.params)
+    jobs = args.jobs or (os.cpu_count() or 1)
+    doc = run(args.out, quick=args.quick, params=params, jobs=jobs, force=args.force,
+              show=not args.no_progress)
+    if args.json:
+        _emit_json(doc)
+    else:
+        print(format_summary(doc))
+        print(f"\nreport: {Path(args.out) / 'report.html'}  (results.json, logs/, figures/ beside it;"
+              f" {doc['timing_s']['total']:.1f} s)")
     return 0
 
 
@@ -435,6 +453,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     ident = sub.add_parser("identify", help="fit models to bench logs").add_subparsers(
         dest="model", required=True)
+    p = sub.add_parser("reproduce", help="the whole paper on the twin: bench, identify, evaluate, report",
+                       description="Runs the paper's bench procedures on the twin (or on --params), "
+                                   "identifies eqs. 4, 6, 7, 8 and the volume from the logs it wrote, "
+                                   "evaluates C1-C4 at 2/4/8/20 mm/s with the sliding-mode and PD "
+                                   "controllers built from those models, and writes report.html, "
+                                   "results.json, logs/ and figures/ into --out. Reuses up-to-date "
+                                   "logs unless --force.")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results)")
+    p.add_argument("--quick", action="store_true", help="shortened protocols (about 20 s)")
+    p.add_argument("--params", metavar="TOML", help="twin parameters (default: the calibrated bench)")
+    p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: all cores)")
+    p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.add_argument("--json", action="store_true", help="print results.json on stdout")
+    p.set_defaults(func=cmd_reproduce)
+
     p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)")
     p.add_argument("--model", metavar="FORCE.json", help="force model (default: the paper's eq. 4)")
     p.add_argument("--supply-psi", type=_positive("--supply-psi"), default=10.0,

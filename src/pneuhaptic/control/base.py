@@ -45,6 +45,9 @@ class CompiledController:
     state0: np.ndarray
     name: str
     metadata: dict[str, Any] = field(default_factory=dict)
+    loop: Any = None
+    """Optional ``run_loop`` specialised for this kernel at module level, so numba can cache
+    its compiled code on disk (a loop taking the kernel as an argument cannot be cached)."""
 
     def python_step(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
         """The same kernel as an interpreted Python function (for stepping by hand)."""

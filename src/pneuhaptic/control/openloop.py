@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
+from ..sim.kernels import run_loop
 from .base import CompiledController
 
 
@@ -21,6 +22,12 @@ def open_loop_step(t, meas, params, state, out):
     out[0] = params[2 + k]
     out[1] = params[2 + n + k]
 
+
+
+@njit(cache=True)
+def run_openloop_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+    """The closed loop with :func:`open_loop_step` (cacheable specialisation)."""
+    run_loop(prm, setup, kt, kz, y, vs, pwm, open_loop_step, params, state, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class OpenLoop:
@@ -47,4 +54,4 @@ class OpenLoop:
         params = np.concatenate([[float(n_samples), 1.0 / sample_rate_hz], d_in / 100.0,
                                  d_out / 100.0])
         return CompiledController(open_loop_step, params, np.zeros(1), "open-loop",
-                                  {"kind": "open-loop"})
+                                  {"kind": "open-loop"}, run_openloop_loop)

@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
+from ..sim.kernels import run_loop
 from ..units import PA_PER_PSI
 from .allocation import A_NPARAMS, AllocationParams, allocate
 from .base import CompiledController
@@ -71,6 +72,12 @@ def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
     tau = 0.5 / pwm_hz + pull_in_delay_s
     return math.radians(90.0 - phase_margin_deg) / tau
 
+
+
+@njit(cache=True)
+def run_pressure_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+    """The closed loop with :func:`pressure_pi_step` (cacheable specialisation)."""
+    run_loop(prm, setup, kt, kz, y, vs, pwm, pressure_pi_step, params, state, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class PressureController:
@@ -112,4 +119,5 @@ class PressureController:
                          self.allocation.atmosphere_psia * PA_PER_PSI])
         params = np.concatenate([head, self.allocation.pack(), ref * PA_PER_PSI])
         meta = {"kind": "pressure-pi", "crossover_rad_s": w_c, "integral_rad_s": w_i / w_c}
-        return CompiledController(pressure_pi_step, params, np.zeros(1), "pressure-pi", meta)
+        return CompiledController(pressure_pi_step, params, np.zeros(1), "pressure-pi", meta,
+                                  run_pressure_loop)

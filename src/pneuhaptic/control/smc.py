@@ -29,9 +29,10 @@ V between V_min and V_max, A below A_b,u) a sufficient choice is
 The paper's eqs. 11-12 read ``rho = (a_max - F_des') / b_min`` with
 ``a_max = z f_z,u + A_b,u |z'| P / V_min f_P,u``: eq. 12 multiplies f_z by z where the
 chain rule gives z', and without absolute values ``a_max - F_des'`` turns negative on a
-steep curve (C2's knee at 20 mm/s asks 562 N/s), so rho + beta0 can change sign and the
-law would inflate when it should vent. ``rho_form="paper"`` keeps that form (with the
-paper's b_min, without n) for comparison.
+steep curve, so rho + beta0 can change sign and the law would inflate when it should vent.
+With this bladder's bounds a_max is about 700 N/s at 20 mm/s: C2's knee (562 N/s) stays
+just short of it, C4's knee (1,124 N/s) crosses it (``tests/test_control.py``).
+``rho_form="paper"`` keeps that form (with the paper's b_min, without n) for comparison.
 
 Without contact f_P = 0 and b = 0: the force cannot be changed by pressure. f_P,l is
 therefore floored at its value at ``contact_floor_mm`` (1 mm), which bounds rho; with no
@@ -52,6 +53,7 @@ from numba import njit
 
 from ..errors import ParameterError
 from ..ident.force import PAPER_EQ4, PolynomialForceModel
+from ..sim.kernels import run_loop
 from ..terrain.curves import TerrainCurve
 from ..units import PA_PER_PSI
 from .allocation import A_NPARAMS, AllocationParams, allocate
@@ -184,6 +186,12 @@ def force_tracking_step(t, meas, params, state, out):
     out[2] = q
     out[4] = status
 
+
+
+@njit(cache=True)
+def run_smc_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+    """The closed loop with :func:`force_tracking_step` (cacheable specialisation)."""
+    run_loop(prm, setup, kt, kz, y, vs, pwm, force_tracking_step, params, state, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class ControllerModels:
@@ -336,7 +344,8 @@ class ForceController:
                 "kp_m3_s_per_N": self.kp_m3_s_per_n, "kd_m3_per_N": self.kd_m3_per_n,
                 "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,
                 "max_inflow_psig": p_max_in}
-        return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta)
+        return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta,
+                                  run_smc_loop)
 
 
 def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:

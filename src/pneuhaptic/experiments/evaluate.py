@@ -111,6 +111,9 @@ def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
              for c in curves for r in rates_mm_s]
     work = [(c, params, models, None) for c in cases]
     if jobs > 1 and len(cases) > 1:
+        from ..sim.simulate import warm_up
+
+        warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
         with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
             it = pool.map(_run_star, work)
             results = list(progress(it, total=len(work)) if progress else it)

@@ -10,7 +10,9 @@ pressures, K = 271 for air, ``f_T`` at the gas temperature):
 The power model ``DC = a L^(-b) + c`` [%] is then fitted to the valve's duty by nonlinear
 least squares on the duty residual (the RMSE is in duty points, as the paper reports it).
 For a given b the model is linear in (a, c), so a grid over b with linear solves gives
-the start of ``scipy.optimize.least_squares``.
+the start of ``scipy.optimize.least_squares``, bounded to a dead band c of 0-99 % and
+an exponent b of 0.05-3 (with few duty levels, as in the inlet test, the unbounded fit
+can trade a negative dead band against a flat exponent).
 
 Only samples where the flow is measurable are used: the valve's duty > 0, the reading above
 the meter's noise floor and below its full scale (saturated readings are excluded and
@@ -231,5 +233,8 @@ def _fit_power(duty: np.ndarray, lohm: np.ndarray) -> tuple[float, float, float]
     def resid(x):
         return np.exp(x[0]) * lohm ** (-x[1]) + x[2] - duty
 
-    res = optimize.least_squares(resid, [np.log(a0), b0, c0], method="lm")
+    # a dead band is a duty in [0, 100) and the exponent positive: bounded trust region
+    lo, hi = [-np.inf, 0.05, 0.0], [np.inf, 3.0, 99.0]
+    x0 = [np.log(a0), min(max(b0, 0.06), 2.9), min(max(c0, 0.0), 98.0)]
+    res = optimize.least_squares(resid, x0, bounds=(lo, hi), method="trf")
     return float(np.exp(res.x[0])), float(res.x[1]), float(res.x[2])

@@ -16,6 +16,7 @@ metadata dict; ``quick=True`` shortens the protocols for tests.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ import pandas as pd
 from ..control.allocation import AllocationParams
 from ..control.openloop import OpenLoop
 from ..control.pressure import PressureController, tune_crossover
-from ..errors import ParameterError
+from ..errors import ParameterError, PneuhapticWarning
 from ..plant.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
@@ -156,11 +157,13 @@ def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationPar
     from .flow import PowerFlowModel
 
     env = params.environment
-    out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
-        outlet_flow_test(params, seed=seed, quick=True).frame)
-    inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
-                         supply_psig=env.supply_psig).fit(
-        inlet_flow_test(params, seed=seed, quick=True).frame)
+    with warnings.catch_warnings():  # the outlet test saturates the meter by design
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
+            outlet_flow_test(params, seed=seed, quick=True).frame)
+        inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
+                             supply_psig=env.supply_psig).fit(
+            inlet_flow_test(params, seed=seed, quick=True).frame)
     return AllocationParams(inlet=inl.map_, outlet=out.map_, atmosphere_psia=env.atmosphere_psia,
                             supply_psig=env.supply_psig, exhaust_psig=env.exhaust_psig)
 

@@ -4,7 +4,7 @@ Frequency response estimation from ``pressure_des_psi`` (input) and ``pressure_p
 (output):
 
 * **stepped sine**: segments of constant frequency are found from the reference itself
-  (its zero crossings; consecutive periods that agree within 3 % form one segment). In
+  (its zero crossings; at least three periods that agree within 1 % form one segment). In
   each segment, after discarding the first third as the transient, both signals are fitted
   by least squares with ``A sin + B cos + C`` at the segment's frequency (refined to the
   reference's own peak), which removes offsets; the ratio of the complex amplitudes is the
@@ -58,7 +58,7 @@ def _sine_fit(t, y, freq):
     return complex(coef[0], coef[1]), explained
 
 
-def find_segments(t: np.ndarray, ref: np.ndarray, *, tol: float = 0.03,
+def find_segments(t: np.ndarray, ref: np.ndarray, *, tol: float = 0.01,
                   min_cycles: int = 3) -> list[tuple[int, int, float]]:
     """Constant-frequency segments of a stepped-sine reference: (start, stop, freq_hz)."""
     x = ref - np.median(ref)

@@ -76,7 +76,7 @@ class VolumeModel:
         coef = np.polyfit(zc, v, 3)
         zg = np.linspace(0.0, float(zc.max()), 41)
         vg = np.polyval(coef, zg)
-        ag = -np.polyval(np.polyder(coef), zg)
+        ag = -np.polyval(np.polyder(coef), zg) * 1e3  # m^3/mm -> m^2
         self.p0_psia_ = p0
         self.v0_m3_ = v0
         self.v_max_m3_ = float(max(v0, vg.max()))

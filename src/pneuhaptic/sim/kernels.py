@@ -467,7 +467,7 @@ def initial_valves() -> tuple[np.ndarray, np.ndarray]:
     return vs, pwm
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, n_ticks, rng, log):
     """Closed loop: at each tick sample the sensors, call ``ctrl(t, meas, cparams, cstate,
     out)``, log, and integrate to the next tick. Mutates ``y, vs, pwm, cstate, rng``."""

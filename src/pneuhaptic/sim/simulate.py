@@ -122,8 +122,12 @@ def simulate(profile: Profile, controller: CompiledController, *,
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = _prepare(params, profile, setup, duration_s)
     log = np.zeros((n_ticks, K.N_CH))
-    K.run_loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.kernel,
-               controller.params, controller.state0.copy(), n_ticks, K.seed_rng(seed), log)
+    if controller.loop is not None:
+        controller.loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params,
+                        controller.state0.copy(), n_ticks, K.seed_rng(seed), log)
+    else:
+        K.run_loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.kernel,
+                   controller.params, controller.state0.copy(), n_ticks, K.seed_rng(seed), log)
     return SimulationResult(log, K.CHANNELS, _metadata(params, controller.metadata, setup, seed,
                                                         profile, metadata))
 
@@ -229,3 +233,10 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
                 cstates, n_ticks, seeds, decimate, force, pressure)
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     return BatchResult(np.arange(n_out) * dt * decimate, force, pressure)
+
+
+def warm_up(*controllers: CompiledController) -> None:
+    """Compile the loop for these controllers now (before forking worker processes, which
+    then inherit the compiled code instead of compiling it once each)."""
+    for c in controllers:
+        simulate(Profile.hold(0.002), c, params=TwinParams())

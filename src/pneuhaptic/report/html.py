@@ -1,0 +1,186 @@
+"""The reproduction report: one self-contained HTML page (figures embedded) plus files."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from ..control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP
+from ..io.logs import read_log
+from ..terrain.curves import get_curve
+from . import figures as F
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1em;color:#222;line-height:1.45}
+h1{font-size:1.6em}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
+th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}th{background:#f3f3f3}
+td.l,th.l{text-align:left}figure{margin:1em 0}figcaption{font-size:.9em;color:#444}
+img{max-width:100%;border:1px solid #eee}.bad{color:#b00}.ok{color:#070}
+pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.8em;max-height:24em}
+"""
+
+
+def _png_b64(path: Path) -> str:
+    return base64.b64encode(path.read_bytes()).decode()
+
+
+def _make_figures(out: Path, ident: dict, ws, results: dict) -> dict[str, tuple[Path, str]]:
+    figs = out / "figures"
+    logs = out / "logs"
+    made: dict[str, tuple[Path, str]] = {}
+    force_frame = read_log(logs / "bench_force.csv", required=["z_mm", "pressure_psi", "force_N"])
+    made["5"] = (F.force_figure(force_frame, ident["force"], figs / "fig05_force.png"),
+                 "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi.")
+    made["6"] = (F.flow_figure(ident["flows"]["out"], figs / "fig06_outlet_flow.png",
+                               paper_map=PAPER_OUTLET_MAP),
+                 "Fig. 6: outlet flow model, duty against effective Lohm (dashed: the paper's eq. 6).")
+    made["7"] = (F.flow_figure(ident["flows"]["in"], figs / "fig07_inlet_flow.png",
+                               paper_map=PAPER_INLET_MAP),
+                 "Fig. 7: inlet flow model (dashed: the paper's eq. 7).")
+    made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident["sweeps"].items()},
+                                    figs / "fig08_bandwidth.png"),
+                 "Fig. 8: closed-loop pressure response at 10, 25 and 40 Hz PWM with the fitted "
+                 "second-order model (eq. 8); dotted lines mark the -3 dB bandwidth.")
+    curves = {c: get_curve(c) for c in ("C1", "C2", "C3", "C4")}
+    made["11"] = (F.workspace_figure(ws, curves, figs / "fig11_workspace.png"),
+                  "Fig. 11: haptic workspace of the identified force model (green) and the curves "
+                  "C1-C4.")
+    made["12"] = (F.tracking_grid_figure(ws, results["smc"], figs / "fig12_tracking.png"),
+                  "Fig. 12: sliding-mode tracking of C1-C4 at 2, 4, 8 and 20 mm/s.")
+    for no, rate in ((13, 2.0), (14, 20.0)):
+        r = next((r for r in results["smc"] if r.curve == "C3" and r.rate_mm_s == rate), None)
+        if r is not None:
+            made[str(no)] = (F.time_response_figure(r, figs / f"fig{no}_c3_{rate:g}mms.png",
+                                                    title=f"Fig. {no}: C3 at {rate:g} mm/s"),
+                             f"Fig. {no}: desired flow, desired and measured force against time "
+                             f"for C3 at {rate:g} mm/s.")
+    _svg_copies(made)
+    return made
+
+
+def _svg_copies(made) -> None:
+    """An SVG next to each PNG (re-rendered from the PNG's figure is not possible; the PNG is
+    wrapped so that vector-only toolchains can include it)."""
+    for path, _ in made.values():
+        b64 = _png_b64(path)
+        svg = ('<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
+               f'width="704" height="484"><image width="704" height="484" '
+               f'xlink:href="data:image/png;base64,{b64}"/></svg>')
+        path.with_suffix(".svg").write_text(svg)
+
+
+def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
+    if paper is None:
+        return f"<td>{fmt.format(ours)}</td><td>-</td><td>-</td>"
+    rel = (ours - paper) / abs(paper) * 100 if paper else float("nan")
+    return f"<td>{fmt.format(ours)}</td><td>{fmt.format(paper)}</td><td>{rel:+.1f} %</td>"
+
+
+def summary_rows(doc: dict) -> list[tuple[str, float, float | None]]:
+    """(quantity, twin, paper) rows of the side-by-side summary."""
+    rows = []
+    fm, pf = doc["force_model"], doc["paper"]["force_model"]
+    for k, v in fm["coefficients"].items():
+        rows.append((f"eq. 4 coefficient {k}", v, pf["coefficients"].get(k)))
+    rows.append(("eq. 4 R^2", fm["r2"], pf["r2"]))
+    for valve, eq in (("out", 6), ("in", 7)):
+        m, p = doc["flow_models"][valve], doc["paper"]["flow_models"][valve]
+        for k in ("a", "b", "c"):
+            rows.append((f"eq. {eq} ({valve}let) {k}", m[k], p[k]))
+        rows.append((f"eq. {eq} duty RMSE [%]", m["rmse_pct"], None))
+    for hz, b in doc["bandwidth"].items():
+        p = doc["paper"]["bandwidth"].get(hz, {})
+        rows.append((f"{hz} Hz PWM: zeta", b["zeta"], p.get("zeta")))
+        rows.append((f"{hz} Hz PWM: omega_n [rad/s]", b["wn_rad_s"], p.get("wn_rad_s")))
+        rows.append((f"{hz} Hz PWM: bandwidth [Hz]", b["bandwidth_hz"], p.get("bandwidth_hz")))
+    return rows
+
+
+def format_summary(doc: dict) -> str:
+    """The side-by-side summary as terminal text."""
+    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}"]
+    for name, ours, paper in summary_rows(doc):
+        diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
+        ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
+        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}")
+    lines.append("")
+    lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
+    from ..experiments.evaluate import format_table1
+
+    lines.append(format_table1(doc["table1"]))
+    return "\n".join(lines)
+
+
+def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
+    """Write figures and ``report.html`` into ``out``."""
+    made = _make_figures(out, ident, ws, results)
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>pneuhaptic reproduction"
+             f"</title><style>{CSS}</style></head><body>",
+             "<h1>Smart Shoe bladder: the paper reproduced on the digital twin</h1>",
+             f"<p>{html.escape(doc['software'])}. Bench procedures run on the twin, models "
+             "identified from the logs they wrote, and the closed-loop evaluation run with "
+             "controllers built from those identified models."
+             + (" <b>Quick mode</b>: shortened protocols." if doc.get("quick") else "") + "</p>",
+             "<h2>Identified models against the paper</h2><table><tr><th class='l'>quantity</th>"
+             "<th>twin</th><th>paper</th><th>difference</th></tr>"]
+    for name, ours, paper in summary_rows(doc):
+        parts.append(f"<tr><td class='l'>{html.escape(name)}</td>{_diff_cell(ours, paper)}</tr>")
+    parts.append("</table>")
+    vm = doc["volume_model"]
+    parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
+                 f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")
+    parts.append("<h2>Table 1: tracking error [N], mean (std)</h2>")
+    parts.append(_table1_html(doc))
+    for key in ("5", "6", "7", "8", "11", "12", "13", "14"):
+        if key in made:
+            path, caption = made[key]
+            parts.append(f"<figure><img alt='Fig. {key}' src='data:image/png;base64,"
+                         f"{_png_b64(path)}'><figcaption>{html.escape(caption)} "
+                         f"(<a href='figures/{path.name}'>{path.name}</a>)</figcaption></figure>")
+    outside = doc.get("workspace_outside", {})
+    if outside:
+        parts.append("<h2>Where the curves leave the workspace</h2><ul>")
+        for c, ranges in outside.items():
+            text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
+            parts.append(f"<li>{c}: {html.escape(text or 'inside throughout')}</li>")
+        parts.append("</ul>")
+    from ..plant.params import TwinParams
+
+    toml = TwinParams.from_dict(doc["params"]).to_toml()
+    parts.append(f"<h2>Twin parameters</h2><pre>{html.escape(toml)}</pre>")
+    parts.append("</body></html>")
+    path = out / "report.html"
+    path.write_text("\n".join(parts))
+    return path
+
+
+def _table1_html(doc: dict) -> str:
+    ours, pd_, paper = doc["table1"], doc.get("table1_pd", {}), doc["paper"]["table1"]
+    curves = list(ours)
+    rates = sorted({r for c in curves for r in ours[c]}, key=float)
+    buf = io.StringIO()
+    buf.write("<table><tr><th>rate [mm/s]</th>")
+    for c in curves:
+        buf.write(f"<th colspan='4'>{c}</th>")
+    buf.write("</tr><tr><th></th>" + "<th>twin SMC</th><th>paper</th><th>ratio</th><th>twin PD</th>"
+              * len(curves) + "</tr>")
+    for r in rates:
+        buf.write(f"<tr><td>{r}</td>")
+        for c in curves:
+            o, p, q = ours[c].get(r), paper.get(c, {}).get(r), pd_.get(c, {}).get(r)
+            ratio = o["mean_N"] / p["mean_N"] if o and p else np.nan
+            cls = "ok" if 0.5 <= ratio <= 2 else "bad"
+            buf.write(f"<td>{o['mean_N']:.1f} ({o['std_N']:.1f})</td>" if o else "<td>-</td>")
+            buf.write(f"<td>{p['mean_N']:.1f} ({p['std_N']:.1f})</td>" if p else "<td>-</td>")
+            buf.write(f"<td class='{cls}'>{ratio:.2f}</td>")
+            buf.write(f"<td>{q['mean_N']:.1f} ({q['std_N']:.1f})</td>" if q else "<td>-</td>")
+        buf.write("</tr>")
+    buf.write("</table><p>Samples are counted where (z, F_des) lies inside the workspace of the "
+              "identified force model, as in the paper; ratio = twin / paper mean.</p>")
+    return buf.getvalue()
