@@ -179,8 +179,8 @@ def test_twin_bandwidth_at_40hz_is_the_papers():
     log = pr.sweep_test(TwinParams(pwm_hz=40.0))
     f = log.frame
     fit = SecondOrderFit().fit(f["time_s"], f["pressure_des_psi"], f["pressure_psi"])
-    # paper: 7.3 Hz, zeta 0.86, wn 58.5 rad/s. The twin: 7.6 Hz with a better damped,
-    # faster-pole fit (zeta ~1.0, wn ~72 rad/s): the PWM dead time shapes the response
+    # paper: 7.3 Hz, zeta 0.86, wn 58.5 rad/s. The twin: 7.4 Hz with a better damped,
+    # faster-pole fit (zeta ~1.0, wn ~73 rad/s): the PWM dead time shapes the response
     # differently from a pure second-order system.
     assert fit.bandwidth_hz_ == pytest.approx(7.3, abs=1.0)
     assert fit.zeta_ == pytest.approx(0.86, abs=0.25)

@@ -10,16 +10,17 @@ so that the loop gain is the crossover ``w_c`` [rad/s] whatever the pressure and
 
 Tuning (:func:`tune_crossover`): the loop's dead time is the PWM sample-and-hold (half a
 period on average) plus the valve's pull-in delay; the crossover is placed where that dead
-time leaves a phase margin of 72 degrees, ``w_c = (90 - 72) deg / tau_dead``, with the
+time leaves a phase margin of 60 degrees, ``w_c = (90 - 60) deg / tau_dead``, with the
 integral corner at 5 % of w_c. One rule for every PWM frequency: lower frequencies have
 more dead time and get proportionally lower gains, which is why the bandwidth falls with
 the PWM frequency (Fig. 8). The paper does not document its pressure controller ("tuned for
-the best possible performance to a step input"); the margin of 72 degrees is the one for
-which the 40 Hz sweep on the twin gives the paper's 7.3 Hz (at 75 degrees it gives 6.2 Hz,
-at 65 degrees 10.4 Hz with a resonant peak), i.e. this constant is calibrated on Fig. 8,
-the twin's physical parameters are not. Small steps overshoot (about 25 % for 0.5 psi):
-the smallest air pulse the valves pass just past their dead band is a sizeable share of
-such a step. Integration stops while the valves are saturated (no wind-up).
+the best possible performance to a step input"); the margin of 60 degrees is the one for
+which the 40 Hz sweep on the twin, with flow maps identified at 40 Hz, gives the paper's
+7.3 Hz (58 degrees give 7.9 Hz, 66 degrees 5.6 Hz), i.e. this constant is calibrated on
+Fig. 8; the twin's physical parameters are not. The 10 and 25 Hz results (4.0 and 6.0 Hz)
+are then predictions. The response is sensitive to the flow maps: the minimum air pulse
+the valves pass just past their dead band sets the loop gain for small errors.
+Integration stops while the valves are saturated (no wind-up).
 
 Parameter array: [n_ref, dt_ref, w_c, w_i, volume_m3, n_poly, p_atm_pa, <allocation 11>,
 reference samples [Pa gauge]...]. State: [integral].
@@ -63,7 +64,7 @@ def pressure_pi_step(t, meas, params, state, out):
 
 
 def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
-                   phase_margin_deg: float = 72.0) -> float:
+                   phase_margin_deg: float = 60.0) -> float:
     """Crossover [rad/s] that leaves ``phase_margin_deg`` after the dead time's phase lag.
 
     The loop is an integrator (90 deg) plus dead time ``1/(2 f_pwm) + pull-in delay``;

@@ -149,7 +149,7 @@ def stepped_sine(frequencies_hz, *, offset_psi: float, amplitude_psi: float,
 
 
 def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationParams:
-    """Flow maps identified on the twin at its PWM frequency (short flow tests).
+    """Flow maps identified on the twin at its PWM frequency (the full flow tests).
 
     The maps' dead band and curvature depend on the PWM frequency (the valves' switching
     times are fixed), so a controller at another frequency needs maps measured there.
@@ -160,10 +160,10 @@ def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationPar
     with warnings.catch_warnings():  # the outlet test saturates the meter by design
         warnings.simplefilter("ignore", PneuhapticWarning)
         out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
-            outlet_flow_test(params, seed=seed, quick=True).frame)
+            outlet_flow_test(params, seed=seed).frame)
         inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
                              supply_psig=env.supply_psig).fit(
-            inlet_flow_test(params, seed=seed, quick=True).frame)
+            inlet_flow_test(params, seed=seed).frame)
     return AllocationParams(inlet=inl.map_, outlet=out.map_, atmosphere_psia=env.atmosphere_psia,
                             supply_psig=env.supply_psig, exhaust_psig=env.exhaust_psig)
 
