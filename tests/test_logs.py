@@ -18,7 +18,8 @@ def _frame(n=50):
 
 @pytest.mark.parametrize("name, expected", [
     ("z_m", ("z_mm", 1e3, False)), ("pressure_kPa", ("pressure_psi", 1e3 / 6894.757293168, False)),
-    ("pressure_psia", ("pressure_psi", 1.0, True)), ("supply_kPa_abs", ("supply_psi", 1 / 6.894757293168, True)),
+    ("pressure_psia", ("pressure_psi", 1.0, True)),
+    ("supply_kPa_abs", ("supply_psi", 1 / 6.894757293168, True)),
     ("time_ms", ("time_s", 1e-3, False)), ("flow_slpm", ("flow_lpm", 1.0, False)),
     ("temperature_K", ("temperature_K", 1.0, False)),
 ])

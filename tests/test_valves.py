@@ -75,7 +75,8 @@ def test_flow_grows_as_downstream_pressure_falls(p_up, f1, f2):
 def test_lohm_from_flow_inverts_the_law_and_flags_no_drop():
     p_up = np.array([24.7, 24.7, 14.7])
     p_dn = np.array([14.7, 20.0, 14.7])
-    q = np.array([lee_flow_slpm(a, b, 445.0, K_AIR, 1.0) for a, b in zip(p_up[:2], p_dn[:2])] + [1.0])
+    pairs = zip(p_up[:2], p_dn[:2], strict=True)
+    q = np.array([lee_flow_slpm(a, b, 445.0, K_AIR, 1.0) for a, b in pairs] + [1.0])
     lohm = lohm_from_flow(p_up, p_dn, q)
     np.testing.assert_allclose(lohm[:2], 445.0, rtol=1e-12)
     assert math.isnan(lohm[2])

@@ -329,19 +329,31 @@ def cmd_evaluate(args) -> int:
         raise PneuhapticError(f"--rates={args.rates!r}: expected comma-separated rates in mm/s") from None
     if not rates or any(not (0 < r <= 200) for r in rates):
         raise PneuhapticError(f"--rates={args.rates!r}: expected rates in 0-200 mm/s")
-    results = evaluate(curves, rates, law=args.controller, params=params, models=models,
-                       cycles=args.cycles, hold_s=args.hold_s, jobs=args.jobs,
-                       progress=lambda it, total: progress(it, label="evaluate", total=total))
-    tab = table1(results)
-    if args.out:
-        out = Path(args.out)
-        for r in results:
+    from .terrain.curves import get_curve
+    from .terrain.workspace import Workspace
+
+    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    for c in curves:
+        ranges = ws.outside_ranges(get_curve(c))
+        if ranges:
+            text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
+            _info(f"warning: curve {c} leaves the workspace at {text}; those samples are not "
+                  "counted in the statistics")
+    out = Path(args.out) if args.out else None
+
+    def save(r):
+        if out is not None:
             write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.parquet",
                       metadata=r.metadata)
-        from .report.figures import time_response_figure, tracking_grid_figure
-        from .terrain.workspace import Workspace
 
-        ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    results = evaluate(curves, rates, law=args.controller, params=params, models=models,
+                       cycles=args.cycles, hold_s=args.hold_s, jobs=args.jobs,
+                       progress=lambda it, total: progress(it, label="evaluate", total=total),
+                       on_result=save)
+    tab = table1(results)
+    if out is not None:
+        from .report.figures import time_response_figure, tracking_grid_figure
+
         tracking_grid_figure(ws, results, out / "figures" / "fig12_tracking.png")
         for r in results:
             if r.curve == "C3" and r.rate_mm_s in (2.0, 20.0):

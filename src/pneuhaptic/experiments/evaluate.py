@@ -103,8 +103,12 @@ def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
              rates_mm_s: Sequence[float] = (2, 4, 8, 20), *, law: str = "smc",
              params: TwinParams | None = None, models: ControllerModels | None = None,
              cycles: int = 3, hold_s: float = 1.0, jobs: int = 1, seed: int = 0,
-             progress=None) -> list[CaseResult]:
-    """Run every curve at every rate; ``jobs`` processes in parallel."""
+             progress=None, on_result=None) -> list[CaseResult]:
+    """Run every curve at every rate; ``jobs`` processes in parallel.
+
+    ``on_result(case_result)`` is called as each case finishes (e.g. to write its log at
+    once, so an interrupted evaluation keeps the cases it completed).
+    """
     params = TwinParams() if params is None else params
     models = ControllerModels() if models is None else models
     cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed)
@@ -116,11 +120,20 @@ def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
         warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
         with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
             it = pool.map(_run_star, work)
-            results = list(progress(it, total=len(work)) if progress else it)
+            results = _collect(progress(it, total=len(work)) if progress else it, on_result)
     else:
         it = (run_case(*w) for w in work)
-        results = list(progress(it, total=len(work)) if progress else it)
+        results = _collect(progress(it, total=len(work)) if progress else it, on_result)
     return results
+
+
+def _collect(it, on_result) -> list[CaseResult]:
+    out = []
+    for r in it:
+        if on_result is not None:
+            on_result(r)
+        out.append(r)
+    return out
 
 
 def table1(results: Sequence[CaseResult]) -> dict:

@@ -161,12 +161,14 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     cycles = 1 if quick else 3
     results = {}
     for law in ("smc", "pd"):
-        results[law] = evaluate(params=params, models=models, law=law, cycles=cycles, jobs=jobs,
-                                progress=lambda it, total, law=law: progress(
-                                    it, label=f"evaluate {law}", total=total, enabled=show))
-        for r in results[law]:
+        def save(r, law=law):
             write_log(r.frame, out / "logs" / f"evaluate_{law}_{r.curve}_{r.rate_mm_s:g}mms.parquet",
                       metadata=r.metadata)
+
+        results[law] = evaluate(params=params, models=models, law=law, cycles=cycles, jobs=jobs,
+                                progress=lambda it, total, law=law: progress(
+                                    it, label=f"evaluate {law}", total=total, enabled=show),
+                                on_result=save)
     timing["evaluate"] = time.perf_counter() - t2
     t3 = time.perf_counter()
     doc = {
