@@ -140,9 +140,8 @@ def cmd_simulate(args) -> int:
     ctrl = OpenLoop(args.duty_in, args.duty_out).build(fs, n)
     setup = BenchSetup(initial_psig=args.initial_psi)
     result = simulate(profile, ctrl, params=params, setup=setup, duration_s=duration,
-                      seed=args.seed, metadata={"command": "simulate"})
+                      seed=args.seed, metadata={"command": "simulate"}, stream_to=args.out)
     if args.out:
-        result.to_csv(args.out) if Path(args.out).suffix != ".parquet" else result.to_parquet(args.out)
         _info(f"wrote {args.out} ({len(result)} samples) and {args.out}.json")
     summary = result.summary()
     if args.json:

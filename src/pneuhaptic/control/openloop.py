@@ -25,9 +25,9 @@ def open_loop_step(t, meas, params, state, out):
 
 
 @njit(cache=True)
-def run_openloop_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+def run_openloop_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
     """The closed loop with :func:`open_loop_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, open_loop_step, params, state, n_ticks, rng, log)
+    run_loop(prm, setup, kt, kz, y, vs, pwm, open_loop_step, params, state, k0, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class OpenLoop:

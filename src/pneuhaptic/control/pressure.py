@@ -76,9 +76,9 @@ def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
 
 
 @njit(cache=True)
-def run_pressure_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+def run_pressure_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
     """The closed loop with :func:`pressure_pi_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, pressure_pi_step, params, state, n_ticks, rng, log)
+    run_loop(prm, setup, kt, kz, y, vs, pwm, pressure_pi_step, params, state, k0, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class PressureController:

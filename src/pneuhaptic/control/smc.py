@@ -189,9 +189,9 @@ def force_tracking_step(t, meas, params, state, out):
 
 
 @njit(cache=True)
-def run_smc_loop(prm, setup, kt, kz, y, vs, pwm, params, state, n_ticks, rng, log):
+def run_smc_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
     """The closed loop with :func:`force_tracking_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, force_tracking_step, params, state, n_ticks, rng, log)
+    run_loop(prm, setup, kt, kz, y, vs, pwm, force_tracking_step, params, state, k0, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class ControllerModels:

@@ -110,6 +110,55 @@ def write_log(frame: pd.DataFrame, path: str | Path, *, metadata: dict | None = 
     return path
 
 
+class StreamingLog:
+    """A CSV log that grows on disk while it is recorded (readable after a crash).
+
+    Samples go to ``<path>.partial.csv``: a header row, then rows appended and flushed to
+    disk (``fsync``) with every :meth:`append`. The metadata sidecar
+    ``<path>.partial.csv.json`` is written at the start with ``"status": "recording"`` and
+    updated by :meth:`close`. :func:`read_log` reads such a file and warns that it was
+    truncated.
+    """
+
+    def __init__(self, path: str | Path, channels, metadata: dict) -> None:
+        self.final = Path(path)
+        self.path = self.final.with_name(self.final.name + ".partial.csv")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.metadata = dict(metadata, status="recording", final_log=self.final.name)
+        self._write_sidecar()
+        self._fh = open(self.path, "w", newline="")  # noqa: SIM115 (kept open while recording)
+        self._fh.write(",".join(channels) + "\n")
+        self._flush()
+
+    def _write_sidecar(self) -> None:
+        side = self.path.with_name(self.path.name + ".json")
+        tmp = side.with_name(f".{side.name}.tmp{os.getpid()}")
+        tmp.write_text(json.dumps(self.metadata, indent=2, default=_json_default))
+        os.replace(tmp, side)
+
+    def _flush(self) -> None:
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def append(self, rows: np.ndarray) -> None:
+        """Append rows (n_samples, n_channels) and flush them to disk."""
+        np.savetxt(self._fh, rows, delimiter=",", fmt="%.9g")
+        self._flush()
+
+    def close(self, *, complete: bool) -> None:
+        """Close the file; ``complete=False`` marks it interrupted in the sidecar."""
+        if not self._fh.closed:
+            self._flush()
+            self._fh.close()
+        self.metadata["status"] = "complete" if complete else "interrupted"
+        self._write_sidecar()
+
+    def remove_partial(self) -> None:
+        """Delete the partial file and its sidecar once the final log is written."""
+        for p in (self.path, self.path.with_name(self.path.name + ".json")):
+            p.unlink(missing_ok=True)
+
+
 def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.generic):
         return obj.item()
@@ -138,6 +187,7 @@ def _read_raw(path: Path) -> pd.DataFrame:
     if path.stat().st_size == 0:
         raise LogFormatError(f"{path}: the file is empty; record a log with a header row and samples")
     suffix = path.suffix.lower()
+    partial_line = _warn_if_truncated(path) if suffix == ".csv" else False
     try:
         if suffix in (".csv", ".txt", ".tsv"):
             frame = pd.read_csv(path, sep=None if suffix != ".csv" else ",", engine="python"
@@ -155,9 +205,32 @@ def _read_raw(path: Path) -> pd.DataFrame:
         raise LogFormatError(f"{path}: the file is empty; record a log with a header row") from None
     except Exception as exc:  # parser errors of pandas/pyarrow/scipy/h5py
         raise LogFormatError(f"{path}: cannot read as {suffix[1:]} ({exc})") from None
+    if partial_line:
+        frame = frame.iloc[:-1]
     if frame.shape[0] == 0:
         raise LogFormatError(f"{path}: the log has a header but no samples")
     return frame
+
+
+def _warn_if_truncated(path: Path) -> bool:
+    """Warn when a CSV comes from an interrupted recording or ends in a partial line;
+    returns True when the last line is partial (the caller drops it)."""
+    side = read_metadata(path) if Path(str(path) + ".json").exists() else {}
+    status = side.get("status")
+    with open(path, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - 1))
+        last = fh.read(1)
+    if status in ("recording", "interrupted") or path.name.endswith(".partial.csv"):
+        warnings.warn(f"{path}: truncated log from an interrupted recording (status "
+                      f"{status or 'unknown'}); it holds the samples up to the last flushed chunk",
+                      PneuhapticWarning, stacklevel=4)
+    if size and last not in (b"\n", b"\r"):
+        warnings.warn(f"{path}: the last line is incomplete (truncated file); it is ignored",
+                      PneuhapticWarning, stacklevel=4)
+        return True
+    return False
 
 
 def _mat_columns_v5(path: Path) -> dict[str, np.ndarray]:

@@ -468,9 +468,10 @@ def initial_valves() -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, inline="always")
-def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, n_ticks, rng, log):
-    """Closed loop: at each tick sample the sensors, call ``ctrl(t, meas, cparams, cstate,
-    out)``, log, and integrate to the next tick. Mutates ``y, vs, pwm, cstate, rng``."""
+def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n_ticks, rng, log):
+    """Closed loop over ticks ``k0 .. k0 + n_ticks - 1``: at each tick sample the sensors,
+    call ``ctrl(t, meas, cparams, cstate, out)``, log (row ``k - k0``), and integrate to the
+    next tick. Mutates ``y, vs, pwm, cstate, rng``, so consecutive calls continue a run."""
     dt = prm[P.CTRL_DT]
     meas = np.zeros(M_SIZE)
     truth = np.zeros(5)
@@ -479,7 +480,7 @@ def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, n_ticks, rng
     seg = np.zeros(1, dtype=np.int64)
     seg_s = np.zeros(1, dtype=np.int64)
     work = np.zeros((8, N_STATE))
-    for k in range(n_ticks):
+    for k in range(k0, k0 + n_ticks):
         t = k * dt
         sample_sensors(t, y, prm, kt, kz, seg_s, rng, meas, truth)
         for j in range(O_SIZE):
@@ -491,7 +492,7 @@ def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, n_ticks, rng
         m4 = y[4]
         m5 = y[5]
         advance(t, (k + 1) * dt, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work)
-        _record(log, k, t, meas, truth, out, m4, m5, y, dt)
+        _record(log, k - k0, t, meas, truth, out, m4, m5, y, dt)
 
 
 @njit(cache=True, parallel=True)

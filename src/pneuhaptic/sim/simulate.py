@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -13,6 +14,7 @@ import numpy as np
 from .. import __version__
 from ..control.base import CompiledController
 from ..errors import ParameterError
+from ..io.logs import StreamingLog
 from ..plant.params import TwinParams, pack_plant
 from ..units import PA_PER_PSI
 from . import kernels as K
@@ -96,7 +98,8 @@ def _metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed
 def simulate(profile: Profile, controller: CompiledController, *,
              params: TwinParams | None = None, setup: BenchSetup | None = None,
              duration_s: float | None = None, seed: int = 0,
-             metadata: dict | None = None) -> SimulationResult:
+             metadata: dict | None = None, stream_to: str | Path | None = None,
+             chunk_s: float = 1.0) -> SimulationResult:
     """Run the compiled closed loop of one bladder.
 
     Parameters
@@ -113,6 +116,14 @@ def simulate(profile: Profile, controller: CompiledController, *,
         Simulated time [s]; defaults to the profile's duration.
     seed : int
         Seed of the sensor noise.
+    stream_to : path, optional
+        Record the log to this file while the run goes: every ``chunk_s`` of simulated time
+        the new samples are appended (and flushed to disk) to ``<name>.partial.csv``, so a
+        crash, kill or Ctrl-C keeps everything up to the last chunk; at the end the final
+        log is written atomically (CSV or Parquet by suffix) with its JSON sidecar and the
+        partial file is removed.
+    chunk_s : float
+        Streaming chunk [s of simulated time].
 
     Returns
     -------
@@ -121,15 +132,36 @@ def simulate(profile: Profile, controller: CompiledController, *,
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = _prepare(params, profile, setup, duration_s)
+    meta = _metadata(params, controller.metadata, setup, seed, profile, metadata)
     log = np.zeros((n_ticks, K.N_CH))
-    if controller.loop is not None:
-        controller.loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params,
-                        controller.state0.copy(), n_ticks, K.seed_rng(seed), log)
-    else:
-        K.run_loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.kernel,
-                   controller.params, controller.state0.copy(), n_ticks, K.seed_rng(seed), log)
-    return SimulationResult(log, K.CHANNELS, _metadata(params, controller.metadata, setup, seed,
-                                                        profile, metadata))
+    state = controller.state0.copy()
+    rng = K.seed_rng(seed)
+    chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
+    writer = None if stream_to is None else StreamingLog(stream_to, K.CHANNELS, meta)
+    k0 = 0
+    try:
+        while k0 < n_ticks:
+            n = min(chunk, n_ticks - k0)
+            part = log[k0:k0 + n]
+            if controller.loop is not None:
+                controller.loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params,
+                                state, k0, n, rng, part)
+            else:
+                K.run_loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.kernel,
+                           controller.params, state, k0, n, rng, part)
+            if writer is not None:
+                writer.append(part)
+            k0 += n
+    except BaseException:
+        if writer is not None:
+            writer.close(complete=False)
+        raise
+    result = SimulationResult(log, K.CHANNELS, meta)
+    if writer is not None:
+        writer.close(complete=True)
+        result.to_csv(stream_to) if Path(stream_to).suffix != ".parquet" else result.to_parquet(stream_to)
+        writer.remove_partial()
+    return result
 
 
 def simulate_python(profile: Profile,
