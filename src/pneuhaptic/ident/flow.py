@@ -145,6 +145,10 @@ class PowerFlowModel:
 
     def fit(self, frame: pd.DataFrame, *, source: str = "log") -> PowerFlowModel:
         """Fit the power model to a bench flow log (canonical columns)."""
+        from .force import check_range
+
+        check_range(source, "pressure_psi", frame["pressure_psi"].to_numpy(float), 500.0, "psi")
+        check_range(source, "flow_lpm", frame["flow_lpm"].to_numpy(float), 1e4, "L/min")
         duty, lohm, sel = self.lohm_samples(frame, source=source)
         ok = np.isfinite(lohm) & (lohm > 0)
         duty, lohm = duty[ok], lohm[ok]
@@ -155,7 +159,10 @@ class PowerFlowModel:
                 f"{self.flow_floor_lpm} L/min, {sel.n_saturated} saturated, {sel.n_closed} with "
                 f"the valve closed). Record flow_lpm with the valve open and flow between "
                 f"{self.flow_floor_lpm} and {self.flow_full_scale_lpm} L/min")
-        self.a_, self.b_, self.c_ = _fit_power(duty, lohm)
+        try:
+            self.a_, self.b_, self.c_ = _fit_power(duty, lohm)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise IdentificationError(f"{source}: the power-law fit failed ({exc})") from None
         resid = self.a_ * lohm ** (-self.b_) + self.c_ - duty
         self.rmse_pct_ = float(np.sqrt(np.mean(resid**2)))
         self.n_samples_ = int(duty.size)

@@ -30,6 +30,14 @@ from ..io.models import load_json
 PAPER_BASIS = ("z", "z2", "zP", "z3", "z2P")
 
 
+def check_range(source: str, column: str, values: np.ndarray, limit: float, unit: str) -> None:
+    """Refuse magnitudes beyond ``limit`` (a unit mistake, not a bladder)."""
+    if values.size and float(np.max(np.abs(values))) > limit:
+        raise IdentificationError(
+            f"{source}: column {column} reaches {float(np.max(np.abs(values))):.4g}; expected "
+            f"magnitudes below {limit:g} {unit}")
+
+
 def basis_terms(z_order: int = 3, p_order: int = 1) -> list[tuple[int, int]]:
     """Exponents (i, j) of the basis, ordered as in the paper for the defaults."""
     if z_order < 1 or p_order < 0:
@@ -80,6 +88,9 @@ class PolynomialForceModel:
             raise IdentificationError(f"{source}: z, P and F must be 1-D arrays of equal length")
         contact = np.isfinite(z) & np.isfinite(p) & np.isfinite(f) & (z > 0)
         z, p, f = z[contact], p[contact], f[contact]
+        check_range(source, "z_mm", z, 200.0, "mm (is it in um, or m without the _m suffix?)")
+        check_range(source, "pressure_psi", p, 500.0, "psi (is it in kPa or Pa without a suffix?)")
+        check_range(source, "force_N", f, 1e5, "N")
         terms = basis_terms(self.z_order, self.p_order)
         if z.size < 3 * len(terms):
             raise IdentificationError(
@@ -94,7 +105,10 @@ class PolynomialForceModel:
             raise IdentificationError(
                 f"{source}: the compression spans only {np.ptp(z):.3g} mm (need >= 1 mm)")
         x = design_matrix(z, p, terms)
-        coef, *_ = np.linalg.lstsq(x, f, rcond=None)
+        try:
+            coef, *_ = np.linalg.lstsq(x, f, rcond=None)
+        except np.linalg.LinAlgError as exc:
+            raise IdentificationError(f"{source}: the least-squares fit failed ({exc})") from None
         resid = f - x @ coef
         dof = max(1, f.size - len(terms))
         sigma2 = float(resid @ resid) / dof

@@ -157,6 +157,9 @@ class SecondOrderFit:
         def resid(x):
             return _gain_db(x[0], x[1], w) - g
 
+        if not np.all(np.isfinite(g)):
+            raise IdentificationError("sweep: the measured gain is not finite (no output motion?)")
+        wn0 = float(min(max(wn0, 0.2), 9e3))
         res = optimize.least_squares(resid, x0=[0.7, wn0], bounds=([0.05, 0.1], [10.0, 1e4]))
         self.zeta_ = float(res.x[0])
         self.wn_rad_s_ = float(res.x[1])
@@ -179,6 +182,12 @@ class SecondOrderFit:
         t = np.asarray(t, float)
         ref = np.asarray(ref, float)
         out = np.asarray(out, float)
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(ref)) and np.all(np.isfinite(out))):
+            raise IdentificationError("sweep: time, reference and output must be finite")
+        if t.size < 100 or np.ptp(ref) <= 0:
+            raise IdentificationError(
+                f"sweep: {t.size} samples with a reference spanning {np.ptp(ref) if t.size else 0:.3g}; "
+                "record a sinusoidal pressure reference over several cycles per frequency")
         segments = find_segments(t, ref) if method in ("auto", "stepped") else []
         if method == "stepped" or (method == "auto" and len(segments) >= MIN_FREQUENCIES):
             points = stepped_sine_response(t, ref, out, segments)

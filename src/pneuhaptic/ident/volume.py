@@ -23,7 +23,7 @@ from scipy import integrate
 
 from ..errors import IdentificationError
 from ..units import PA_PER_PSI
-from .force import PAPER_EQ4, PolynomialForceModel
+from .force import PAPER_EQ4, PolynomialForceModel, check_range
 
 
 class VolumeModel:
@@ -46,6 +46,8 @@ class VolumeModel:
         p = np.asarray(p_psi, float) + self.atmosphere_psia
         ok = np.isfinite(z) & np.isfinite(p)
         z, p = z[ok], p[ok]
+        check_range(source, "z_mm", z, 200.0, "mm")
+        check_range(source, "pressure_psi", p, 500.0, "psi")
         if z.size < 20:
             raise IdentificationError(f"{source}: {z.size} valid samples; a sealed compression "
                                       "needs at least 20")
@@ -56,6 +58,10 @@ class VolumeModel:
             raise IdentificationError(
                 f"{source}: the pressure changes by only {np.ptp(p):.3g} psi. Is the bladder "
                 "sealed (all valves closed) during the compression?")
+        if np.any(p <= 0):
+            raise IdentificationError(
+                f"{source}: absolute pressure <= 0 (gauge below -{self.atmosphere_psia} psi); "
+                "check the pressure column and --p-atm-psia")
         p0 = float(np.median(p[z <= z.min() + 0.05]))
         contact = z > 0.05
         zc, pc = z[contact], p[contact]
