@@ -109,8 +109,10 @@ def test_sound_and_paper_rho_differ_on_a_steep_knee():
     # turns negative and rho + beta0 changes sign: with e > 0 (too much force) the law
     # would inflate. The sound bound, with absolute values, always vents.
     curve = get_curve("C4")
-    sound = ForceController(curve, beta0_m3_s=5e-5).build(1000)
-    paper = ForceController(curve, beta0_m3_s=5e-5, rho_form="paper").build(1000)
+    # synthetic readings, not consistent with the force model: plausibility check off
+    kw = {"beta0_m3_s": 5e-5, "plausibility_tolerance_n": 1e4}
+    sound = ForceController(curve, **kw).build(1000)
+    paper = ForceController(curve, rho_form="paper", **kw).build(1000)
     z = 9.6e-3
     f_des = float(curve.force_at(z * 1e3))
     results = {}

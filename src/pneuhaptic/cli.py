@@ -284,6 +284,13 @@ def _models_from_args(args):
     return ControllerModels(force=force, allocation=alloc)
 
 
+def cmd_faults(args) -> int:
+    from .sim.faults import describe
+
+    print(describe())
+    return 0
+
+
 def cmd_workspace(args) -> int:
     from .ident.force import PolynomialForceModel
     from .terrain.curves import get_curve
@@ -345,10 +352,13 @@ def cmd_evaluate(args) -> int:
             write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.parquet",
                       metadata=r.metadata)
 
+    from .sim.faults import Fault
+
+    faults = tuple(Fault.parse(f) for f in args.fault)
     results = evaluate(curves, rates, law=args.controller, params=params, models=models,
                        cycles=args.cycles, hold_s=args.hold_s, jobs=args.jobs,
                        progress=lambda it, total: progress(it, label="evaluate", total=total),
-                       on_result=save)
+                       on_result=save, faults=faults, gains={"safe_state": args.safe_state})
     tab = table1(results)
     if out is not None:
         from .report.figures import time_response_figure, tracking_grid_figure
@@ -480,6 +490,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print results.json on stdout")
     p.set_defaults(func=cmd_reproduce)
 
+    p = sub.add_parser("faults", help="list the faults the twin can inject (for evaluate --fault)")
+    p.set_defaults(func=cmd_faults)
+
     p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)")
     p.add_argument("--model", metavar="FORCE.json", help="force model (default: the paper's eq. 4)")
     p.add_argument("--supply-psi", type=_positive("--supply-psi"), default=10.0,
@@ -510,6 +523,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pwm-hz", type=_positive("--pwm-hz"), help="PWM frequency [Hz] (default 40)")
     p.add_argument("--params", metavar="TOML", help="twin parameters")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
+                   help="inject a fault (repeatable; times in s; list: pneuhaptic faults)")
+    p.add_argument("--safe-state", choices=["vent", "hold"], default="vent",
+                   help="valve state on invalid, stale or implausible readings (default vent)")
     p.add_argument("--out", metavar="DIR", help="write logs, Figs. 12-14 and table1.json")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
     p.set_defaults(func=cmd_evaluate)

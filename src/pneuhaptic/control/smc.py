@@ -40,6 +40,22 @@ contact the error is F_des - 0 and the law keeps the bladder's pressure where th
 will need it once contact is made.
 
 Units: Q in m^3/s, e in N, beta0 in m^3/s, mu in N (the paper's (1e-5, 5)).
+
+Safeguards (in the kernel, so they hold wherever it runs; status bits in the ``status``
+channel, see :mod:`pneuhaptic.sim.faults`):
+
+* NaN, inf or out-of-range readings (z outside -10..100 mm, F outside -200..5000 N, P above
+  60 psi): safe state at once (2); stale readings older than ``stale_timeout_s`` (10 ms):
+  safe state (16); resume, with the filters restarted, when valid samples return;
+* implausible readings: in contact (z > 1 mm) the filtered force must agree with the force
+  model at the measured pressure within ``20 N + 15 %``; a disagreement persisting for
+  ``plausibility_time_s`` (50 ms) means a stuck or drifting sensor: safe state (32) until
+  agreement has held for the same time;
+* safe state (64): ``"vent"`` (inlet shut, outlets open; default) or ``"hold"`` (all shut);
+* pressure: no inflow at or above ``max_inflow_psig`` (default the supply) (8); above
+  ``hard_limit_psig`` (12 psi) the outlets open whatever the error (4);
+* the desired force is rate limited to ``force_rate_limit_n_s`` (5,000 N/s, above the
+  1,124 N/s that C4 asks at 20 mm/s, so the paper's curves are not distorted).
 """
 
 from __future__ import annotations
@@ -62,16 +78,20 @@ from .base import CompiledController
 # parameter layout
 I_DT, I_BETA0, I_MU, I_DEADZONE, I_ALPHA_F, I_ALPHA_V, I_N, I_VMIN, I_VMAX, I_ABU = range(10)
 I_DELTA, I_BFLOOR, I_PATM, I_FORM, I_PMAX_IN, I_PHARD, I_KP, I_KD, I_LAW, I_LAMBDA = range(10, 20)
-I_COEF = 20  # 5 coefficients, paper basis (z, z2, zP, z3, z2P), z mm, P psi gauge
+I_STALE, I_SAFE, I_PL_TOL, I_PL_FRAC, I_PL_N, I_FRATE = range(20, 26)
+I_COEF = 26  # 5 coefficients, paper basis (z, z2, zP, z3, z2P), z mm, P psi gauge
 I_ALLOC = I_COEF + 5
 I_CURVE = I_ALLOC + A_NPARAMS  # n, then z [m] x n, then F [N] x n
 # state layout
-S_FFILT, S_ZPREV, S_ZDOT, S_INIT, S_EPREV, S_EDOT = range(6)
-N_STATE = 6
-# status bits
+S_FFILT, S_ZPREV, S_ZDOT, S_INIT, S_EPREV, S_EDOT, S_PL_BAD, S_PL_GOOD, S_PL_FLAG, S_FDES = range(10)
+N_STATE = 10
+# status bits (also in pneuhaptic.sim.faults)
 ST_INVALID = 2
 ST_OVERPRESSURE = 4
 ST_INFLOW_LIMIT = 8
+ST_STALE = 16
+ST_IMPLAUSIBLE = 32
+ST_SAFE = 64
 LAW_SMC = 0.0
 LAW_PD = 1.0
 
@@ -92,6 +112,14 @@ def _lookup(z, params, base):
 
 
 @njit(cache=True, inline="always")
+def _force_model(z_mm, p_psi, params):
+    """F(z, P) [N] of the paper-basis polynomial (z mm, P psi gauge)."""
+    c = params[I_COEF: I_COEF + 5]
+    return (c[0] * z_mm + c[1] * z_mm * z_mm + c[2] * z_mm * p_psi + c[3] * z_mm ** 3
+            + c[4] * z_mm * z_mm * p_psi)
+
+
+@njit(cache=True, inline="always")
 def _force_partials(z_mm, p_psi, params):
     """(dF/dz [N/mm], dF/dP [N/psi]) of the paper-basis polynomial."""
     c1 = params[I_COEF]
@@ -104,18 +132,28 @@ def _force_partials(z_mm, p_psi, params):
     return dfdz, dfdp
 
 
+@njit(cache=True, inline="always")
+def _safe_state(params, out, status):
+    """Vent (inlet shut, outlets open) or hold (all shut), as configured."""
+    out[0] = 0.0
+    out[1] = 1.0 if params[I_SAFE] == 0.0 else 0.0
+    out[2] = 0.0
+    out[4] = status | ST_SAFE
+
+
 @njit(cache=True)
 def force_tracking_step(t, meas, params, state, out):
-    """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law."""
+    """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law, and the
+    safeguards: invalid, stale and implausible readings put the valves in the safe state
+    until valid samples return; above the hard pressure limit the outlets open."""
     z = meas[0]
     f = meas[1]
     pg = meas[2]
     p_atm = params[I_PATM]
-    # invalid samples: vent (safe state), report, and restart the filters afterwards
-    if not (math.isfinite(z) and math.isfinite(f) and math.isfinite(pg)):
-        out[0] = 0.0
-        out[1] = 1.0
-        out[4] = ST_INVALID
+    valid = (math.isfinite(z) and math.isfinite(f) and math.isfinite(pg)
+             and -0.01 <= z <= 0.1 and -200.0 <= f <= 5000.0 and -p_atm <= pg <= 60.0 * PA_PER_PSI)
+    if not valid:  # safe state, and restart the filters when valid samples return
+        _safe_state(params, out, ST_INVALID)
         state[S_INIT] = 0.0
         return
     if pg > params[I_PHARD]:
@@ -123,23 +161,54 @@ def force_tracking_step(t, meas, params, state, out):
         out[1] = 1.0
         out[4] = ST_OVERPRESSURE
         return
+    if meas[4] > params[I_STALE]:
+        _safe_state(params, out, ST_STALE)
+        state[S_INIT] = 0.0
+        return
     dt = params[I_DT]
     if state[S_INIT] == 0.0:
         state[S_FFILT] = f
         state[S_ZPREV] = z
         state[S_ZDOT] = 0.0
         state[S_INIT] = 1.0
+        state[S_FDES] = _lookup(z, params, I_CURVE)[0]
     # filters
     state[S_FFILT] += params[I_ALPHA_F] * (f - state[S_FFILT])
     zdot_raw = (z - state[S_ZPREV]) / dt
     state[S_ZPREV] = z
     state[S_ZDOT] += params[I_ALPHA_V] * (zdot_raw - state[S_ZDOT])
     zdot = state[S_ZDOT]
-    f_des, slope = _lookup(z, params, I_CURVE)
-    fdes_dot = slope * zdot
+    f_table, slope = _lookup(z, params, I_CURVE)
+    # rate limit: a step in the curve becomes a ramp the valves can follow
+    max_step = params[I_FRATE] * dt
+    f_des = min(max(f_table, state[S_FDES] - max_step), state[S_FDES] + max_step)
+    state[S_FDES] = f_des
+    fdes_dot = min(max(slope * zdot, -params[I_FRATE]), params[I_FRATE])
     e = state[S_FFILT] - f_des
     out[3] = f_des
     p_abs = pg + p_atm
+    # plausibility: in contact the measured force must match the model at the measured
+    # pressure within a tolerance; a disagreement that persists means a stuck or drifting
+    # sensor
+    z_mm = z * 1e3
+    p_psi = pg / PA_PER_PSI
+    if z_mm > 1.0:
+        f_hat = _force_model(z_mm, p_psi, params)
+        tol = params[I_PL_TOL] + params[I_PL_FRAC] * abs(f_hat)
+        if abs(state[S_FFILT] - f_hat) > tol:
+            state[S_PL_BAD] += 1.0
+            state[S_PL_GOOD] = 0.0
+        else:
+            state[S_PL_GOOD] += 1.0
+            state[S_PL_BAD] = 0.0
+        if state[S_PL_BAD] >= params[I_PL_N]:
+            state[S_PL_FLAG] = 1.0
+        elif state[S_PL_GOOD] >= params[I_PL_N]:
+            state[S_PL_FLAG] = 0.0
+    if state[S_PL_FLAG] == 1.0:
+        _safe_state(params, out, ST_IMPLAUSIBLE)
+        out[3] = f_des
+        return
     if abs(e) < params[I_DEADZONE]:
         q = 0.0
         state[S_EPREV] = e
@@ -150,8 +219,6 @@ def force_tracking_step(t, meas, params, state, out):
         q = -(params[I_KP] * e + params[I_KD] * state[S_EDOT])
     else:
         state[S_EPREV] = e
-        z_mm = z * 1e3
-        p_psi = pg / PA_PER_PSI
         dfdz, dfdp = _force_partials(z_mm, p_psi, params)
         delta = params[I_DELTA]
         dfdp_floor = params[I_BFLOOR]
@@ -281,6 +348,12 @@ class ForceController:
     max_inflow_psig: float | None = None
     hard_limit_psig: float = 12.0
     boundary_bandwidth_rad_s: float = 0.0
+    stale_timeout_s: float = 0.01
+    safe_state: Literal["vent", "hold"] = "vent"
+    plausibility_tolerance_n: float = 20.0
+    plausibility_fraction: float = 0.15
+    plausibility_time_s: float = 0.05
+    force_rate_limit_n_s: float = 5000.0
     models: ControllerModels = field(default_factory=ControllerModels)
 
     def __post_init__(self) -> None:
@@ -303,6 +376,13 @@ class ForceController:
                                  "the workspace; mu is in N (the paper used 5)")
         if self.kd_m3_per_n < 0 or self.deadzone_n < 0:
             raise ParameterError("ForceController: kd_m3_per_n and deadzone_n must be >= 0")
+        if self.safe_state not in ("vent", "hold"):
+            raise ParameterError(f"ForceController.safe_state={self.safe_state!r}: expected 'vent' or 'hold'")
+        for name in ("stale_timeout_s", "plausibility_tolerance_n", "plausibility_time_s",
+                     "force_rate_limit_n_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"ForceController.{name}={v!r}: expected > 0")
 
     def build(self, sample_rate_hz: float) -> CompiledController:
         """Kernel, parameters and state at ``sample_rate_hz`` [Hz]."""
@@ -337,9 +417,17 @@ class ForceController:
         head[I_KD] = self.kd_m3_per_n
         head[I_LAW] = LAW_SMC if self.law == "smc" else LAW_PD
         head[I_LAMBDA] = self.boundary_bandwidth_rad_s
+        head[I_STALE] = self.stale_timeout_s
+        head[I_SAFE] = 0.0 if self.safe_state == "vent" else 1.0
+        head[I_PL_TOL] = self.plausibility_tolerance_n
+        head[I_PL_FRAC] = self.plausibility_fraction
+        head[I_PL_N] = max(1.0, round(self.plausibility_time_s * sample_rate_hz))
+        head[I_FRATE] = self.force_rate_limit_n_s
         params = np.concatenate([head, coefs, alloc.pack(), [curve.z_mm.size],
                                  curve.z_mm * 1e-3, curve.force_n])
         meta = {"kind": self.law, "curve": self.curve.name, "beta0_m3_s": self.beta0_m3_s,
+                "safe_state": self.safe_state, "stale_timeout_s": self.stale_timeout_s,
+                "force_rate_limit_N_s": self.force_rate_limit_n_s,
                 "mu_N": self.mu_n, "rho_form": self.rho_form, "deadzone_N": self.deadzone_n,
                 "kp_m3_s_per_N": self.kp_m3_s_per_n, "kd_m3_per_N": self.kd_m3_per_n,
                 "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,

@@ -21,7 +21,7 @@ import pandas as pd
 from ..control.smc import ControllerModels, ForceController, paper_gains
 from ..plant.params import TwinParams
 from ..sim.profiles import Profile
-from ..sim.simulate import simulate
+from ..sim.simulate import BenchSetup, simulate
 from ..terrain.curves import TerrainCurve, get_curve
 from ..terrain.workspace import Workspace
 
@@ -45,6 +45,7 @@ class EvaluationCase:
     hold_s: float = 1.0
     depth_mm: float = 20.0
     seed: int = 0
+    faults: tuple = ()
 
 
 @dataclass
@@ -60,8 +61,11 @@ class CaseResult:
     metadata: dict
 
     def stats(self) -> dict:
-        """The Table 1 cell as JSON."""
-        return {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples}
+        """The Table 1 cell as JSON (with fault events when faults were injected)."""
+        out = {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples}
+        if "events" in self.metadata:
+            out["events"] = self.metadata["events"]
+        return out
 
 
 def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
@@ -85,7 +89,7 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
     profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
                                    cycles=case.cycles, hold_s=case.hold_s)
     result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
-                      seed=case.seed,
+                      seed=case.seed, setup=BenchSetup(faults=tuple(case.faults)),
                       metadata={"experiment": "evaluate", "curve": case.curve.name,
                                 "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
                                 "hold_s": case.hold_s})
@@ -103,7 +107,8 @@ def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
              rates_mm_s: Sequence[float] = (2, 4, 8, 20), *, law: str = "smc",
              params: TwinParams | None = None, models: ControllerModels | None = None,
              cycles: int = 3, hold_s: float = 1.0, jobs: int = 1, seed: int = 0,
-             progress=None, on_result=None) -> list[CaseResult]:
+             progress=None, on_result=None, faults=(), gains: dict | None = None
+             ) -> list[CaseResult]:
     """Run every curve at every rate; ``jobs`` processes in parallel.
 
     ``on_result(case_result)`` is called as each case finishes (e.g. to write its log at
@@ -111,9 +116,10 @@ def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
     """
     params = TwinParams() if params is None else params
     models = ControllerModels() if models is None else models
-    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed)
+    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
+                            faults=tuple(faults))
              for c in curves for r in rates_mm_s]
-    work = [(c, params, models, None) for c in cases]
+    work = [(c, params, models, gains) for c in cases]
     if jobs > 1 and len(cases) > 1:
         from ..sim.simulate import warm_up
 

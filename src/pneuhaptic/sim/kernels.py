@@ -56,14 +56,24 @@ N_VSTATE = 8
 S_REG_PSIA = 0  # regulator port set pressure [psia]
 S_REG_LEE = 1  # regulator port 2 K f_T / L [SLPM/psi]; 0 = not connected
 S_METER_PORT = 2  # 0 none, 1 meter in the supply line (inlet), 2 on the outlet port
-S_SIZE = 3
+S_NFAULT = 3  # number of injected faults
+S_FAULTS = 4  # then one row of FAULT_W per fault: kind, start [s], end [s], parameter, memory
+FAULT_W = 5
+S_SIZE = 4
+
+# fault kinds (see pneuhaptic.sim.faults for names, parameters and units)
+F_FORCE_NOISE, F_PRESSURE_NOISE, F_FORCE_DROPOUT, F_PRESSURE_DROPOUT = 1, 2, 3, 4
+F_FORCE_STUCK, F_PRESSURE_STUCK, F_FORCE_DRIFT, F_PRESSURE_DRIFT, F_STALE = 5, 6, 7, 8, 9
+F_INLET_OPEN, F_INLET_CLOSED, F_OUTLETS_OPEN, F_OUTLETS_CLOSED = 10, 11, 12, 13
+F_SUPPLY_LOSS, F_LEAK = 14, 15
 
 # measurement vector handed to controllers
 M_Z = 0  # measured compression [m]
 M_F = 1  # measured force [N]
 M_P = 2  # measured gauge pressure [Pa]
 M_FLOW = 3  # flow meter reading [SLPM]
-M_SIZE = 4
+M_AGE = 4  # age of the readings [s] (0 when fresh; grows while the sensors are stale)
+M_SIZE = 5
 
 # controller output vector
 O_DUTY_IN = 0  # inlet duty [0-1]
@@ -294,9 +304,41 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
     hmax = prm[P.H_MAX]
     rk4 = prm[P.METHOD] == 4.0
     rates = work[6]
+    n_fault = int(setup[S_NFAULT])
+    pe = prm.copy() if n_fault > 0 else prm  # parameters as modified by active plant faults
     while t < t_end - EPS_T:
         _process_events(t, vs, pwm, cmd, prm)
         tn = t_end
+        force_in = -1.0  # lift override of the inlet (-1: none)
+        force_out = -1.0
+        if n_fault > 0:
+            pe[P.P_SUP_PSIA] = prm[P.P_SUP_PSIA]
+            pe[P.LEE_LEAK] = prm[P.LEE_LEAK]
+            for i in range(n_fault):
+                b = S_FAULTS + FAULT_W * i
+                t0 = setup[b + 1]
+                t1 = setup[b + 2]
+                if t + EPS_T < t0:
+                    if t0 < tn:
+                        tn = t0
+                    continue
+                if t + EPS_T >= t1:
+                    continue
+                if t1 < tn:
+                    tn = t1
+                kind = int(setup[b])
+                if kind == F_INLET_OPEN:
+                    force_in = 1.0
+                elif kind == F_INLET_CLOSED:
+                    force_in = 0.0
+                elif kind == F_OUTLETS_OPEN:
+                    force_out = 1.0
+                elif kind == F_OUTLETS_CLOSED:
+                    force_out = 0.0
+                elif kind == F_SUPPLY_LOSS:
+                    pe[P.P_SUP_PSIA] = prm[P.P_ATM_PSIA]
+                elif kind == F_LEAK:
+                    pe[P.LEE_LEAK] = 2.0 * prm[P.K_GAS] * prm[P.F_T] / setup[b + 3]
         if pwm[0] < tn:
             tn = pwm[0]
         for i in range(N_VALVES):
@@ -328,6 +370,14 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
         r0 = rates[0]
         r1 = rates[1]
         r2 = rates[2]
+        if force_in >= 0.0:
+            x0 = force_in
+            r0 = 0.0
+        if force_out >= 0.0:
+            x1 = force_out
+            x2 = force_out
+            r1 = 0.0
+            r2 = 0.0
         hh = 0.5 * h
         p0 = y[0]
         m0 = y[1]
@@ -336,17 +386,17 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
         zm0 = z0 * 1e3
         zmh = (z0 + zd * hh) * 1e3
         zm1 = (z0 + zd * h) * 1e3
-        a0, a1, a2, a3, a4, a5 = derivatives(p0, m0, h0, q0, zm0, zd, x0, x1, x2, prm, setup)
+        a0, a1, a2, a3, a4, a5 = derivatives(p0, m0, h0, q0, zm0, zd, x0, x1, x2, pe, setup)
         if rk4:
             b0, b1, b2, b3, b4, b5 = derivatives(
                 p0 + hh * a0, m0 + hh * a1, h0 + hh * a2, q0 + hh * a3, zmh, zd,
-                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, prm, setup)
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
             c0, c1, c2, c3, c4, c5 = derivatives(
                 p0 + hh * b0, m0 + hh * b1, h0 + hh * b2, q0 + hh * b3, zmh, zd,
-                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, prm, setup)
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
             d0, d1, d2, d3, d4, d5 = derivatives(
                 p0 + h * c0, m0 + h * c1, h0 + h * c2, q0 + h * c3, zm1, zd,
-                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, prm, setup)
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
             w = h / 6.0
             y[0] = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
             y[1] = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
@@ -357,7 +407,7 @@ def advance(t, t_end, y, vs, pwm, cmd, prm, setup, kt, kz, seg, work):
         else:  # Heun (explicit trapezoidal, RK2)
             d0, d1, d2, d3, d4, d5 = derivatives(
                 p0 + h * a0, m0 + h * a1, h0 + h * a2, q0 + h * a3, zm1, zd,
-                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, prm, setup)
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
             y[0] = p0 + hh * (a0 + d0)
             y[1] = m0 + hh * (a1 + d1)
             y[2] = h0 + hh * (a2 + d2)
@@ -384,7 +434,7 @@ def _quantise(value, step):
 
 
 @njit(cache=True, inline="always")
-def sample_sensors(t, y, prm, kt, kz, seg, rng, meas, truth):
+def sample_sensors(t, y, prm, setup, kt, kz, seg, rng, meas, truth):
     """Fill ``meas`` (see M_*) with noisy, quantised readings at ``t``; ``truth`` receives
     (z [m], zdot [m/s], force [N], gauge pressure [Pa], temperature [K])."""
     z, zd = profile_at(t, kt, kz, seg)
@@ -405,11 +455,46 @@ def sample_sensors(t, y, prm, kt, kz, seg, rng, meas, truth):
         n_z, n_q = randn2(rng)
         noise_z = prm[P.Z_NOISE] * n_z
         noise_q = prm[P.FLOW_NOISE] * n_q
-    meas[M_Z] = _quantise(z + noise_z, prm[P.Z_RES])
-    meas[M_F] = _quantise(f + noise_f, prm[P.F_RES])
-    meas[M_P] = _quantise(pg + noise_p, prm[P.P_RES])
-    q = y[3] + noise_q
-    meas[M_FLOW] = min(max(q, 0.0), prm[P.FLOW_FS])
+    z_r = _quantise(z + noise_z, prm[P.Z_RES])
+    f_r = _quantise(f + noise_f, prm[P.F_RES])
+    p_r = _quantise(pg + noise_p, prm[P.P_RES])
+    q_r = min(max(y[3] + noise_q, 0.0), prm[P.FLOW_FS])
+    stale_since = -1.0
+    for i in range(int(setup[S_NFAULT])):
+        b = S_FAULTS + FAULT_W * i
+        kind = int(setup[b])
+        if not (setup[b + 1] <= t + EPS_T < setup[b + 2]):
+            continue
+        par = setup[b + 3]
+        if kind == F_FORCE_NOISE:
+            f_r += par * randn2(rng)[0]
+        elif kind == F_PRESSURE_NOISE:
+            p_r += par * randn2(rng)[0]
+        elif kind == F_FORCE_DROPOUT:
+            f_r = math.nan
+        elif kind == F_PRESSURE_DROPOUT:
+            p_r = math.nan
+        elif kind == F_FORCE_STUCK or kind == F_PRESSURE_STUCK:
+            if not (setup[b + 4] == setup[b + 4]):  # first faulty sample: freeze it
+                setup[b + 4] = f_r if kind == F_FORCE_STUCK else p_r
+            if kind == F_FORCE_STUCK:
+                f_r = setup[b + 4]
+            else:
+                p_r = setup[b + 4]
+        elif kind == F_FORCE_DRIFT:
+            f_r += par * (t - setup[b + 1])
+        elif kind == F_PRESSURE_DRIFT:
+            p_r += par * (t - setup[b + 1])
+        elif kind == F_STALE:
+            stale_since = setup[b + 1]
+    if stale_since >= 0.0:
+        meas[M_AGE] = t - stale_since  # readings keep their last values
+    else:
+        meas[M_Z] = z_r
+        meas[M_F] = f_r
+        meas[M_P] = p_r
+        meas[M_FLOW] = q_r
+        meas[M_AGE] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -482,7 +567,7 @@ def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n_ticks,
     work = np.zeros((8, N_STATE))
     for k in range(k0, k0 + n_ticks):
         t = k * dt
-        sample_sensors(t, y, prm, kt, kz, seg_s, rng, meas, truth)
+        sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
         for j in range(O_SIZE):
             out[j] = 0.0
         ctrl(t, meas, cparams, cstate, out)
@@ -524,7 +609,7 @@ def run_batch(prm2, setup, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
         work = np.zeros((8, N_STATE))
         for k in range(n_ticks):
             t = k * dt
-            sample_sensors(t, y, prm, kt, kz, seg_s, rng, meas, truth)
+            sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
             for j in range(O_SIZE):
                 out[j] = 0.0
             ctrl(t, meas, cparams, cstate, out)

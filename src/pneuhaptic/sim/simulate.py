@@ -18,6 +18,8 @@ from ..io.logs import StreamingLog
 from ..plant.params import TwinParams, pack_plant
 from ..units import PA_PER_PSI
 from . import kernels as K
+from .faults import events as fault_events
+from .faults import pack_faults
 from .profiles import Profile
 from .result import SimulationResult
 
@@ -38,12 +40,15 @@ class BenchSetup:
         port (both outlet valves).
     initial_psig : float
         Bladder gauge pressure at t = 0 [psi].
+    faults : tuple of Fault
+        Faults injected during the run (:mod:`pneuhaptic.sim.faults`).
     """
 
     regulator_psig: float | None = None
     regulator_lohm: float = 60.0
     flow_meter: Literal["none", "inlet", "outlet"] = "none"
     initial_psig: float = 0.0
+    faults: tuple = ()
 
     def pack(self, params: TwinParams) -> np.ndarray:
         """The setup array the kernels read."""
@@ -62,7 +67,8 @@ class BenchSetup:
             raise ParameterError(
                 f"BenchSetup.flow_meter={self.flow_meter!r}: expected one of {list(ports)}")
         s[K.S_METER_PORT] = ports[self.flow_meter]
-        return s
+        s[K.S_NFAULT] = len(self.faults)
+        return np.concatenate([s, pack_faults(self.faults)])
 
 
 def _prepare(params: TwinParams, profile: Profile, setup: BenchSetup, duration_s: float | None):
@@ -85,7 +91,7 @@ def _metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed
         "started_unix_s": time.time(),
         "seed": seed,
         "controller": controller_meta,
-        "setup": asdict(setup),
+        "setup": {**asdict(setup), "faults": [f.to_dict() for f in setup.faults]},
         "profile": {"n_knots": int(profile.t_s.size), "duration_s": profile.duration_s,
                     "max_z_mm": float(profile.z_m.max() * 1e3)},
         "params": params.to_dict(),
@@ -156,6 +162,8 @@ def simulate(profile: Profile, controller: CompiledController, *,
         if writer is not None:
             writer.close(complete=False)
         raise
+    if setup.faults:
+        meta["events"] = fault_events(log[:, 0], log[:, K.CHANNELS.index("status")], setup.faults)
     result = SimulationResult(log, K.CHANNELS, meta)
     if writer is not None:
         writer.close(complete=True)
@@ -198,7 +206,7 @@ def simulate_python(profile: Profile,
     kt, kz = profile.t_s, profile.z_m
     for k in range(n_ticks):
         t = k * dt
-        K.sample_sensors(t, y, prm, kt, kz, seg_s, rng, meas, truth)
+        K.sample_sensors(t, y, prm, st, kt, kz, seg_s, rng, meas, truth)
         out[:] = 0.0
         controller(t, meas, out)
         K.sanitize_command(out)
