@@ -1,5 +1,7 @@
 """Property-based fuzzing of the readers and models: a clean error or a valid result."""
 
+import os
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -18,7 +20,8 @@ COLUMNS = ["time_s", "time_ms", "z_mm", "z_m", "pressure_psi", "pressure_kPa", "
            "force_N", "flow_lpm", "duty_out_pct", "duty_in_pct", "pressure_des_psi"]
 values = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
                    st.floats(-1e6, 1e6), st.just(np.nan))
-FUZZ = settings(max_examples=60, deadline=None,
+# a fast subset by default; PNEUHAPTIC_FUZZ_EXAMPLES=1000 (or the slow marker's run) for more
+FUZZ = settings(max_examples=int(os.environ.get("PNEUHAPTIC_FUZZ_EXAMPLES", "60")), deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
@@ -122,3 +125,31 @@ def test_force_fit_refuses_overflowing_values():
     z = np.linspace(0.1, 20, 100)
     with pytest.raises(PneuhapticError):
         PolynomialForceModel().fit(z * 1e120, np.tile([0.0, 10.0], 50), z)
+
+
+@pytest.mark.slow
+def test_the_full_fuzz_set():
+    """The same properties with 1,000 examples each (``pytest -m slow``)."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PNEUHAPTIC_FUZZ_EXAMPLES": "1000"}
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", __file__, "-k", "not full_fuzz",
+                           "-p", "no:cacheprovider"], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout[-2000:]
+
+
+def test_corrupt_model_files_give_clean_errors(tmp_path):
+    from pneuhaptic.ident.force import PolynomialForceModel
+
+    bad = tmp_path / "f.json"
+    for text in ("{", "[]", '{"coefficients": {"z": "a"}}', '{"coefficients": {"w9": 1.0}}',
+                 '{"coefficients": {}}'):
+        bad.write_text(text)
+        with pytest.raises(PneuhapticError):
+            PolynomialForceModel.load(bad)
+    for text in ('{"valve": "out", "a": -1, "b": 0.7, "c": 10}',
+                 '{"valve": "sideways", "a": 1, "b": 1, "c": 1}'):
+        bad.write_text(text)
+        with pytest.raises(PneuhapticError):
+            _ = PowerFlowModel.load(bad).map_

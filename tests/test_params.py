@@ -41,6 +41,9 @@ def test_partial_toml_keeps_defaults(tmp_path):
     ("[environment]\nexhaust_psig = -20\n", "below 0 psia"),
     ("pwm_hz = 'fast'\n", "expected a number"),
     ("[bladder\n", "not valid TOML"),
+    ("[bladder]\nforce_poly_mm_psi = [21.52, -2.245, -3.0, 0.07648, -0.1165]\n", "not positive"),
+    ("[bladder]\nforce_poly_mm_psi = [21.52, -2.245, 300.0, 0.07648, -0.1165]\n",
+     "contact area reaches"),
 ])
 def test_bad_parameter_files_name_the_problem(tmp_path, text, match):
     f = tmp_path / "bad.toml"

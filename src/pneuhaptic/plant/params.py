@@ -349,6 +349,20 @@ class TwinParams:
             raise ParameterError(
                 f"TwinParams.max_step_s={self.max_step_s!r}: expected at most one control "
                 f"period ({1.0 / self.sensors.sample_rate_hz} s)")
+        c = self.bladder.force_poly_mm_psi
+        z = np.linspace(0.5, 20.0, 40)
+        area = c[2] * z + c[4] * z**2 + self.bladder.force_z3p_n_per_mm3_psi * z**3
+        if np.any(area <= 0):
+            bad = float(z[np.argmax(area <= 0)])
+            raise ParameterError(
+                f"BladderParams.force_poly_mm_psi={c!r}: the pressure-to-force area dF/dP is not "
+                f"positive at z = {bad:.1f} mm; a pressurised bladder must push on the robot over "
+                "the 0-20 mm workspace")
+        if float(area.max()) / PA_PER_PSI > self.bladder.volume_uncompressed_m3 / 5e-3:
+            raise ParameterError(
+                f"BladderParams: the contact area reaches {area.max() / PA_PER_PSI * 1e6:.0f} mm^2, "
+                f"larger than a bladder of {self.bladder.volume_uncompressed_m3 * 1e6:.0f} mL can "
+                "present (its volume over a 5 mm minimum height)")
         swept = swept_volume_m3(self.bladder, 20.0)
         if swept >= self.bladder.volume_uncompressed_m3:
             raise ParameterError(
