@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..errors import PneuhapticError  # noqa: E402
+
 
 def _save(fig, path: str | Path) -> Path:
     path = Path(path)
@@ -119,12 +121,15 @@ def tracking_grid_figure(workspace, results, path, *, title: str = "Fig. 12: for
                             color="#b7e4b0")
             r = by.get((c, rate))
             if r is not None:
+                from ..terrain.curves import get_curve
+
                 f = r.frame
                 zz = np.linspace(0, 20, 200)
                 ax.plot(f["z_mm"], f["force_N"], color="#ff8c1a", lw=0.6)
-                fd = np.interp(zz, f["z_mm"].sort_values(), f["force_des_N"].iloc[
-                    np.argsort(f["z_mm"].to_numpy())])
-                ax.plot(zz, fd, "k-", lw=1.0)
+                try:
+                    ax.plot(zz, get_curve(c).force_at(zz), "k-", lw=1.0)
+                except PneuhapticError:  # a user's curve known only by its log
+                    ax.plot(f["z_mm"], f["force_des_N"], "k.", ms=0.5)
                 ax.set_title(f"{c}, {rate:g} mm/s: {r.mean_n:.1f} N", fontsize=8)
             ax.set_ylim(0, 320)
             ax.grid(alpha=0.3)
