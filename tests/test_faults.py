@@ -86,3 +86,17 @@ def test_fault_syntax():
         Fault.parse("leak at 3")
     with pytest.raises(Exception, match="expected one of"):
         Fault.parse("gremlin@1")
+
+
+def test_desired_force_steps_are_rate_limited():
+    # A discontinuous terrain (a 150 N step at 5 mm) becomes a ramp at the rate limit;
+    # the paper's steepest request, C4 at 20 mm/s (1,124 N/s), is left untouched.
+    from pneuhaptic.terrain.curves import TerrainCurve
+
+    step = TerrainCurve("step", np.array([0.0, 5.0, 5.001, 20.0]), np.array([0.0, 0.0, 150.0, 150.0]))
+    r = simulate(Profile.ramp(10.0, rate_mm_s=20.0), ForceController(step).build(1000))
+    rate = np.diff(r["force_des_N"]) / np.diff(r["time_s"])
+    assert rate.max() == pytest.approx(5000.0, rel=1e-6)
+    c4 = simulate(Profile.ramp(20.0, rate_mm_s=20.0), ForceController(get_curve("C4")).build(1000))
+    expected = get_curve("C4").force_at(c4["z_mm"])
+    np.testing.assert_allclose(c4["force_des_N"], expected, atol=1e-9)

@@ -381,11 +381,13 @@ def cmd_evaluate(args) -> int:
 def cmd_reproduce(args) -> int:
     from .experiments.reproduce import run
     from .report.html import format_summary
+    from .sim.faults import Fault
 
     params = _params(args.params)
     jobs = args.jobs or (os.cpu_count() or 1)
+    faults = tuple(Fault.parse(f) for f in args.fault)
     doc = run(args.out, quick=args.quick, params=params, jobs=jobs, force=args.force,
-              show=not args.no_progress)
+              show=not args.no_progress, faults=faults)
     if args.json:
         _emit_json(doc)
     else:
@@ -487,6 +489,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: all cores)")
     p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
+                   help="inject a fault into every sliding-mode evaluation run (repeatable)")
     p.add_argument("--json", action="store_true", help="print results.json on stdout")
     p.set_defaults(func=cmd_reproduce)
 

@@ -156,6 +156,9 @@ def force_tracking_step(t, meas, params, state, out):
         _safe_state(params, out, ST_INVALID)
         state[S_INIT] = 0.0
         return
+    out[3] = _lookup(z, params, I_CURVE)[0]  # logged even when a safeguard acts
+    state[S_FDES] = min(max(out[3], state[S_FDES] - params[I_FRATE] * params[I_DT]),
+                        state[S_FDES] + params[I_FRATE] * params[I_DT])
     if pg > params[I_PHARD]:
         out[0] = 0.0
         out[1] = 1.0
@@ -179,10 +182,8 @@ def force_tracking_step(t, meas, params, state, out):
     state[S_ZDOT] += params[I_ALPHA_V] * (zdot_raw - state[S_ZDOT])
     zdot = state[S_ZDOT]
     f_table, slope = _lookup(z, params, I_CURVE)
-    # rate limit: a step in the curve becomes a ramp the valves can follow
-    max_step = params[I_FRATE] * dt
-    f_des = min(max(f_table, state[S_FDES] - max_step), state[S_FDES] + max_step)
-    state[S_FDES] = f_des
+    # rate limit (applied above): a step in the curve becomes a ramp the valves can follow
+    f_des = state[S_FDES]
     fdes_dot = min(max(slope * zdot, -params[I_FRATE]), params[I_FRATE])
     e = state[S_FFILT] - f_des
     out[3] = f_des

@@ -135,8 +135,12 @@ def identify_all(paths: dict[str, Path], params: TwinParams) -> dict:
 
 
 def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams | None = None,
-        jobs: int = 1, force: bool = False, show: bool = True) -> dict:
-    """Run all stages; returns the results.json object."""
+        jobs: int = 1, force: bool = False, show: bool = True, faults=()) -> dict:
+    """Run all stages; returns the results.json object.
+
+    ``faults`` (:class:`~pneuhaptic.sim.faults.Fault`) are injected into every evaluation
+    run of the sliding-mode controller; their events go to the report and results.json.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params = TwinParams() if params is None else params
@@ -168,7 +172,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         results[law] = evaluate(params=params, models=models, law=law, cycles=cycles, jobs=jobs,
                                 progress=lambda it, total, law=law: progress(
                                     it, label=f"evaluate {law}", total=total, enabled=show),
-                                on_result=save)
+                                on_result=save, faults=faults if law == "smc" else ())
     timing["evaluate"] = time.perf_counter() - t2
     t3 = time.perf_counter()
     doc = {
@@ -185,6 +189,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "params": params.to_dict(),
         "software": f"pneuhaptic {__version__}",
         "quick": quick,
+        "faults": [f.to_dict() for f in faults],
     }
     from ..report.html import write_report
 

@@ -143,6 +143,20 @@ def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
             parts.append(f"<figure><img alt='Fig. {key}' src='data:image/png;base64,"
                          f"{_png_b64(path)}'><figcaption>{html.escape(caption)} "
                          f"(<a href='figures/{path.name}'>{path.name}</a>)</figcaption></figure>")
+    events = [(c, r, e) for c, row in doc["table1"].items() for r, cell in row.items()
+              for e in cell.get("events", [])]
+    if events:
+        parts.append("<h2>Injected faults and what the controller did</h2><table><tr>"
+                     "<th class='l'>run</th><th class='l'>fault</th><th>start [s]</th><th>end [s]</th>"
+                     "<th>detected [s]</th><th>safe state [s]</th><th>recovered [s]</th></tr>")
+        for c, r, e in events:
+            def cell(v):
+                return "-" if v is None else f"{v:.3f}"
+            parts.append(f"<tr><td class='l'>{c}, {r} mm/s</td><td class='l'>{html.escape(e['kind'])}</td>"
+                         f"<td>{cell(e['start_s'])}</td><td>{cell(e.get('end_s'))}</td>"
+                         f"<td>{cell(e.get('detected_s'))}</td><td>{cell(e.get('safe_state_s'))}</td>"
+                         f"<td>{cell(e.get('recovered_s'))}</td></tr>")
+        parts.append("</table>")
     outside = doc.get("workspace_outside", {})
     if outside:
         parts.append("<h2>Where the curves leave the workspace</h2><ul>")
