@@ -14,10 +14,13 @@ from ..errors import PneuhapticError  # noqa: E402
 
 
 def _save(fig, path: str | Path) -> Path:
+    """Write the figure as PNG and, beside it, SVG (dense data layers rasterised in it)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    if path.suffix.lower() == ".png":
+        fig.savefig(path.with_suffix(".svg"), dpi=110)
     plt.close(fig)
     return path
 
@@ -33,7 +36,7 @@ def force_figure(frame, model, path, *, title: str = "Fig. 5: force model F(z, P
         sel = np.abs(frame["pressure_psi"].to_numpy() - lvl) < 0.5
         color = cmap(k / max(1, len(levels) - 1))
         sub = frame.loc[sel].iloc[::step]
-        ax.plot(sub["z_mm"], sub["force_N"], ".", ms=1.2, color=color, alpha=0.5)
+        ax.plot(sub["z_mm"], sub["force_N"], ".", ms=1.2, color=color, alpha=0.5, rasterized=True)
         ax.plot(z, model.predict(z, np.full_like(z, lvl)), "-", color=color, lw=1.4,
                 label=f"{lvl:.0f} psi")
     ax.set_xlabel("compression z [mm]")
@@ -48,7 +51,8 @@ def flow_figure(model, path, *, paper_map=None, title: str | None = None) -> Pat
     """Figs. 6-7: duty against effective Lohm, data and fitted power law."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     step = max(1, model.duty_.size // 20000)
-    ax.plot(model.lohm_[::step], model.duty_[::step], ".", ms=1.5, alpha=0.4, label="bench data")
+    ax.plot(model.lohm_[::step], model.duty_[::step], ".", ms=1.5, alpha=0.4, label="bench data",
+            rasterized=True)
     lo = np.geomspace(model.lohm_.min(), model.lohm_.max(), 200)
     ax.plot(lo, model.predict(lo), "r-", lw=1.6,
             label=f"fit DC = {model.a_:.0f} L^-{model.b_:.3f} + {model.c_:.1f}")
@@ -125,7 +129,7 @@ def tracking_grid_figure(workspace, results, path, *, title: str = "Fig. 12: for
 
                 f = r.frame
                 zz = np.linspace(0, 20, 200)
-                ax.plot(f["z_mm"], f["force_N"], color="#ff8c1a", lw=0.6)
+                ax.plot(f["z_mm"], f["force_N"], color="#ff8c1a", lw=0.6, rasterized=True)
                 try:
                     ax.plot(zz, get_curve(c).force_at(zz), "k-", lw=1.0)
                 except PneuhapticError:  # a user's curve known only by its log
@@ -146,11 +150,11 @@ def time_response_figure(result, path, *, title: str) -> Path:
     """Figs. 13-14: Q_des, F_des and F against time."""
     f = result.frame
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.6), sharex=True)
-    a1.plot(f["time_s"], f["q_des_lpm"], color="C0", lw=0.8)
+    a1.plot(f["time_s"], f["q_des_lpm"], color="C0", lw=0.8, rasterized=True)
     a1.set_ylabel("Q_des [L/min]")
     a1.grid(alpha=0.3)
     a2.plot(f["time_s"], f["force_des_N"], "k-", lw=1.0, label="F_des")
-    a2.plot(f["time_s"], f["force_N"], color="#ff8c1a", lw=0.7, label="F measured")
+    a2.plot(f["time_s"], f["force_N"], color="#ff8c1a", lw=0.7, label="F measured", rasterized=True)
     a2.set_ylabel("force [N]")
     a2.set_xlabel("time [s]")
     a2.legend(fontsize=8)

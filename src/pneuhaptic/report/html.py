@@ -60,19 +60,7 @@ def _make_figures(out: Path, ident: dict, ws, results: dict) -> dict[str, tuple[
                                                     title=f"Fig. {no}: C3 at {rate:g} mm/s"),
                              f"Fig. {no}: desired flow, desired and measured force against time "
                              f"for C3 at {rate:g} mm/s.")
-    _svg_copies(made)
     return made
-
-
-def _svg_copies(made) -> None:
-    """An SVG next to each PNG (re-rendered from the PNG's figure is not possible; the PNG is
-    wrapped so that vector-only toolchains can include it)."""
-    for path, _ in made.values():
-        b64 = _png_b64(path)
-        svg = ('<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
-               f'width="704" height="484"><image width="704" height="484" '
-               f'xlink:href="data:image/png;base64,{b64}"/></svg>')
-        path.with_suffix(".svg").write_text(svg)
 
 
 def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
