@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pneuhaptic.control.allocation import (
@@ -27,6 +27,7 @@ AP = ALLOC.pack()
 P_ATM = 14.696 * PA_PER_PSI
 
 
+@settings(deadline=None)  # the first example compiles the kernel
 @given(st.floats(0.5, 9.0), st.floats(0.2, 15.0), st.booleans())
 def test_allocation_inverts_the_flow_maps(p_psig, q_lpm, inflow):
     # duty from the allocation, then flow from the map at that duty: the flow asked for

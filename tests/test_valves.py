@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pneuhaptic.plant.valves import (
@@ -56,6 +56,7 @@ def test_handbook_rule_differs_by_less_than_two_tenths_percent():
         assert ours == pytest.approx(hb, rel=2e-3)
 
 
+@settings(deadline=None)  # the first example compiles the kernels
 @given(st.floats(1.0, 100.0), st.floats(1.0, 100.0), st.floats(10.0, 1e5))
 def test_flow_is_antisymmetric_and_folded_form_agrees(p1, p2, lohm):
     q = lee_flow_slpm(p1, p2, lohm, K_AIR, 1.0)
@@ -64,6 +65,7 @@ def test_flow_is_antisymmetric_and_folded_form_agrees(p1, p2, lohm):
     assert (q > 0) == (p1 > p2) or p1 == p2
 
 
+@settings(deadline=None)
 @given(st.floats(5.0, 100.0), st.floats(0.01, 0.99), st.floats(0.01, 0.99))
 def test_flow_grows_as_downstream_pressure_falls(p_up, f1, f2):
     lo, hi = sorted((f1, f2))

@@ -112,7 +112,7 @@ class AllocationParams:
             p_atm + self.supply_psig * PA_PER_PSI, p_atm + self.exhaust_psig * PA_PER_PSI])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _duty(q_std, drive, a, b, c):
     if drive <= 0.0 or q_std <= 0.0:
         return 0.0
@@ -121,7 +121,7 @@ def _duty(q_std, drive, a, b, c):
     return min(d, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def allocate(q_des_m3s, p_abs_pa, ap, offset, out):
     """Write inlet/outlet duties [0-1] for ``q_des_m3s`` into ``out[0], out[1]``.
 

@@ -12,7 +12,7 @@ from ..sim.kernels import run_loop
 from .base import CompiledController
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def open_loop_step(t, meas, params, state, out):
     """Play back the duty schedule: ``params = [n, dt, duty_in[0:n], duty_out[0:n]]``."""
     n = int(params[0])

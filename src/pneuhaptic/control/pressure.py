@@ -43,7 +43,7 @@ from .base import CompiledController
 _HEAD = 7
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pressure_pi_step(t, meas, params, state, out):
     """PI pressure law (see module doc)."""
     n_ref = int(params[0])

@@ -115,7 +115,7 @@ def _lookup(z, params, base):
 def _force_model(z_mm, p_psi, params):
     """F(z, P) [N] of the paper-basis polynomial (z mm, P psi gauge)."""
     c = params[I_COEF: I_COEF + 5]
-    return (c[0] * z_mm + c[1] * z_mm * z_mm + c[2] * z_mm * p_psi + c[3] * z_mm ** 3
+    return (c[0] * z_mm + c[1] * z_mm * z_mm + c[2] * z_mm * p_psi + c[3] * z_mm * z_mm * z_mm
             + c[4] * z_mm * z_mm * p_psi)
 
 
@@ -141,7 +141,7 @@ def _safe_state(params, out, status):
     out[4] = status | ST_SAFE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def force_tracking_step(t, meas, params, state, out):
     """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law, and the
     safeguards: invalid, stale and implausible readings put the valves in the safe state
@@ -156,7 +156,8 @@ def force_tracking_step(t, meas, params, state, out):
         _safe_state(params, out, ST_INVALID)
         state[S_INIT] = 0.0
         return
-    out[3] = _lookup(z, params, I_CURVE)[0]  # logged even when a safeguard acts
+    f_table, slope = _lookup(z, params, I_CURVE)
+    out[3] = f_table  # logged even when a safeguard acts
     state[S_FDES] = min(max(out[3], state[S_FDES] - params[I_FRATE] * params[I_DT]),
                         state[S_FDES] + params[I_FRATE] * params[I_DT])
     if pg > params[I_PHARD]:
@@ -174,14 +175,13 @@ def force_tracking_step(t, meas, params, state, out):
         state[S_ZPREV] = z
         state[S_ZDOT] = 0.0
         state[S_INIT] = 1.0
-        state[S_FDES] = _lookup(z, params, I_CURVE)[0]
+        state[S_FDES] = f_table
     # filters
     state[S_FFILT] += params[I_ALPHA_F] * (f - state[S_FFILT])
     zdot_raw = (z - state[S_ZPREV]) / dt
     state[S_ZPREV] = z
     state[S_ZDOT] += params[I_ALPHA_V] * (zdot_raw - state[S_ZDOT])
     zdot = state[S_ZDOT]
-    f_table, slope = _lookup(z, params, I_CURVE)
     # rate limit (applied above): a step in the curve becomes a ramp the valves can follow
     f_des = state[S_FDES]
     fdes_dot = min(max(slope * zdot, -params[I_FRATE]), params[I_FRATE])
