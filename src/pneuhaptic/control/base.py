@@ -48,6 +48,8 @@ class CompiledController:
     loop: Any = None
     """Optional ``run_loop`` specialised for this kernel at module level, so numba can cache
     its compiled code on disk (a loop taking the kernel as an argument cannot be cached)."""
+    batch: Any = None
+    """Optional ``run_batch`` specialised for this kernel (cacheable likewise)."""
 
     def python_step(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
         """The same kernel as an interpreted Python function (for stepping by hand)."""

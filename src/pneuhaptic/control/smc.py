@@ -69,7 +69,7 @@ from numba import njit
 
 from ..errors import ParameterError
 from ..ident.force import PAPER_EQ4, PolynomialForceModel
-from ..sim.kernels import run_loop
+from ..sim.kernels import run_batch, run_loop
 from ..terrain.curves import TerrainCurve
 from ..units import PA_PER_PSI
 from .allocation import A_NPARAMS, AllocationParams, allocate
@@ -256,6 +256,14 @@ def force_tracking_step(t, meas, params, state, out):
 
 
 
+@njit(cache=True, parallel=True)
+def run_smc_batch(prm2, setup, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
+                  force_out, pressure_out):
+    """:func:`~pneuhaptic.sim.kernels.run_batch` with :func:`force_tracking_step` (cacheable)."""
+    run_batch(prm2, setup, kt, kz, y0s, force_tracking_step, cparams2, cstate2, n_ticks, seeds,
+              decimate, force_out, pressure_out)
+
+
 @njit(cache=True)
 def run_smc_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
     """The closed loop with :func:`force_tracking_step` (cacheable specialisation)."""
@@ -434,7 +442,7 @@ class ForceController:
                 "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,
                 "max_inflow_psig": p_max_in}
         return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta,
-                                  run_smc_loop)
+                                  run_smc_loop, run_smc_batch)
 
 
 def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:

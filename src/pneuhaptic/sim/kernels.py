@@ -580,7 +580,7 @@ def run_loop(prm, setup, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n_ticks,
         _record(log, k - k0, t, meas, truth, out, m4, m5, y, dt)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, inline="always")
 def run_batch(prm2, setup, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds, decimate,
               force_out, pressure_out):
     """Many bladders at once (parallel over rows of ``prm2``): records the measured force

@@ -269,8 +269,12 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     force = np.zeros((nb, n_out))
     pressure = np.zeros((nb, n_out))
     seeds = np.array([K.seed_rng(seed + i)[0] for i in range(nb)], dtype=np.uint64)
-    K.run_batch(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), kernel, cparams,
-                cstates, n_ticks, seeds, decimate, force, pressure)
+    if controllers[0].batch is not None:
+        controllers[0].batch(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), cparams,
+                             cstates, n_ticks, seeds, decimate, force, pressure)
+    else:
+        K.run_batch(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), kernel, cparams,
+                    cstates, n_ticks, seeds, decimate, force, pressure)
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     return BatchResult(np.arange(n_out) * dt * decimate, force, pressure)
 
