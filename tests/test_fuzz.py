@@ -83,7 +83,8 @@ def test_random_logs_give_clean_errors_or_finite_fits(tmp_path, frame, fmt):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        _fit_all(path)
+        outcomes = _fit_all(path)
+    assert len(outcomes) == 4 and set(outcomes) <= {"error", "fit"}
 
 
 @FUZZ
@@ -96,9 +97,10 @@ def test_garbage_files_give_log_errors(tmp_path, blob, suffix):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            read_log(path, required=["force_N"])
+            frame = read_log(path, required=["force_N"])
         except PneuhapticError:
-            pass
+            return
+    assert "force_N" in frame.columns and len(frame) > 0
 
 
 @FUZZ

@@ -20,6 +20,7 @@ import numpy as np
 
 from . import __version__
 from .errors import PneuhapticError, PneuhapticWarning
+from .io.logs import json_default
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -34,15 +35,8 @@ def _with_pwm(params, pwm_hz: float | None):
 
 
 def _emit_json(obj) -> None:
-    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")
+    sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
 
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
 
 
 def _info(msg: str) -> None:

@@ -37,7 +37,7 @@ from ..ident.flow import PowerFlowModel
 from ..ident.force import PAPER_EQ4, PolynomialForceModel
 from ..ident.sweep import SecondOrderFit
 from ..ident.volume import VolumeModel
-from ..io.logs import read_log, read_metadata, write_log
+from ..io.logs import json_default, read_log, read_metadata, write_log
 from ..plant.params import TwinParams
 from ..progress import progress
 from ..terrain.curves import get_curve
@@ -197,13 +197,5 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     timing["report"] = time.perf_counter() - t3
     timing["total"] = time.perf_counter() - t0
     doc["timing_s"] = timing
-    (out / "results.json").write_text(json.dumps(doc, indent=2, default=_json_default))
+    (out / "results.json").write_text(json.dumps(doc, indent=2, default=json_default))
     return doc
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)

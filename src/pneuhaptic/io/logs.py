@@ -105,7 +105,7 @@ def write_log(frame: pd.DataFrame, path: str | Path, *, metadata: dict | None = 
     if metadata is not None:
         side = path.with_name(path.name + ".json")
         tmp_side = side.with_name(f".{side.name}.tmp{os.getpid()}")
-        tmp_side.write_text(json.dumps(metadata, indent=2, default=_json_default))
+        tmp_side.write_text(json.dumps(metadata, indent=2, default=json_default))
         os.replace(tmp_side, side)
     return path
 
@@ -133,7 +133,7 @@ class StreamingLog:
     def _write_sidecar(self) -> None:
         side = self.path.with_name(self.path.name + ".json")
         tmp = side.with_name(f".{side.name}.tmp{os.getpid()}")
-        tmp.write_text(json.dumps(self.metadata, indent=2, default=_json_default))
+        tmp.write_text(json.dumps(self.metadata, indent=2, default=json_default))
         os.replace(tmp, side)
 
     def _flush(self) -> None:
@@ -159,7 +159,8 @@ class StreamingLog:
             p.unlink(missing_ok=True)
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps(default=...)`` for NumPy values (and anything else as text)."""
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, np.ndarray):

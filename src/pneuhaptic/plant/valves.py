@@ -57,6 +57,22 @@ def temperature_factor(temperature_f: float) -> float:
     return math.sqrt(530.0 / rankine)
 
 
+@njit(cache=True, inline="always")
+def lee_flow_coef(p_up_psia: float, p_down_psia: float, c2: float) -> float:
+    """:func:`lee_flow_slpm` with ``c2 = 2 K f_T / L`` folded in (the simulator's hot path)."""
+    if p_up_psia >= p_down_psia:
+        hi = p_up_psia
+        lo = p_down_psia
+        sign = 1.0
+    else:
+        hi = p_down_psia
+        lo = p_up_psia
+        sign = -1.0
+    if hi < CHOKED_RATIO * lo:  # lo <= 0 (vacuum downstream) is choked too
+        return sign * c2 * math.sqrt((hi - lo) * lo)
+    return sign * 0.5 * c2 * hi
+
+
 @njit(cache=True)
 def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
                   k_gas: float, f_t: float) -> float:
@@ -73,37 +89,7 @@ def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
     >>> round(lee_flow_slpm(19.7, 14.7, 4640.0, 276.0, 0.98), 3)
     1.0
     """
-    if p_up_psia >= p_down_psia:
-        hi = p_up_psia
-        lo = p_down_psia
-        sign = 1.0
-    else:
-        hi = p_down_psia
-        lo = p_up_psia
-        sign = -1.0
-    if lo <= 0.0:
-        return sign * k_gas * f_t * hi / lohm
-    if hi < CHOKED_RATIO * lo:
-        q = 2.0 * k_gas * f_t * math.sqrt((hi - lo) * lo) / lohm
-    else:
-        q = k_gas * f_t * hi / lohm
-    return sign * q
-
-
-@njit(cache=True, inline="always")
-def lee_flow_coef(p_up_psia: float, p_down_psia: float, c2: float) -> float:
-    """:func:`lee_flow_slpm` with ``c2 = 2 K f_T / L`` folded in (the simulator's hot path)."""
-    if p_up_psia >= p_down_psia:
-        hi = p_up_psia
-        lo = p_down_psia
-        sign = 1.0
-    else:
-        hi = p_down_psia
-        lo = p_up_psia
-        sign = -1.0
-    if hi < CHOKED_RATIO * lo:
-        return sign * c2 * math.sqrt((hi - lo) * lo)
-    return sign * 0.5 * c2 * hi
+    return lee_flow_coef(p_up_psia, p_down_psia, 2.0 * k_gas * f_t / lohm)
 
 
 def lee_flow_slpm_handbook(p_up_psia: float, p_down_psia: float, lohm: float,
