@@ -10,7 +10,7 @@ The paper's evaluation protocol at 20 mm/s (hold, compress 20 mm, hold, release)
 
 >>> p = Profile.hold(1.0).then(Profile.ramp(20.0, rate_mm_s=20.0)).then(
 ...     Profile.hold(1.0)).then(Profile.ramp(-20.0, rate_mm_s=20.0))
->>> round(p.duration_s, 3), round(p.z_mm_at(2.0), 3)
+>>> round(p.duration_s, 3), round(float(p.z_mm_at(2.0)), 3)
 (4.0, 20.0)
 """
 
