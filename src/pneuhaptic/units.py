@@ -22,7 +22,7 @@ R_AIR_J_KG_K: float = 287.05
 STD_PRESSURE_PA: float = 14.7 * PA_PER_PSI
 """Standard pressure of the Lee Lohm laws: 14.7 psia [Pa]."""
 
-STD_TEMPERATURE_K: float = (70.0 - 32.0) * 5.0 / 9.0 + 273.15
+STD_TEMPERATURE_K: float = (70.0 - 32.0) * 5.0 / 9.0 + 273.15  # 294.26 K
 """Standard temperature of the Lee Lohm laws: 70 degF [K]."""
 
 STD_DENSITY_KG_M3: float = STD_PRESSURE_PA / (R_AIR_J_KG_K * STD_TEMPERATURE_K)
@@ -30,26 +30,6 @@ STD_DENSITY_KG_M3: float = STD_PRESSURE_PA / (R_AIR_J_KG_K * STD_TEMPERATURE_K)
 
 M3S_PER_LPM: float = 1e-3 / 60.0
 """Cubic metre per second in one litre per minute."""
-
-
-def psi_to_pa(psi: float) -> float:
-    """Convert a pressure difference in psi to Pa."""
-    return psi * PA_PER_PSI
-
-
-def pa_to_psi(pa: float) -> float:
-    """Convert a pressure difference in Pa to psi."""
-    return pa / PA_PER_PSI
-
-
-def slpm_to_kg_s(slpm: float) -> float:
-    """Convert a standard volumetric flow [SLPM] to a mass flow [kg/s]."""
-    return slpm * M3S_PER_LPM * STD_DENSITY_KG_M3
-
-
-def kg_s_to_slpm(kg_s: float) -> float:
-    """Convert a mass flow [kg/s] to a standard volumetric flow [SLPM]."""
-    return kg_s / (M3S_PER_LPM * STD_DENSITY_KG_M3)
 
 
 def fahrenheit_to_kelvin(deg_f: float) -> float:

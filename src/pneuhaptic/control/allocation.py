@@ -68,11 +68,6 @@ class FlowMap:
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(d > self.c, ((d - self.c) / self.a) ** (-1.0 / self.b), np.inf)
 
-    @property
-    def lohm_full_open(self) -> float:
-        """Resistance at 100 % duty [Lohm]."""
-        return float(self.lohm(100.0))
-
 
 PAPER_OUTLET_MAP = FlowMap(a=7245.0, b=0.7814, c=12.6)
 """The paper's eq. 6 (both outlet valves)."""

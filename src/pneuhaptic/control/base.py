@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -54,22 +54,3 @@ class CompiledController:
     def python_step(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
         """The same kernel as an interpreted Python function (for stepping by hand)."""
         return self.kernel.py_func
-
-
-class ControllerFactory(Protocol):
-    """Anything that builds a :class:`CompiledController` for a given sample rate."""
-
-    def build(self, sample_rate_hz: float) -> CompiledController:
-        """Return the kernel, parameters and initial state at ``sample_rate_hz`` [Hz]."""
-        ...
-
-
-class PythonController(Protocol):
-    """A controller prototyped in plain Python (slower; see :func:`simulate`).
-
-    Called once per sample with the time [s] and the measurement vector; fills ``out``.
-    """
-
-    def __call__(self, t: float, meas: np.ndarray, out: np.ndarray) -> None:
-        """Fill ``out`` (duties 0-1, desired flow, desired force, status)."""
-        ...

@@ -100,13 +100,10 @@ def run_bench(out: Path, params: TwinParams, *, quick: bool, jobs: int, force: b
 
             warm_up(OpenLoop().build(1000.0, 1), PressureController(np.zeros(1), 1.0).build(1000.0))
             with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=get_context("fork")) as pool:
-                for _ in progress(pool.map(_run_bench_job, todo), label="bench", total=len(todo),
-                                  enabled=show):
-                    pass
+                list(progress(pool.map(_run_bench_job, todo), label="bench", total=len(todo),
+                              enabled=show))
         else:
-            for _ in progress(map(_run_bench_job, todo), label="bench", total=len(todo),
-                              enabled=show):
-                pass
+            list(progress(map(_run_bench_job, todo), label="bench", total=len(todo), enabled=show))
     return paths
 
 

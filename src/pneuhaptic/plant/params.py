@@ -47,6 +47,7 @@ import tomli_w
 
 from ..errors import ParameterError
 from ..units import PA_PER_PSI, fahrenheit_to_kelvin
+from .geometry import swept_volume_m3
 
 PAPER_EQ4_MM_PSI: tuple[float, float, float, float, float] = (
     21.52, -2.245, 3.028, 0.07648, -0.1165)
@@ -363,7 +364,9 @@ class TwinParams:
                 f"BladderParams: the contact area reaches {area.max() / PA_PER_PSI * 1e6:.0f} mm^2, "
                 f"larger than a bladder of {self.bladder.volume_uncompressed_m3 * 1e6:.0f} mL can "
                 "present (its volume over a 5 mm minimum height)")
-        swept = swept_volume_m3(self.bladder, 20.0)
+        b = self.bladder
+        swept = swept_volume_m3(20.0, b.force_poly_mm_psi[2], b.force_poly_mm_psi[4],
+                                b.force_z3p_n_per_mm3_psi)
         if swept >= self.bladder.volume_uncompressed_m3:
             raise ParameterError(
                 f"BladderParams.volume_uncompressed_m3={self.bladder.volume_uncompressed_m3!r}: "
@@ -470,15 +473,6 @@ def _build(cls: type, value: Any, source: str, where: str) -> Any:
         return dataclasses.replace(base, **kwargs)
     except ParameterError as exc:
         raise ParameterError(f"{source}: {exc}") from None
-
-
-# -- geometry helpers needed for validation (kept here to avoid an import cycle) ----------
-def swept_volume_m3(bladder: BladderParams, z_mm: float) -> float:
-    """Volume swept by the contact area dF/dP from 0 to ``z_mm`` [m^3]."""
-    c = bladder.force_poly_mm_psi
-    c6 = bladder.force_z3p_n_per_mm3_psi
-    integral = c[2] * z_mm**2 / 2 + c[4] * z_mm**3 / 3 + c6 * z_mm**4 / 4  # N mm / psi
-    return integral / PA_PER_PSI * 1e-3
 
 
 # -- packing for the kernels -----------------------------------------------------------------

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,7 +71,3 @@ class SimulationResult:
             "mean_duty_in_pct": float(np.mean(self["duty_in_pct"])),
             "mean_duty_out_pct": float(np.mean(self["duty_out_pct"])),
         }
-
-    def metadata_json(self) -> str:
-        """The metadata as JSON text."""
-        return json.dumps(self.metadata, indent=2, default=str)
