@@ -34,7 +34,7 @@ import numpy as np
 warnings.simplefilter("ignore")
 
 from pneuhaptic.control.smc import ForceController  # noqa: E402
-from pneuhaptic.plant.params import TwinParams  # noqa: E402
+from pneuhaptic.sim.params import TwinParams  # noqa: E402
 from pneuhaptic.sim.profiles import Profile  # noqa: E402
 from pneuhaptic.sim.simulate import simulate, simulate_batch  # noqa: E402
 from pneuhaptic.terrain.curves import get_curve  # noqa: E402

@@ -6,8 +6,8 @@ import warnings
 
 import pytest
 
+from pneuhaptic.bench import procedures as pr
 from pneuhaptic.errors import PneuhapticWarning
-from pneuhaptic.ident import procedures as pr
 from pneuhaptic.io.logs import write_log
 
 

@@ -7,23 +7,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pneuhaptic.control.allocation import (
-    PAPER_INLET_MAP,
-    PAPER_OUTLET_MAP,
-    AllocationParams,
-    allocate,
-    flow_for_duty_lpm,
-)
+from pneuhaptic.control.allocation import allocate, flow_for_duty_lpm, pack_allocation
+from pneuhaptic.control.signals import CMD, MEAS
 from pneuhaptic.control.smc import ForceController, force_tracking_step
 from pneuhaptic.errors import ParameterError
-from pneuhaptic.sim.kernels import M_SIZE, O_SIZE
+from pneuhaptic.models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP, AllocationParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import simulate
 from pneuhaptic.terrain.curves import TerrainCurve, get_curve
 from pneuhaptic.units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA
 
 ALLOC = AllocationParams()
-AP = ALLOC.pack()
+AP = pack_allocation(ALLOC)
 P_ATM = 14.696 * PA_PER_PSI
 
 
@@ -58,9 +53,9 @@ def test_allocation_guards_the_inlet_at_the_supply_pressure():
 
 def _step(ctrl, z_m, f_n, pg_pa, state=None):
     state = ctrl.state0.copy() if state is None else state
-    meas = np.zeros(M_SIZE)
+    meas = np.zeros(MEAS.size)
     meas[:3] = (z_m, f_n, pg_pa)
-    out = np.zeros(O_SIZE)
+    out = np.zeros(CMD.size)
     force_tracking_step.py_func(0.0, meas, ctrl.params, state, out)
     return out, state
 

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from pneuhaptic.control.signals import ST_OVERPRESSURE, ST_SAFE
 from pneuhaptic.control.smc import ForceController
-from pneuhaptic.sim.faults import KINDS, ST_OVERPRESSURE, ST_SAFE, Fault
+from pneuhaptic.sim.faults import KINDS, Fault
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import BenchSetup, simulate
 from pneuhaptic.terrain.curves import get_curve

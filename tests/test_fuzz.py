@@ -14,7 +14,7 @@ from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.ident.sweep import SecondOrderFit
 from pneuhaptic.ident.volume import VolumeModel
 from pneuhaptic.io.logs import read_log
-from pneuhaptic.plant.params import TwinParams
+from pneuhaptic.sim.params import TwinParams
 
 COLUMNS = ["time_s", "time_ms", "z_mm", "z_m", "pressure_psi", "pressure_kPa", "pressure_psia",
            "force_N", "flow_lpm", "duty_out_pct", "duty_in_pct", "pressure_des_psi"]
@@ -117,7 +117,7 @@ def test_random_parameter_tables_are_refused_or_valid(data):
         p = TwinParams.from_dict(data)
     except PneuhapticError:
         return
-    from pneuhaptic.plant.params import pack_plant
+    from pneuhaptic.sim.params import pack_plant
 
     packed = pack_plant(p)
     assert np.isfinite(packed).sum() >= packed.size - 1

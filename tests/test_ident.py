@@ -8,16 +8,17 @@ import pandas as pd
 import pytest
 from scipy import signal
 
-from pneuhaptic.control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP, FlowMap
+from pneuhaptic.bench import procedures as pr
 from pneuhaptic.errors import IdentificationError, PneuhapticWarning
-from pneuhaptic.ident import procedures as pr
 from pneuhaptic.ident.flow import PowerFlowModel
-from pneuhaptic.ident.force import PAPER_EQ4, PolynomialForceModel
+from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.ident.sweep import SecondOrderFit, second_order
 from pneuhaptic.ident.volume import VolumeModel
 from pneuhaptic.io.logs import read_log
-from pneuhaptic.plant.params import TwinParams
-from pneuhaptic.plant.valves import lohm_drive
+from pneuhaptic.models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP, FlowMap
+from pneuhaptic.models.force import PAPER_EQ4
+from pneuhaptic.physics.lee import lohm_drive
+from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.units import PA_PER_PSI
 
 PAPER = {"z": 21.52, "z2": -2.245, "zP": 3.028, "z3": 0.07648, "z2P": -0.1165}

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pneuhaptic.errors import ParameterError
-from pneuhaptic.plant.params import (
+from pneuhaptic.sim.params import (
     BladderParams,
     EnvironmentParams,
     TwinParams,

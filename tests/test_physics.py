@@ -7,8 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pneuhaptic.control.openloop import OpenLoop
-from pneuhaptic.ident.force import PAPER_EQ4
-from pneuhaptic.plant.params import BladderParams, SensorParams, TwinParams
+from pneuhaptic.models.force import PAPER_EQ4
+from pneuhaptic.sim.params import BladderParams, SensorParams, TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import BenchSetup, simulate
 from pneuhaptic.units import PA_PER_PSI, R_AIR_J_KG_K, STD_DENSITY_KG_M3

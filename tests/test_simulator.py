@@ -7,7 +7,7 @@ import pytest
 from pneuhaptic.control.openloop import OpenLoop
 from pneuhaptic.control.smc import ForceController
 from pneuhaptic.errors import ParameterError
-from pneuhaptic.plant.params import TwinParams
+from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import simulate, simulate_batch, simulate_python
 from pneuhaptic.terrain.curves import get_curve

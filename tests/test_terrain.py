@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pneuhaptic.errors import PneuhapticError
+from pneuhaptic.models.workspace import Workspace
 from pneuhaptic.terrain.curves import TerrainCurve, get_curve, library
-from pneuhaptic.terrain.workspace import Workspace
 
 
 def test_paper_curves():

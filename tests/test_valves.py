@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pneuhaptic.plant.valves import (
+from pneuhaptic.physics.lee import (
     CHOKED_RATIO,
     K_AIR,
     K_NITROGEN,

@@ -21,12 +21,12 @@ import warnings
 import numpy as np
 from scipy import optimize
 
-from pneuhaptic.ident import procedures as pr
+from pneuhaptic.bench import procedures as pr
 from pneuhaptic.ident.flow import PowerFlowModel
-from pneuhaptic.plant.params import TwinParams
+from pneuhaptic.sim.params import TwinParams
 
 warnings.simplefilter("ignore")
-from pneuhaptic.control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP  # noqa: E402
+from pneuhaptic.models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP  # noqa: E402
 
 TARGET = {"out": PAPER_OUTLET_MAP, "in": PAPER_INLET_MAP}
 

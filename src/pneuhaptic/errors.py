@@ -19,5 +19,9 @@ class IdentificationError(PneuhapticError, ValueError):
     """The data given cannot identify the requested model."""
 
 
+class NotFittedError(PneuhapticError, AttributeError):
+    """An estimator was asked for a fitted value before :meth:`fit` was called."""
+
+
 class PneuhapticWarning(UserWarning):
     """Data was excluded or adjusted; the message says how much and why."""

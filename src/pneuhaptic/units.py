@@ -31,6 +31,9 @@ STD_DENSITY_KG_M3: float = STD_PRESSURE_PA / (R_AIR_J_KG_K * STD_TEMPERATURE_K)
 M3S_PER_LPM: float = 1e-3 / 60.0
 """Cubic metre per second in one litre per minute."""
 
+STANDARD_ATMOSPHERE_PSIA: float = 14.696
+"""Sea-level standard atmosphere [psia] (101.325 kPa); the default local atmosphere."""
+
 
 def fahrenheit_to_kelvin(deg_f: float) -> float:
     """Convert a temperature in degF to K."""

@@ -5,8 +5,8 @@ A controller is a pure step kernel
     step(t, meas, params, state, out) -> None
 
 with ``t`` the sample time [s], ``meas`` the measurement vector (compression [m], force
-[N], gauge pressure [Pa], flow meter [SLPM]; indices ``M_*`` in
-:mod:`pneuhaptic.sim.kernels`), ``params`` a float64 array of settings, ``state`` a float64
+[N], gauge pressure [Pa], flow meter [SLPM]; layout
+:data:`~pneuhaptic.control.signals.MEAS`), ``params`` a float64 array of settings, ``state`` a float64
 array it may update in place, and ``out`` the command vector it fills (inlet and outlet
 duty [0-1], desired flow [m^3/s], desired force [N], status flags). Kernels are
 ``numba.njit`` functions so that the whole loop compiles; the same function runs from
@@ -45,11 +45,6 @@ class CompiledController:
     state0: np.ndarray
     name: str
     metadata: dict[str, Any] = field(default_factory=dict)
-    loop: Any = None
-    """Optional ``run_loop`` specialised for this kernel at module level, so numba can cache
-    its compiled code on disk (a loop taking the kernel as an argument cannot be cached)."""
-    batch: Any = None
-    """Optional ``run_batch`` specialised for this kernel (cacheable likewise)."""
 
     def python_step(self) -> Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
         """The same kernel as an interpreted Python function (for stepping by hand)."""

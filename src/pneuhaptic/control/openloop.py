@@ -8,7 +8,6 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
-from ..sim.kernels import run_loop
 from .base import CompiledController
 
 
@@ -23,11 +22,6 @@ def open_loop_step(t, meas, params, state, out):
     out[1] = params[2 + n + k]
 
 
-
-@njit(cache=True)
-def run_openloop_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    """The closed loop with :func:`open_loop_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, open_loop_step, params, state, k0, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class OpenLoop:
@@ -54,4 +48,4 @@ class OpenLoop:
         params = np.concatenate([[float(n_samples), 1.0 / sample_rate_hz], d_in / 100.0,
                                  d_out / 100.0])
         return CompiledController(open_loop_step, params, np.zeros(1), "open-loop",
-                                  {"kind": "open-loop"}, run_openloop_loop)
+                                  {"kind": "open-loop"})

@@ -35,9 +35,9 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
-from ..sim.kernels import run_loop
+from ..models.flow import AllocationParams
 from ..units import PA_PER_PSI
-from .allocation import A_NPARAMS, AllocationParams, allocate
+from .allocation import A, allocate, pack_allocation
 from .base import CompiledController
 
 _HEAD = 7
@@ -50,7 +50,7 @@ def pressure_pi_step(t, meas, params, state, out):
     k = int(t / params[1] + 0.5)
     if k >= n_ref:
         k = n_ref - 1
-    ref = params[_HEAD + A_NPARAMS + k]
+    ref = params[_HEAD + A.SIZE + k]
     p_g = meas[2]
     p_abs = p_g + params[6]
     e = ref - p_g
@@ -74,11 +74,6 @@ def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
     return math.radians(90.0 - phase_margin_deg) / tau
 
 
-
-@njit(cache=True)
-def run_pressure_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    """The closed loop with :func:`pressure_pi_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, pressure_pi_step, params, state, k0, n_ticks, rng, log)
 
 @dataclass(frozen=True)
 class PressureController:
@@ -118,7 +113,6 @@ class PressureController:
         head = np.array([ref.size, 1.0 / sample_rate_hz, w_c, w_i, self.volume_m3,
                          self.polytropic_exponent,
                          self.allocation.atmosphere_psia * PA_PER_PSI])
-        params = np.concatenate([head, self.allocation.pack(), ref * PA_PER_PSI])
+        params = np.concatenate([head, pack_allocation(self.allocation), ref * PA_PER_PSI])
         meta = {"kind": "pressure-pi", "crossover_rad_s": w_c, "integral_rad_s": w_i / w_c}
-        return CompiledController(pressure_pi_step, params, np.zeros(1), "pressure-pi", meta,
-                                  run_pressure_loop)
+        return CompiledController(pressure_pi_step, params, np.zeros(1), "pressure-pi", meta)

@@ -67,13 +67,21 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from .. import paper
 from ..errors import ParameterError
-from ..ident.force import PAPER_EQ4, PolynomialForceModel
-from ..sim.kernels import run_batch, run_loop
+from ..models.controller import ControllerModels
 from ..terrain.curves import TerrainCurve
 from ..units import PA_PER_PSI
-from .allocation import A_NPARAMS, AllocationParams, allocate
+from .allocation import ALLOC, allocate, pack_allocation
 from .base import CompiledController
+from .signals import (
+    ST_IMPLAUSIBLE,
+    ST_INFLOW_LIMIT,
+    ST_INVALID,
+    ST_OVERPRESSURE,
+    ST_SAFE,
+    ST_STALE,
+)
 
 # parameter layout
 I_DT, I_BETA0, I_MU, I_DEADZONE, I_ALPHA_F, I_ALPHA_V, I_N, I_VMIN, I_VMAX, I_ABU = range(10)
@@ -81,17 +89,10 @@ I_DELTA, I_BFLOOR, I_PATM, I_FORM, I_PMAX_IN, I_PHARD, I_KP, I_KD, I_LAW, I_LAMB
 I_STALE, I_SAFE, I_PL_TOL, I_PL_FRAC, I_PL_N, I_FRATE = range(20, 26)
 I_COEF = 26  # 5 coefficients, paper basis (z, z2, zP, z3, z2P), z mm, P psi gauge
 I_ALLOC = I_COEF + 5
-I_CURVE = I_ALLOC + A_NPARAMS  # n, then z [m] x n, then F [N] x n
+I_CURVE = I_ALLOC + ALLOC.size  # n, then z [m] x n, then F [N] x n
 # state layout
 S_FFILT, S_ZPREV, S_ZDOT, S_INIT, S_EPREV, S_EDOT, S_PL_BAD, S_PL_GOOD, S_PL_FLAG, S_FDES = range(10)
 N_STATE = 10
-# status bits (also in pneuhaptic.sim.faults)
-ST_INVALID = 2
-ST_OVERPRESSURE = 4
-ST_INFLOW_LIMIT = 8
-ST_STALE = 16
-ST_IMPLAUSIBLE = 32
-ST_SAFE = 64
 LAW_SMC = 0.0
 LAW_PD = 1.0
 
@@ -256,65 +257,6 @@ def force_tracking_step(t, meas, params, state, out):
 
 
 
-@njit(cache=True, parallel=True)
-def run_smc_batch(prm2, setup, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-                  force_out, pressure_out):
-    """:func:`~pneuhaptic.sim.kernels.run_batch` with :func:`force_tracking_step` (cacheable)."""
-    run_batch(prm2, setup, kt, kz, y0s, force_tracking_step, cparams2, cstate2, n_ticks, seeds,
-              decimate, force_out, pressure_out)
-
-
-@njit(cache=True)
-def run_smc_loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    """The closed loop with :func:`force_tracking_step` (cacheable specialisation)."""
-    run_loop(prm, setup, kt, kz, y, vs, pwm, force_tracking_step, params, state, k0, n_ticks, rng, log)
-
-@dataclass(frozen=True)
-class ControllerModels:
-    """What a force controller knows about the bladder (from identification).
-
-    Attributes
-    ----------
-    force : PolynomialForceModel
-        Eq. 4-form model with bounds (paper basis).
-    v_min_m3, v_max_m3 : float
-        Volume bounds over the workspace [m^3].
-    area_max_m2 : float
-        Upper bound A_b,u of the contact area [m^2].
-    polytropic_exponent : float
-    allocation : AllocationParams
-        Flow maps and pressures.
-    """
-
-    force: PolynomialForceModel = PAPER_EQ4
-    v_min_m3: float = 26.8e-6
-    v_max_m3: float = 70.0e-6
-    area_max_m2: float = 3.15e-3
-    polytropic_exponent: float = 1.4
-    allocation: AllocationParams = field(default_factory=AllocationParams)
-
-    def __post_init__(self) -> None:
-        for name in ("v_min_m3", "v_max_m3", "area_max_m2"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ParameterError(f"ControllerModels.{name}={v!r}: expected > 0")
-        if self.v_min_m3 > self.v_max_m3:
-            raise ParameterError(f"ControllerModels: v_min_m3={self.v_min_m3} exceeds "
-                                 f"v_max_m3={self.v_max_m3}")
-        names = set(self.force.coef_)
-        if not names <= {"z", "z2", "zP", "z3", "z2P"}:
-            raise ParameterError(
-                f"ControllerModels.force: the controller needs the paper's basis (z, z2, zP, z3, "
-                f"z2P); the model has {sorted(names)}")
-
-    @classmethod
-    def from_identified(cls, force: PolynomialForceModel, volume, allocation: AllocationParams,
-                        *, polytropic_exponent: float = 1.4) -> ControllerModels:
-        """From fitted :class:`~pneuhaptic.ident.volume.VolumeModel` and force model."""
-        return cls(force, volume.v_min_m3_, volume.v_max_m3_, volume.area_max_m2_,
-                   polytropic_exponent, allocation)
-
-
 def _alpha(cutoff_hz: float, dt: float) -> float:
     tau = 1.0 / (2.0 * math.pi * cutoff_hz)
     return dt / (tau + dt)
@@ -416,7 +358,7 @@ class ForceController:
         head[I_VMIN] = m.v_min_m3
         head[I_VMAX] = m.v_max_m3
         head[I_ABU] = m.area_max_m2
-        head[I_DELTA] = m.force.bound_fraction_
+        head[I_DELTA] = m.force.bound_fraction
         head[I_BFLOOR] = floor
         head[I_PATM] = alloc.atmosphere_psia * PA_PER_PSI
         head[I_FORM] = 0.0 if self.rho_form == "sound" else 1.0
@@ -432,7 +374,7 @@ class ForceController:
         head[I_PL_FRAC] = self.plausibility_fraction
         head[I_PL_N] = max(1.0, round(self.plausibility_time_s * sample_rate_hz))
         head[I_FRATE] = self.force_rate_limit_n_s
-        params = np.concatenate([head, coefs, alloc.pack(), [curve.z_mm.size],
+        params = np.concatenate([head, coefs, pack_allocation(alloc), [curve.z_mm.size],
                                  curve.z_mm * 1e-3, curve.force_n])
         meta = {"kind": self.law, "curve": self.curve.name, "beta0_m3_s": self.beta0_m3_s,
                 "safe_state": self.safe_state, "stale_timeout_s": self.stale_timeout_s,
@@ -441,14 +383,21 @@ class ForceController:
                 "kp_m3_s_per_N": self.kp_m3_s_per_n, "kd_m3_per_N": self.kd_m3_per_n,
                 "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,
                 "max_inflow_psig": p_max_in}
-        return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta,
-                                  run_smc_loop, run_smc_batch)
+        return CompiledController(force_tracking_step, params, np.zeros(N_STATE), self.law, meta)
 
 
 def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:
-    """The paper's (beta0 [m^3/s], mu [N]) for a curve and compression rate (Sec. VI)."""
-    if rate_mm_s >= 20:
-        return 5e-5, 5.0
-    if curve_name.upper() == "C4":
-        return 3e-5, 5.0
-    return 1e-5, 5.0
+    """The paper's (beta0 [m^3/s], mu [N]) for a curve and compression rate (Sec. VI).
+
+    Parameters
+    ----------
+    curve_name : str
+        Curve name.
+    rate_mm_s : float
+        Compression rate [mm/s].
+
+    Returns
+    -------
+    tuple of float
+    """
+    return paper.beta0_m3_s(curve_name, rate_mm_s), paper.SMC_MU_N

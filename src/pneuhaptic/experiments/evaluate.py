@@ -18,20 +18,16 @@ from multiprocessing import get_context
 import numpy as np
 import pandas as pd
 
-from ..control.smc import ControllerModels, ForceController, paper_gains
-from ..plant.params import TwinParams
+from ..control.smc import ForceController, paper_gains
+from ..models.controller import ControllerModels
+from ..models.workspace import Workspace
+from ..paper import heldout
+from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
 from ..terrain.curves import TerrainCurve, get_curve
-from ..terrain.workspace import Workspace
 
-PAPER_TABLE1 = {
-    "C1": {"2": (2.5, 2.1), "4": (3.2, 2.3), "8": (8.0, 7.5), "20": (22.3, 21.0)},
-    "C2": {"2": (2.7, 2.3), "4": (3.0, 2.8), "8": (6.8, 5.8), "20": (14.4, 10.2)},
-    "C3": {"2": (2.1, 2.0), "4": (2.2, 1.8), "8": (3.6, 3.3), "20": (8.6, 6.4)},
-    "C4": {"2": (4.8, 4.4), "4": (5.4, 4.1), "8": (10.0, 8.9), "20": (35.5, 34.1)},
-}
-"""The paper's Table 1: (mean, std) of the tracking error [N] by curve and rate [mm/s]."""
+PAPER_TABLE1 = heldout.TABLE1
 
 
 @dataclass(frozen=True)
@@ -154,30 +150,5 @@ def _rate_key(rate: float) -> str:
     return str(int(rate)) if float(rate).is_integer() else str(rate)
 
 
-def paper_table1_json() -> dict:
-    """The paper's Table 1 in the same shape as :func:`table1`."""
-    return {c: {r: {"mean_N": m, "std_N": s} for r, (m, s) in row.items()}
-            for c, row in PAPER_TABLE1.items()}
-
-
-def format_table1(ours: dict, *, paper: dict | None = None) -> str:
-    """Text table: twin mean (std) and, where known, the paper's value side by side."""
-    paper = paper_table1_json() if paper is None else paper
-    curves = list(ours)
-    rates = sorted({r for c in curves for r in ours[c]}, key=float)
-    lines = ["rate [mm/s] | " + " | ".join(f"{c:^23}" for c in curves)]
-    lines.append("            | " + " | ".join(f"{'twin':^11} {'paper':^11}" for _ in curves))
-    for r in rates:
-        cells = []
-        for c in curves:
-            o = ours[c].get(r)
-            p = paper.get(c, {}).get(r)
-            ot = f"{o['mean_N']:4.1f} ({o['std_N']:4.1f})" if o else "    -      "
-            pt = f"{p['mean_N']:4.1f} ({p['std_N']:4.1f})" if p else "    -      "
-            cells.append(f"{ot} {pt}")
-        lines.append(f"{r:>11} | " + " | ".join(cells))
-    return "\n".join(lines)
-
-
-__all__ = ["EvaluationCase", "CaseResult", "evaluate", "run_case", "table1", "format_table1",
-           "PAPER_TABLE1", "paper_table1_json", "tracking_stats"]
+__all__ = ["EvaluationCase", "CaseResult", "evaluate", "run_case", "table1",
+           "PAPER_TABLE1", "tracking_stats"]

@@ -28,29 +28,30 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP, AllocationParams
-from ..control.smc import ControllerModels
+from .. import __version__, paper
+from ..bench import procedures as pr
 from ..errors import PneuhapticWarning
-from ..ident import procedures as pr
 from ..ident.flow import PowerFlowModel
-from ..ident.force import PAPER_EQ4, PolynomialForceModel
+from ..ident.force import PolynomialForceModel
 from ..ident.sweep import SecondOrderFit
 from ..ident.volume import VolumeModel
 from ..io.logs import json_default, read_log, read_metadata, write_log
-from ..plant.params import TwinParams
+from ..models.controller import ControllerModels
+from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP, AllocationParams
+from ..models.workspace import Workspace
+from ..paper import heldout
 from ..progress import progress
+from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
-from ..terrain.workspace import Workspace
-from .evaluate import evaluate, paper_table1_json, table1
+from .evaluate import evaluate, table1
 
 PAPER_VALUES = {
-    "force_model": {"coefficients": dict(PAPER_EQ4.coef_), "r2": 0.988},
+    "force_model": {"coefficients": dict(paper.EQ4_COEFFICIENTS), "r2": paper.EQ4_R2},
     "flow_models": {"out": dataclasses.asdict(PAPER_OUTLET_MAP),
                     "in": dataclasses.asdict(PAPER_INLET_MAP)},
-    "bandwidth": {"40": {"zeta": 0.86, "wn_rad_s": 58.5, "bandwidth_hz": 7.3}},
+    "bandwidth": {"40": dict(paper.FIG8_40HZ)},
 }
-SWEEP_PWM_HZ = (10.0, 25.0, 40.0)
+SWEEP_PWM_HZ = paper.SWEEP_PWM_HZ
 
 
 def _hash(obj) -> str:
@@ -117,7 +118,7 @@ def identify_all(paths: dict[str, Path], params: TwinParams) -> dict:
         force = PolynomialForceModel().fit(f["z_mm"], f["pressure_psi"], f["force_N"])
         v = read_log(paths["volume"], required=["z_mm", "pressure_psi"], atmosphere_psia=atm)
         volume = VolumeModel(polytropic_exponent=params.bladder.polytropic_exponent,
-                             atmosphere_psia=atm, force_model=force).fit(v["z_mm"], v["pressure_psi"])
+                             atmosphere_psia=atm, force_model=force.model_).fit(v["z_mm"], v["pressure_psi"])
         flows = {}
         for valve in ("out", "in"):
             m = PowerFlowModel(valve, atmosphere_psia=atm, supply_psig=env.supply_psig,
@@ -156,9 +157,9 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     alloc = AllocationParams(inlet=ident["flows"]["in"].map_, outlet=ident["flows"]["out"].map_,
                              atmosphere_psia=env.atmosphere_psia, supply_psig=env.supply_psig,
                              exhaust_psig=env.exhaust_psig)
-    models = ControllerModels.from_identified(ident["force"], ident["volume"], alloc,
+    models = ControllerModels.from_identified(ident["force"].model_, ident["volume"].model_, alloc,
                                               polytropic_exponent=params.bladder.polytropic_exponent)
-    ws = Workspace.from_model(ident["force"], supply_psi=env.supply_psig)
+    ws = Workspace.from_model(ident["force"].model_, supply_psi=env.supply_psig)
     cycles = 1 if quick else 3
     results = {}
     for law in ("smc", "pd"):
@@ -182,7 +183,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "workspace_outside": {c: ws.outside_ranges(get_curve(c)) for c in ("C1", "C2", "C3", "C4")},
         "table1": table1(results["smc"]),
         "table1_pd": table1(results["pd"]),
-        "paper": {**PAPER_VALUES, "table1": paper_table1_json()},
+        "paper": {**PAPER_VALUES, "table1": heldout.table1_json()},
         "params": params.to_dict(),
         "software": f"pneuhaptic {__version__}",
         "quick": quick,

@@ -32,9 +32,10 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from ..control.allocation import FlowMap
-from ..errors import IdentificationError, PneuhapticWarning
-from ..plant.valves import K_AIR, lohm_from_flow, temperature_factor
+from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
+from ..models.flow import FlowMap
+from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
+from ..units import STANDARD_ATMOSPHERE_PSIA
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ class PowerFlowModel:
     ``selection_``, ``map_`` (a :class:`~pneuhaptic.control.allocation.FlowMap`).
     """
 
-    def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = 14.696,
+    def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
                  supply_psig: float = 10.0, lee_k: float = K_AIR, temperature_f: float = 70.0,
                  flow_floor_lpm: float = 0.4, flow_full_scale_lpm: float = 20.0,
                  min_drop_psi: float = 0.5, settle_s: float = 0.15,
@@ -173,7 +174,12 @@ class PowerFlowModel:
 
     def _check(self) -> None:
         if not hasattr(self, "a_"):
-            raise IdentificationError("this PowerFlowModel is not fitted yet; call fit first")
+            raise NotFittedError("this PowerFlowModel is not fitted yet; call fit first")
+
+    @property
+    def model_(self) -> FlowMap:
+        """The fitted value (what the allocation consumes): the same as :attr:`map_`."""
+        return self.map_
 
     @property
     def map_(self) -> FlowMap:
@@ -215,7 +221,7 @@ class PowerFlowModel:
         from ..io.models import load_json
 
         d = load_json(path, ("valve", "a", "b", "c"))
-        m = cls(d["valve"], atmosphere_psia=d.get("p_atm_psia", 14.696),
+        m = cls(d["valve"], atmosphere_psia=d.get("p_atm_psia", STANDARD_ATMOSPHERE_PSIA),
                 supply_psig=d.get("supply_psi", 10.0), lee_k=d.get("K", K_AIR))
         m.a_, m.b_, m.c_ = float(d["a"]), float(d["b"]), float(d["c"])
         m.rmse_pct_ = float(d.get("rmse_pct", np.nan))

@@ -31,7 +31,7 @@ import control
 import numpy as np
 from scipy import optimize, signal
 
-from ..errors import IdentificationError
+from ..errors import IdentificationError, NotFittedError
 
 MIN_FREQUENCIES = 3
 
@@ -214,7 +214,7 @@ class SecondOrderFit:
 
     def _check(self) -> None:
         if not hasattr(self, "zeta_"):
-            raise IdentificationError("this SecondOrderFit is not fitted yet; call fit first")
+            raise NotFittedError("this SecondOrderFit is not fitted yet; call fit first")
 
     def to_json_dict(self) -> dict:
         """The ``identify bandwidth --json`` object."""

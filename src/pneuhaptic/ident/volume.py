@@ -15,23 +15,24 @@ A_b,u of the contact area (reported with a 10 % margin).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 from scipy import integrate
 
-from ..errors import IdentificationError
-from ..units import PA_PER_PSI
-from .force import PAPER_EQ4, PolynomialForceModel, check_range
+from ..errors import IdentificationError, NotFittedError
+from ..models.force import PAPER_EQ4, ForceModel
+from ..models.volume import VolumeFit
+from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA
+from .force import check_range
 
 
 class VolumeModel:
     """Estimator of V(z) from a sealed compression; fitted ``v0_m3_``, ``v_min_m3_``,
     ``v_max_m3_``, ``area_max_m2_``, ``z_mm_``, ``volume_m3_``, ``area_m2_``."""
 
-    def __init__(self, *, polytropic_exponent: float = 1.4, atmosphere_psia: float = 14.696,
-                 force_model: PolynomialForceModel | None = None, area_margin: float = 0.10):
+    def __init__(self, *, polytropic_exponent: float = 1.4, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
+                 force_model: ForceModel | None = None, area_margin: float = 0.10):
         if not 1.0 <= polytropic_exponent <= 1.67:
             raise IdentificationError(
                 f"polytropic_exponent={polytropic_exponent}: expected 1.0 (isothermal) to 1.67")
@@ -97,44 +98,32 @@ class VolumeModel:
         self.rmse_m3_ = float(np.sqrt(np.mean((v0 * x - swept_c) ** 2)))
         return self
 
+    @property
+    def model_(self) -> VolumeFit:
+        """The fitted value (what the force controller consumes)."""
+        self._check()
+        return VolumeFit(self.v0_m3_, self.v_min_m3_, self.v_max_m3_, self.area_max_m2_,
+                         self.z_mm_, self.volume_m3_, self.area_m2_, self.area_model_m2_,
+                         polytropic_exponent=self.polytropic_exponent, p0_psia=self.p0_psia_,
+                         n_samples=self.n_samples_, rmse_m3=self.rmse_m3_)
+
     def _check(self) -> None:
         if not hasattr(self, "v0_m3_"):
-            raise IdentificationError("this VolumeModel is not fitted yet; call fit first")
+            raise NotFittedError("this VolumeModel is not fitted yet; call fit first")
 
     def predict(self, z_mm):
         """Volume [m^3] at compression [mm] (interpolated on the fitted curve)."""
-        self._check()
-        return np.interp(z_mm, self.z_mm_, self.volume_m3_)
+        return self.model_.predict(z_mm)
 
     def to_json_dict(self) -> dict:
         """The ``identify volume --json`` object (volumes in mL, areas in mm^2)."""
-        self._check()
-        return {"V0_mL": self.v0_m3_ * 1e6, "V_min_mL": self.v_min_m3_ * 1e6,
-                "V_max_mL": self.v_max_m3_ * 1e6, "A_max_mm2": self.area_max_m2_ * 1e6,
-                "polytropic_exponent": self.polytropic_exponent, "p0_psia": self.p0_psia_,
-                "n_samples": self.n_samples_, "rmse_mL": self.rmse_m3_ * 1e6,
-                "z_mm": self.z_mm_.tolist(), "volume_mL": (self.volume_m3_ * 1e6).tolist(),
-                "area_mm2": (self.area_m2_ * 1e6).tolist(),
-                "area_force_model_mm2": (self.area_model_m2_ * 1e6).tolist()}
+        return self.model_.to_json_dict()
 
     def save(self, path: str | Path) -> None:
         """Write the fit as JSON."""
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        self.model_.save(path)
 
     @classmethod
-    def load(cls, path: str | Path) -> VolumeModel:
-        """Read a fit written by :meth:`save`."""
-        from ..io.models import load_json
-
-        d = load_json(path, ("V0_mL", "V_min_mL", "V_max_mL", "A_max_mm2", "z_mm", "volume_mL"))
-        m = cls(polytropic_exponent=float(d.get("polytropic_exponent", 1.4)))
-        m.v0_m3_ = d["V0_mL"] * 1e-6
-        m.v_min_m3_ = d["V_min_mL"] * 1e-6
-        m.v_max_m3_ = d["V_max_mL"] * 1e-6
-        m.area_max_m2_ = d["A_max_mm2"] * 1e-6
-        m.z_mm_ = np.asarray(d["z_mm"], float)
-        m.volume_m3_ = np.asarray(d["volume_mL"], float) * 1e-6
-        m.area_m2_ = np.asarray(d.get("area_mm2", []), float) * 1e-6
-        m.p0_psia_ = float(d.get("p0_psia", 14.696))
-        m.n_samples_ = int(d.get("n_samples", 0))
-        return m
+    def load(cls, path: str | Path) -> VolumeFit:
+        """Read a fit written by :meth:`save` (the fitted value, :class:`VolumeFit`)."""
+        return VolumeFit.load(path)

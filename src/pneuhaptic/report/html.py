@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..io.logs import read_log
+from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..terrain.curves import get_curve
 from . import figures as F
 
@@ -99,7 +99,7 @@ def format_summary(doc: dict) -> str:
         lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}")
     lines.append("")
     lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
-    from ..experiments.evaluate import format_table1
+    from .tables import format_table1
 
     lines.append(format_table1(doc["table1"]))
     return "\n".join(lines)
@@ -152,7 +152,7 @@ def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
             text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
             parts.append(f"<li>{c}: {html.escape(text or 'inside throughout')}</li>")
         parts.append("</ul>")
-    from ..plant.params import TwinParams
+    from ..sim.params import TwinParams
 
     toml = TwinParams.from_dict(doc["params"]).to_toml()
     parts.append(f"<h2>Twin parameters</h2><pre>{html.escape(toml)}</pre>")

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.signals import ST_IMPLAUSIBLE, ST_INVALID, ST_OVERPRESSURE, ST_SAFE, ST_STALE
 from ..errors import ParameterError
 from ..units import PA_PER_PSI
 from . import kernels as K
@@ -144,9 +145,6 @@ def describe() -> str:
     return "\n".join(lines)
 
 
-# status bits the force controller reports (see pneuhaptic.control.smc)
-ST_NAN_COMMAND, ST_INVALID, ST_OVERPRESSURE, ST_INFLOW_LIMIT = 1, 2, 4, 8
-ST_STALE, ST_IMPLAUSIBLE, ST_SAFE = 16, 32, 64
 DETECTED_BY = {
     "force_dropout": ST_INVALID, "pressure_dropout": ST_INVALID, "stale": ST_STALE,
     "force_stuck": ST_IMPLAUSIBLE, "pressure_stuck": ST_IMPLAUSIBLE,

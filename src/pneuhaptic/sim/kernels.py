@@ -41,11 +41,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..plant.force import quasi_static_force_n
-from ..plant.geometry import contact_area_m2, volume_m3
-from ..plant.params import VALVE_SIZE, P
-from ..plant.valves import lee_flow_coef
+from ..physics.force import quasi_static_force_n
+from ..physics.geometry import contact_area_m2, volume_m3
+from ..physics.lee import lee_flow_coef
 from ..units import M3S_PER_LPM, PA_PER_PSI, R_AIR_J_KG_K, STD_DENSITY_KG_M3
+from .params import VALVE_SIZE, P
 
 N_STATE = 6
 N_VALVES = 3

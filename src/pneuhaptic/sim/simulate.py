@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -15,11 +14,13 @@ from .. import __version__
 from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..io.logs import StreamingLog
-from ..plant.params import TwinParams, pack_plant
+from ..physics.lee import temperature_factor
 from ..units import PA_PER_PSI
 from . import kernels as K
 from .faults import events as fault_events
 from .faults import pack_faults
+from .loops import batch_for, loop_for
+from .params import TwinParams, pack_plant
 from .profiles import Profile
 from .result import SimulationResult
 
@@ -60,7 +61,7 @@ class BenchSetup:
             if not self.regulator_lohm > 0:
                 raise ParameterError(f"BenchSetup.regulator_lohm={self.regulator_lohm}: expected > 0")
             s[K.S_REG_PSIA] = p_atm + self.regulator_psig
-            k_ft = params.environment.lee_k * math.sqrt(530.0 / (460.0 + params.environment.temperature_f))
+            k_ft = params.environment.lee_k * temperature_factor(params.environment.temperature_f)
             s[K.S_REG_LEE] = 2.0 * k_ft / self.regulator_lohm
         ports = {"none": 0.0, "inlet": 1.0, "outlet": 2.0}
         if self.flow_meter not in ports:
@@ -144,17 +145,14 @@ def simulate(profile: Profile, controller: CompiledController, *,
     rng = K.seed_rng(seed)
     chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
     writer = None if stream_to is None else StreamingLog(stream_to, K.CHANNELS, meta)
+    loop = loop_for(controller.kernel)
     k0 = 0
     try:
         while k0 < n_ticks:
             n = min(chunk, n_ticks - k0)
             part = log[k0:k0 + n]
-            if controller.loop is not None:
-                controller.loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params,
-                                state, k0, n, rng, part)
-            else:
-                K.run_loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.kernel,
-                           controller.params, state, k0, n, rng, part)
+            loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params, state, k0, n,
+                 rng, part)
             if writer is not None:
                 writer.append(part)
             k0 += n
@@ -269,12 +267,8 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     force = np.zeros((nb, n_out))
     pressure = np.zeros((nb, n_out))
     seeds = np.array([K.seed_rng(seed + i)[0] for i in range(nb)], dtype=np.uint64)
-    if controllers[0].batch is not None:
-        controllers[0].batch(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), cparams,
-                             cstates, n_ticks, seeds, decimate, force, pressure)
-    else:
-        K.run_batch(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), kernel, cparams,
-                    cstates, n_ticks, seeds, decimate, force, pressure)
+    batch_for(kernel)(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), cparams, cstates,
+                      n_ticks, seeds, decimate, force, pressure)
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     return BatchResult(np.arange(n_out) * dt * decimate, force, pressure)
 

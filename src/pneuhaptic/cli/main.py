@@ -18,14 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .errors import PneuhapticError, PneuhapticWarning
-from .io.logs import json_default
+from .. import __version__
+from ..errors import PneuhapticError, PneuhapticWarning
+from ..io.logs import json_default
 
 
 # ------------------------------------------------------------------------------ helpers
 def _params(path: str | None):
-    from .plant.params import TwinParams
+    from ..sim.params import TwinParams
 
     return TwinParams() if path is None else TwinParams.load(path)
 
@@ -68,7 +68,7 @@ def _percent(name: str):
 
 
 def _read(args, required):
-    from .io.logs import parse_column_map, read_log
+    from ..io.logs import parse_column_map, read_log
 
     return read_log(args.logs, required=required, columns=parse_column_map(args.columns),
                     resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia)
@@ -92,7 +92,7 @@ def cmd_params(args) -> int:
 
 
 def _profile_from_args(args):
-    from .sim.profiles import Profile
+    from ..sim.profiles import Profile
 
     kind = args.profile
     if kind == "ramp":
@@ -114,7 +114,7 @@ def _profile_from_args(args):
     if kind == "file":
         if not args.profile_file:
             raise PneuhapticError("--profile file needs --profile-file CSV with time_s and z_mm")
-        from .io.logs import read_log
+        from ..io.logs import read_log
 
         frame = read_log(args.profile_file, required=["time_s", "z_mm"])
         t = frame["time_s"].to_numpy() - frame["time_s"].iloc[0]
@@ -123,8 +123,8 @@ def _profile_from_args(args):
 
 
 def cmd_simulate(args) -> int:
-    from .control.openloop import OpenLoop
-    from .sim.simulate import BenchSetup, simulate
+    from ..control.openloop import OpenLoop
+    from ..sim.simulate import BenchSetup, simulate
 
     params = _with_pwm(_params(args.params), args.pwm_hz)
     profile = _profile_from_args(args)
@@ -147,8 +147,8 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .ident import procedures as pr
-    from .io.logs import write_log
+    from ..bench import procedures as pr
+    from ..io.logs import write_log
 
     params = _with_pwm(_params(args.params), args.pwm_hz)
     if args.procedure == "force":
@@ -170,7 +170,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_identify_force(args) -> int:
-    from .ident.force import PolynomialForceModel
+    from ..ident.force import PolynomialForceModel
 
     frame = _read(args, ["z_mm", "pressure_psi", "force_N"])
     model = PolynomialForceModel(args.z_order, args.p_order).fit(
@@ -178,7 +178,7 @@ def cmd_identify_force(args) -> int:
     if args.save:
         model.save(args.save)
     if args.plot:
-        from .report.figures import force_figure
+        from ..report.figures import force_figure
 
         force_figure(frame, model, args.plot)
     if args.json:
@@ -191,8 +191,8 @@ def cmd_identify_force(args) -> int:
 
 
 def cmd_identify_flow(args) -> int:
-    from .control.allocation import PAPER_INLET_MAP, PAPER_OUTLET_MAP
-    from .ident.flow import PowerFlowModel
+    from ..ident.flow import PowerFlowModel
+    from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 
     model = PowerFlowModel(args.valve, atmosphere_psia=args.p_atm_psia,
                            supply_psig=args.supply_psi, temperature_f=args.temperature_f,
@@ -203,7 +203,7 @@ def cmd_identify_flow(args) -> int:
     if args.save:
         model.save(args.save)
     if args.plot:
-        from .report.figures import flow_figure
+        from ..report.figures import flow_figure
 
         flow_figure(model, args.plot,
                     paper_map=PAPER_OUTLET_MAP if args.valve == "out" else PAPER_INLET_MAP)
@@ -217,7 +217,7 @@ def cmd_identify_flow(args) -> int:
 
 
 def cmd_identify_bandwidth(args) -> int:
-    from .ident.sweep import SecondOrderFit
+    from ..ident.sweep import SecondOrderFit
 
     frame = _read(args, ["time_s", "pressure_des_psi", "pressure_psi"])
     if frame["source"].nunique() > 1:
@@ -225,7 +225,7 @@ def cmd_identify_bandwidth(args) -> int:
     fit = SecondOrderFit().fit(frame["time_s"], frame["pressure_des_psi"], frame["pressure_psi"],
                                method=args.method)
     if args.plot:
-        from .report.figures import bandwidth_figure
+        from ..report.figures import bandwidth_figure
 
         bandwidth_figure({Path(args.logs[0]).stem: fit}, args.plot)
     if args.save:
@@ -239,11 +239,11 @@ def cmd_identify_bandwidth(args) -> int:
 
 
 def cmd_identify_volume(args) -> int:
-    from .ident.force import PolynomialForceModel
-    from .ident.volume import VolumeModel
+    from ..ident.volume import VolumeModel
+    from ..models.force import ForceModel
 
     frame = _read(args, ["z_mm", "pressure_psi"])
-    fm = PolynomialForceModel.load(args.force_model) if args.force_model else None
+    fm = ForceModel.load(args.force_model) if args.force_model else None
     model = VolumeModel(polytropic_exponent=args.polytropic_exponent,
                         atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
         frame["z_mm"], frame["pressure_psi"], source=_source(args))
@@ -260,43 +260,43 @@ def cmd_identify_volume(args) -> int:
 
 def _models_from_args(args):
     """Controller models from saved identification files (defaults: the paper's)."""
-    from .control.allocation import AllocationParams
-    from .control.smc import ControllerModels
-    from .ident.flow import PowerFlowModel
-    from .ident.force import PAPER_EQ4, PolynomialForceModel
-    from .ident.volume import VolumeModel
+    from ..ident.flow import PowerFlowModel
+    from ..models.controller import ControllerModels
+    from ..models.flow import AllocationParams
+    from ..models.force import PAPER_EQ4, ForceModel
+    from ..models.volume import VolumeFit
 
-    force = PolynomialForceModel.load(args.force_model) if args.force_model else PAPER_EQ4
+    force = ForceModel.load(args.force_model) if args.force_model else PAPER_EQ4
     alloc = AllocationParams(supply_psig=args.supply_psi)
     if args.flow_in:
-        alloc = dataclasses.replace(alloc, inlet=PowerFlowModel.load(args.flow_in).map_)
+        alloc = dataclasses.replace(alloc, inlet=PowerFlowModel.load(args.flow_in).model_)
     if args.flow_out:
-        alloc = dataclasses.replace(alloc, outlet=PowerFlowModel.load(args.flow_out).map_)
+        alloc = dataclasses.replace(alloc, outlet=PowerFlowModel.load(args.flow_out).model_)
     if args.volume_model:
-        vol = VolumeModel.load(args.volume_model)
+        vol = VolumeFit.load(args.volume_model)
         return ControllerModels.from_identified(force, vol, alloc)
     return ControllerModels(force=force, allocation=alloc)
 
 
 def cmd_faults(args) -> int:
-    from .sim.faults import describe
+    from ..sim.faults import describe
 
     print(describe())
     return 0
 
 
 def cmd_workspace(args) -> int:
-    from .ident.force import PolynomialForceModel
-    from .terrain.curves import get_curve
-    from .terrain.workspace import Workspace
+    from ..models.force import ForceModel
+    from ..models.workspace import Workspace
+    from ..terrain.curves import get_curve
 
-    model = PolynomialForceModel.load(args.model) if args.model else None
+    model = ForceModel.load(args.model) if args.model else None
     ws = Workspace.from_model(model, supply_psi=args.supply_psi, n_points=args.points)
     out = ws.to_json_dict()
     if args.curve:
         out["outside"] = {c: ws.outside_ranges(get_curve(c)) for c in args.curve.split(",")}
     if args.plot:
-        from .report.figures import workspace_figure
+        from ..report.figures import workspace_figure
 
         names = args.curve.split(",") if args.curve else ["C1", "C2", "C3", "C4"]
         workspace_figure(ws, {n: get_curve(n) for n in names}, args.plot)
@@ -316,9 +316,10 @@ def cmd_workspace(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .experiments.evaluate import evaluate, format_table1, table1
-    from .io.logs import write_log
-    from .progress import progress
+    from ..experiments.evaluate import evaluate, table1
+    from ..io.logs import write_log
+    from ..progress import progress
+    from ..report.tables import format_table1
 
     params = _with_pwm(_params(args.params), args.pwm_hz)
     models = _models_from_args(args)
@@ -329,8 +330,8 @@ def cmd_evaluate(args) -> int:
         raise PneuhapticError(f"--rates={args.rates!r}: expected comma-separated rates in mm/s") from None
     if not rates or any(not (0 < r <= 200) for r in rates):
         raise PneuhapticError(f"--rates={args.rates!r}: expected rates in 0-200 mm/s")
-    from .terrain.curves import get_curve
-    from .terrain.workspace import Workspace
+    from ..models.workspace import Workspace
+    from ..terrain.curves import get_curve
 
     ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
     for c in curves:
@@ -346,7 +347,7 @@ def cmd_evaluate(args) -> int:
             write_log(r.frame, out / "logs" / f"evaluate_{r.curve}_{r.rate_mm_s:g}mms.parquet",
                       metadata=r.metadata)
 
-    from .sim.faults import Fault
+    from ..sim.faults import Fault
 
     faults = tuple(Fault.parse(f) for f in args.fault)
     results = evaluate(curves, rates, law=args.controller, params=params, models=models,
@@ -355,7 +356,7 @@ def cmd_evaluate(args) -> int:
                        on_result=save, faults=faults, gains={"safe_state": args.safe_state})
     tab = table1(results)
     if out is not None:
-        from .report.figures import time_response_figure, tracking_grid_figure
+        from ..report.figures import time_response_figure, tracking_grid_figure
 
         tracking_grid_figure(ws, results, out / "figures" / "fig12_tracking.png")
         for r in results:
@@ -373,9 +374,9 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.reproduce import run
-    from .report.html import format_summary
-    from .sim.faults import Fault
+    from ..experiments.reproduce import run
+    from ..report.html import format_summary
+    from ..sim.faults import Fault
 
     params = _params(args.params)
     jobs = args.jobs or (os.cpu_count() or 1)

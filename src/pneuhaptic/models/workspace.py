@@ -8,11 +8,18 @@ displayable where ``force_min(z) <= F_des(z) <= force_max(z)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
-from ..ident.force import PAPER_EQ4, PolynomialForceModel
-from .curves import TerrainCurve
+from .force import PAPER_EQ4, ForceModel
+
+
+class Curve(Protocol):
+    """Anything with a force at a compression (a terrain curve)."""
+
+    def force_at(self, z_mm: Any) -> Any:
+        """Desired force [N] at compression [mm]."""
 
 
 @dataclass(frozen=True)
@@ -30,10 +37,10 @@ class Workspace:
     force_min_n: np.ndarray
     force_max_n: np.ndarray
     supply_psi: float
-    model: PolynomialForceModel
+    model: ForceModel
 
     @classmethod
-    def from_model(cls, model: PolynomialForceModel | None = None, *, supply_psi: float = 10.0,
+    def from_model(cls, model: ForceModel | None = None, *, supply_psi: float = 10.0,
                    z_max_mm: float = 20.0, n_points: int = 81) -> Workspace:
         """Band of ``model`` (default: the paper's eq. 4) between 0 psi and ``supply_psi``."""
         model = PAPER_EQ4 if model is None else model
@@ -55,7 +62,7 @@ class Workspace:
         f = np.asarray(force_n, float)
         return (f >= lo - tol_n) & (f <= hi + tol_n)
 
-    def outside_ranges(self, curve: TerrainCurve, *, z_max_mm: float | None = None,
+    def outside_ranges(self, curve: Curve, *, z_max_mm: float | None = None,
                        step_mm: float = 0.05) -> list[dict]:
         """Compression intervals where ``curve`` leaves the band, with the side it leaves."""
         z_max = float(self.z_mm[-1]) if z_max_mm is None else z_max_mm

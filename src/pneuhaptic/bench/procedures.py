@@ -22,11 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..control.allocation import AllocationParams
 from ..control.openloop import OpenLoop
 from ..control.pressure import PressureController, tune_crossover
 from ..errors import ParameterError, PneuhapticWarning
-from ..plant.params import TwinParams
+from ..ident.flow import PowerFlowModel
+from ..models.flow import AllocationParams
+from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
 
@@ -154,8 +155,6 @@ def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationPar
     The maps' dead band and curvature depend on the PWM frequency (the valves' switching
     times are fixed), so a controller at another frequency needs maps measured there.
     """
-    from .flow import PowerFlowModel
-
     env = params.environment
     with warnings.catch_warnings():  # the outlet test saturates the meter by design
         warnings.simplefilter("ignore", PneuhapticWarning)

@@ -45,12 +45,14 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from .. import paper
 from ..errors import ParameterError
-from ..units import PA_PER_PSI, fahrenheit_to_kelvin
-from .geometry import swept_volume_m3
+from ..physics.geometry import swept_volume_m3
+from ..physics.lee import K_AIR, temperature_factor
+from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA, fahrenheit_to_kelvin
 
-PAPER_EQ4_MM_PSI: tuple[float, float, float, float, float] = (
-    21.52, -2.245, 3.028, 0.07648, -0.1165)
+PAPER_EQ4_MM_PSI: tuple[float, float, float, float, float] = tuple(  # type: ignore[assignment]
+    paper.EQ4_COEFFICIENTS[k] for k in ("z", "z2", "zP", "z3", "z2P"))
 """The paper's eq. 4 coefficients for the basis (z, z^2, zP, z^3, z^2 P), z [mm], P [psig]."""
 
 
@@ -235,11 +237,11 @@ class EnvironmentParams:
         Gas constant of the Lee law (271 for air).
     """
 
-    atmosphere_psia: float = 14.696
-    supply_psig: float = 10.0
+    atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA
+    supply_psig: float = paper.SUPPLY_PSIG
     exhaust_psig: float = 0.0
     temperature_f: float = 70.0
-    lee_k: float = 271.0
+    lee_k: float = K_AIR
 
     def __post_init__(self) -> None:
         _check_positive(self, "atmosphere_psia")
@@ -546,7 +548,7 @@ def pack_plant(params: TwinParams) -> np.ndarray:
     out[P.HYST_LEN] = b.hysteresis_length_m
     out[P.LEAK_LOHM] = b.leak_lohm
     out[P.K_GAS] = e.lee_k
-    out[P.F_T] = math.sqrt(530.0 / (460.0 + e.temperature_f))
+    out[P.F_T] = temperature_factor(e.temperature_f)
     out[P.PWM_PERIOD] = 1.0 / params.pwm_hz
     for i, v in enumerate((params.inlet, *params.outlets)):
         k = P.VALVES + VALVE_SIZE * i

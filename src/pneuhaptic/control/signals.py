@@ -1,0 +1,56 @@
+"""The signals every controller exchanges with the loop that runs it: one declared layout
+each for the measurement and the command vector, and the status bits.
+
+These are the contract between a controller kernel and whatever drives it (the twin's
+compiled loop, the Python prototype path, a real-time loop on hardware, the exported C).
+
+Measurement vector (:data:`MEAS`, SI):
+
+* ``z_m``: measured compression [m];
+* ``force_n``: measured force [N];
+* ``pressure_pa``: measured bladder pressure, **gauge** [Pa];
+* ``flow_slpm``: flow meter reading [standard L/min];
+* ``age_s``: age of the readings [s] (0 when fresh; grows while the sensors are stale).
+
+Command vector (:data:`CMD`):
+
+* ``duty_in``, ``duty_out``: inlet and outlet duty [0-1];
+* ``q_des_m3s``: desired flow [m^3/s at bladder conditions], + into the bladder;
+* ``force_des_n``: desired force [N];
+* ``status``: status flags (bit field of the ``ST_*`` constants; 0 = nominal).
+"""
+
+from __future__ import annotations
+
+from ..layout import Layout
+
+MEAS = Layout("MEAS", [("z_m", 1), ("force_n", 1), ("pressure_pa", 1), ("flow_slpm", 1),
+                       ("age_s", 1)])
+"""Measurement vector handed to controllers."""
+M = MEAS.enum
+
+CMD = Layout("CMD", [("duty_in", 1), ("duty_out", 1), ("q_des_m3s", 1), ("force_des_n", 1),
+                     ("status", 1)])
+"""Command vector a controller fills."""
+C = CMD.enum
+
+ST_NAN_COMMAND = 1
+"""A duty was NaN and was replaced by 0 (valve shut)."""
+ST_INVALID = 2
+"""A reading was NaN, inf or out of range: safe state."""
+ST_OVERPRESSURE = 4
+"""Pressure above the hard limit: outlets open whatever the error."""
+ST_INFLOW_LIMIT = 8
+"""No inflow at or above the maximum inflow pressure."""
+ST_STALE = 16
+"""Readings older than the staleness timeout: safe state."""
+ST_IMPLAUSIBLE = 32
+"""Force disagrees with the force model at the measured pressure: safe state."""
+ST_SAFE = 64
+"""The safe state (vent or hold) is active."""
+
+STATUS_BITS: dict[str, int] = {
+    "nan_command": ST_NAN_COMMAND, "invalid": ST_INVALID, "overpressure": ST_OVERPRESSURE,
+    "inflow_limit": ST_INFLOW_LIMIT, "stale": ST_STALE, "implausible": ST_IMPLAUSIBLE,
+    "safe": ST_SAFE}
+"""Name -> bit of every status flag."""

@@ -1,0 +1,143 @@
+"""The fitted bladder volume V(z) and contact area bound: a frozen value that the volume
+estimator (:mod:`pneuhaptic.ident.volume`) produces and the force controller consumes."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..io.models import load_json
+from ..units import STANDARD_ATMOSPHERE_PSIA
+
+
+@dataclass(frozen=True)
+class VolumeFit:
+    """Volume over the workspace from a sealed compression.
+
+    Attributes
+    ----------
+    v0_m3 : float
+        Volume at z = 0 [m^3].
+    v_min_m3, v_max_m3 : float
+        Smallest and largest volume over the compressed range [m^3].
+    area_max_m2 : float
+        Upper bound A_b,u of the contact area (with the estimator's margin) [m^2].
+    z_mm : ndarray, shape (n,)
+        Compression grid [mm].
+    volume_m3 : ndarray, shape (n,)
+        V(z) on the grid [m^3].
+    area_m2 : ndarray, shape (n,)
+        A(z) = -dV/dz from the data alone [m^2] (may be empty).
+    area_model_m2 : ndarray, shape (n,)
+        A(z) = dF/dP of the force model [m^2] (may be empty).
+    polytropic_exponent : float
+        Exponent the estimator assumed [-].
+    p0_psia : float
+        Absolute pressure of the sealed bladder at z = 0 [psia].
+    n_samples : int
+        Samples used.
+    rmse_m3 : float
+        RMS residual of the V0 fit [m^3] (NaN if unknown).
+    """
+
+    v0_m3: float
+    v_min_m3: float
+    v_max_m3: float
+    area_max_m2: float
+    z_mm: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    volume_m3: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    area_m2: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    area_model_m2: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    polytropic_exponent: float = 1.4
+    p0_psia: float = STANDARD_ATMOSPHERE_PSIA
+    n_samples: int = 0
+    rmse_m3: float = float("nan")
+
+    def __post_init__(self) -> None:
+        for name in ("v0_m3", "v_min_m3", "v_max_m3", "area_max_m2"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"VolumeFit.{name}={v!r}: expected a finite number > 0")
+        if self.v_min_m3 > self.v_max_m3:
+            raise ParameterError(f"VolumeFit: v_min_m3={self.v_min_m3} exceeds v_max_m3={self.v_max_m3}")
+
+    def __repr__(self) -> str:
+        return (f"VolumeFit(V0={self.v0_m3 * 1e6:.2f} mL, V in [{self.v_min_m3 * 1e6:.2f}, "
+                f"{self.v_max_m3 * 1e6:.2f}] mL, A_max={self.area_max_m2 * 1e6:.0f} mm^2)")
+
+    def predict(self, z_mm: Any) -> np.ndarray:
+        """Volume [m^3] at compression [mm] (interpolated on the fitted curve).
+
+        Parameters
+        ----------
+        z_mm : array_like
+            Compression [mm].
+
+        Returns
+        -------
+        ndarray
+        """
+        return np.interp(z_mm, self.z_mm, self.volume_m3)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The ``identify volume --json`` object (volumes in mL, areas in mm^2)."""
+        return {"V0_mL": self.v0_m3 * 1e6, "V_min_mL": self.v_min_m3 * 1e6,
+                "V_max_mL": self.v_max_m3 * 1e6, "A_max_mm2": self.area_max_m2 * 1e6,
+                "polytropic_exponent": self.polytropic_exponent, "p0_psia": self.p0_psia,
+                "n_samples": self.n_samples, "rmse_mL": self.rmse_m3 * 1e6,
+                "z_mm": np.asarray(self.z_mm).tolist(),
+                "volume_mL": (np.asarray(self.volume_m3) * 1e6).tolist(),
+                "area_mm2": (np.asarray(self.area_m2) * 1e6).tolist(),
+                "area_force_model_mm2": (np.asarray(self.area_model_m2) * 1e6).tolist()}
+
+    def save(self, path: str | Path) -> None:
+        """Write the fit as JSON.
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+        """
+        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+
+    @classmethod
+    def load(cls, path: str | Path) -> VolumeFit:
+        """Read a fit written by :meth:`save`; errors name the file and the key.
+
+        Parameters
+        ----------
+        path : str or Path
+            Model JSON file.
+        """
+        d = load_json(path, ("V0_mL", "V_min_mL", "V_max_mL", "A_max_mm2", "z_mm", "volume_mL"))
+
+        def num(key: str, default: float | None = None) -> float:
+            v = d.get(key, default)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ParameterError(f"{path}: {key!r}={v!r}: expected a number")
+            return float(v)
+
+        def arr(key: str) -> np.ndarray:
+            v = d.get(key, [])
+            try:
+                a = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise ParameterError(f"{path}: {key!r}: expected an array of numbers") from None
+            if a.ndim != 1 or not np.all(np.isfinite(a)):
+                raise ParameterError(f"{path}: {key!r}: expected a 1-D array of finite numbers")
+            return a
+
+        try:
+            return cls(num("V0_mL") * 1e-6, num("V_min_mL") * 1e-6, num("V_max_mL") * 1e-6,
+                       num("A_max_mm2") * 1e-6, arr("z_mm"), arr("volume_mL") * 1e-6,
+                       arr("area_mm2") * 1e-6, arr("area_force_model_mm2") * 1e-6,
+                       polytropic_exponent=num("polytropic_exponent", 1.4),
+                       p0_psia=num("p0_psia", STANDARD_ATMOSPHERE_PSIA),
+                       n_samples=int(num("n_samples", 0)))
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
