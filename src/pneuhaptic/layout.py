@@ -67,15 +67,33 @@ class Layout:
         return f"Layout({self.name!r}, {len(self.fields)} fields, size {self.size})"
 
     def offset(self, field: str) -> int:
-        """Offset of ``field`` [index]."""
+        """Offset of ``field`` [index].
+
+        Parameters
+        ----------
+        field : str
+            A declared field name.
+        """
         return self._offsets[self._known(field)]
 
     def length(self, field: str) -> int:
-        """Number of values of ``field``."""
+        """Number of values of ``field``.
+
+        Parameters
+        ----------
+        field : str
+            A declared field name.
+        """
         return self._lengths[self._known(field)]
 
     def slice(self, field: str) -> slice:
-        """The index range of ``field``."""
+        """The index range of ``field``.
+
+        Parameters
+        ----------
+        field : str
+            A declared field name.
+        """
         o = self.offset(field)
         return slice(o, o + self._lengths[field])
 
@@ -116,7 +134,13 @@ class Layout:
         return out
 
     def unpack(self, array: np.ndarray) -> dict[str, float | np.ndarray]:
-        """Field name -> value (a float for length-1 fields, an array otherwise)."""
+        """Field name -> value (a float for length-1 fields, an array otherwise).
+
+        Parameters
+        ----------
+        array : ndarray, shape (..., >= size)
+            A packed array of this layout.
+        """
         a = np.asarray(array)
         if a.shape[-1] < self.size:
             raise ValueError(f"Layout {self.name}: expected at least {self.size} values, "

@@ -36,5 +36,16 @@ STANDARD_ATMOSPHERE_PSIA: float = 14.696
 
 
 def fahrenheit_to_kelvin(deg_f: float) -> float:
-    """Convert a temperature in degF to K."""
+    """Convert a temperature in degF to K.
+
+    Parameters
+    ----------
+    deg_f : float
+        Temperature [degF].
+
+    Returns
+    -------
+    float
+        Temperature [K].
+    """
     return (deg_f - 32.0) * 5.0 / 9.0 + 273.15
