@@ -11,7 +11,26 @@ from ..errors import PneuhapticError
 
 
 def load_json(path: str | Path, required: Iterable[str]) -> dict[str, Any]:
-    """Read a model JSON object and check it has the ``required`` keys."""
+    """Read a model JSON object and check it has the ``required`` keys.
+
+    Parameters
+    ----------
+    path : str or Path
+        Model JSON file.
+    required : iterable of str
+        Keys the object must have.
+
+    Returns
+    -------
+    dict
+        The JSON object.
+
+    Raises
+    ------
+    PneuhapticError
+        The file cannot be read, is not a JSON object or lacks a key; the message names
+        the file.
+    """
     p = Path(path)
     try:
         data = json.loads(p.read_text())
