@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/pneuhaptic reproduce --out results
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks tools
+	$(BIN)/ruff check src tests benchmarks tools examples
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 

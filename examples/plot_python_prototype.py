@@ -1,0 +1,48 @@
+# %% [markdown]
+# # Prototype a control law in plain Python
+#
+# Before writing a compiled kernel, try a law as an ordinary Python function: it receives
+# the measurement vector and fills the command vector (layouts in
+# `pneuhaptic.control.signals`), and the twin runs it through the same loop as the compiled
+# controllers. Here: a proportional force law on C1 with the paper's outlet/inlet maps.
+
+# %%
+import os
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from pneuhaptic.control.allocation import allocate, pack_allocation
+from pneuhaptic.control.signals import C, M
+from pneuhaptic.models.flow import AllocationParams
+from pneuhaptic.sim.profiles import Profile
+from pneuhaptic.sim.simulate import simulate_python
+from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA
+
+QUICK = os.environ.get("PNEUHAPTIC_QUICK") == "1"
+curve = get_curve("C1")
+alloc = pack_allocation(AllocationParams())
+p_atm = STANDARD_ATMOSPHERE_PSIA * PA_PER_PSI
+gain_m3_s_per_n = 2e-6  # desired flow per newton of error
+
+
+def proportional(t, meas, out):
+    """Q_des = -k (F - F_des), allocated to the valves by the flow maps."""
+    f_des = float(curve.force_at(meas[M.Z_M] * 1e3))
+    q = -gain_m3_s_per_n * (meas[M.FORCE_N] - f_des)
+    allocate(q, meas[M.PRESSURE_PA] + p_atm, alloc, 0, out)
+    out[C.Q_DES_M3S] = q
+    out[C.FORCE_DES_N] = f_des
+
+
+profile = Profile.ramp(20.0, rate_mm_s=8.0 if not QUICK else 20.0)
+frame = simulate_python(profile, proportional, name="proportional").to_frame()
+err = np.abs(frame["force_N"] - frame["force_des_N"])[frame["z_mm"] > 1.0]
+print(f"mean |error| beyond 1 mm: {err.mean():.1f} N")
+
+fig, ax = plt.subplots(figsize=(6, 4))
+ax.plot(frame["z_mm"], frame["force_des_N"], "k--", label="C1 desired")
+ax.plot(frame["z_mm"], frame["force_N"], color="tab:orange", lw=0.8, label="proportional law")
+ax.set(xlabel="compression z [mm]", ylabel="force [N]")
+ax.legend()
