@@ -53,8 +53,9 @@ def main() -> None:
     params.save(OUT / "twin.toml")
     (OUT / "README.txt").write_text(
         "Sample rig logs (CSV, gauge pressures in psi), made by tools/make_sample_rig.py:\n"
-        "the paper's procedures (quick protocols, full inlet test) on a twin with a 78 mL bladder and valves\n"
-        "10 % more restrictive than pneuhaptic's default twin (twin.toml), decimated\n"
+        "the paper's procedures (quick protocols, full inlet test) on a twin with a\n"
+        "78 mL bladder and valves 10 % more restrictive than pneuhaptic's default twin\n"
+        "(twin.toml), decimated\n"
         "(force and volume to 200 Hz, flow to 100 Hz, sweep to 500 Hz).\n")
 
 
