@@ -23,30 +23,27 @@ carry. The bandwidth is the -3 dB frequency of the fitted transfer function by
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal, get_args
 
 import control
 import numpy as np
 from scipy import optimize, signal
 
 from ..errors import IdentificationError, NotFittedError
+from ..models.second_order import ResponsePoint, SecondOrderModel, gain_db, second_order
+
+__all__ = ["MIN_FREQUENCIES", "ResponsePoint", "SecondOrderFit", "SecondOrderModel", "SweepMethod",
+           "chirp_response", "find_segments", "second_order", "stepped_sine_response"]
 
 MIN_FREQUENCIES = 3
+"""Fewest response points eq. 8 is fitted to."""
+
+SweepMethod = Literal["auto", "stepped", "chirp"]
+"""How the response is estimated: from constant-frequency segments, by Welch, or either."""
 
 
-@dataclass(frozen=True)
-class ResponsePoint:
-    """One measured point of the frequency response."""
-
-    freq_hz: float
-    gain_db: float
-    phase_deg: float
-    coherence: float
-
-
-def _sine_fit(t, y, freq):
+def _sine_fit(t: np.ndarray, y: np.ndarray, freq: float) -> tuple[complex, float]:
     w = 2 * np.pi * freq
     basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
     coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
@@ -55,12 +52,29 @@ def _sine_fit(t, y, freq):
     var = np.var(y)
     explained = 1.0 - np.var(resid) / var if var > 0 else 0.0
     # complex amplitude of sin(w t + phi): A sin + B cos = Re{(B + jA)... } -> use A - jB
-    return complex(coef[0], coef[1]), explained
+    return complex(coef[0], coef[1]), float(explained)
 
 
 def find_segments(t: np.ndarray, ref: np.ndarray, *, tol: float = 0.01,
                   min_cycles: int = 3) -> list[tuple[int, int, float]]:
-    """Constant-frequency segments of a stepped-sine reference: (start, stop, freq_hz)."""
+    """Constant-frequency segments of a stepped-sine reference.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Time [s].
+    ref : ndarray, shape (n,)
+        Reference signal (any unit).
+    tol : float
+        Relative agreement of successive periods within one segment [-].
+    min_cycles : int
+        Fewest periods that form a segment.
+
+    Returns
+    -------
+    list of (int, int, float)
+        ``(start, stop, freq_hz)``: sample indices of the segment and its frequency [Hz].
+    """
     x = ref - np.median(ref)
     up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
     if up.size < min_cycles + 1:
@@ -82,8 +96,8 @@ def find_segments(t: np.ndarray, ref: np.ndarray, *, tol: float = 0.01,
     return segments
 
 
-def _refine_frequency(t, r, f0):
-    def neg_power(f):
+def _refine_frequency(t: np.ndarray, r: np.ndarray, f0: float) -> float:
+    def neg_power(f: float) -> float:
         b = np.exp(-2j * np.pi * f * t)
         return -abs(np.dot(r - r.mean(), b))
     res = optimize.minimize_scalar(neg_power, bounds=(0.97 * f0, 1.03 * f0), method="bounded",
@@ -91,8 +105,24 @@ def _refine_frequency(t, r, f0):
     return float(res.x)
 
 
-def stepped_sine_response(t, ref, out, segments) -> list[ResponsePoint]:
-    """Frequency response at each segment of a stepped sine (see module doc)."""
+def stepped_sine_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray,
+                          segments: list[tuple[int, int, float]]) -> list[ResponsePoint]:
+    """Frequency response at each segment of a stepped sine (see the module doc).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Time [s].
+    ref, out : ndarray, shape (n,)
+        Reference and output (one unit for both).
+    segments : list of (int, int, float)
+        From :func:`find_segments`.
+
+    Returns
+    -------
+    list of ResponsePoint
+        One per segment.
+    """
     points = []
     for start, stop, f0 in segments:
         n = stop - start
@@ -107,8 +137,24 @@ def stepped_sine_response(t, ref, out, segments) -> list[ResponsePoint]:
     return points
 
 
-def chirp_response(t, ref, out, *, min_coherence: float = 0.8) -> list[ResponsePoint]:
-    """Welch estimate of the response of a broadband (chirp) test."""
+def chirp_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray, *,
+                   min_coherence: float = 0.8) -> list[ResponsePoint]:
+    """Welch estimate of the response of a broadband (chirp) test.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Time [s], uniformly sampled.
+    ref, out : ndarray, shape (n,)
+        Reference and output (one unit for both).
+    min_coherence : float
+        Bins with a lower magnitude-squared coherence are dropped [-].
+
+    Returns
+    -------
+    list of ResponsePoint
+        One per kept frequency bin.
+    """
     fs = 1.0 / np.median(np.diff(t))
     nper = int(min(len(t) // 8, 4 * fs))
     nper = max(nper, 64)
@@ -124,24 +170,67 @@ def chirp_response(t, ref, out, *, min_coherence: float = 0.8) -> list[ResponseP
             for fi, hi, ci in zip(f[keep], h[keep], coh[keep], strict=True)]
 
 
-def second_order(zeta: float, wn_rad_s: float) -> control.TransferFunction:
-    """Eq. 8 as a python-control transfer function."""
-    return control.tf([wn_rad_s**2], [1.0, 2 * zeta * wn_rad_s, wn_rad_s**2])
-
-
-def _gain_db(zeta, wn, w):
-    s = 1j * w
-    return 20 * np.log10(np.abs(wn**2 / (s**2 + 2 * zeta * wn * s + wn**2)))
+def _check_method(method: str) -> None:
+    if method not in get_args(SweepMethod):
+        raise IdentificationError(f"method={method!r}: expected one of {list(get_args(SweepMethod))}")
 
 
 class SecondOrderFit:
-    """Estimator of eq. 8 from a closed-loop sweep (``fit`` / ``predict`` / ``score``).
+    """Estimator of eq. 8 from a closed-loop sweep: ``fit(t, ref, out)`` returns self; then
+    ``model_`` (a :class:`~pneuhaptic.models.second_order.SecondOrderModel`), ``predict``,
+    ``score``.
 
-    Fitted attributes: ``zeta_``, ``wn_rad_s_``, ``bandwidth_hz_``, ``points_``, ``method_``.
+    Parameters
+    ----------
+    method : {"auto", "stepped", "chirp"}
+        How the response is estimated (see the module doc); "auto" uses the stepped sine
+        when the reference has at least ``MIN_FREQUENCIES`` constant-frequency segments.
+    min_coherence : float
+        Chirp bins below this coherence are dropped [-].
+
+    Attributes
+    ----------
+    model_ : SecondOrderModel
+        The fitted value.
+    zeta_ : float
+        Damping ratio [-].
+    wn_rad_s_ : float
+        Natural frequency [rad/s].
+    bandwidth_hz_ : float
+        -3 dB frequency of the fit [Hz].
+    points_ : tuple of ResponsePoint
+        Measured response points.
+    method_ : str
+        ``"stepped-sine"``, ``"chirp"`` or ``"points"`` (:meth:`fit_points`).
+    rmse_db_ : float
+        RMS gain error at the points [dB].
     """
 
+    def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = 0.8) -> None:
+        _check_method(method)
+        self.method = method
+        self.min_coherence = min_coherence
+
+    def __repr__(self) -> str:
+        state = repr(self.model_) if hasattr(self, "_model") else "not fitted"
+        return f"SecondOrderFit(method={self.method!r}, min_coherence={self.min_coherence:g}): {state}"
+
     def fit_points(self, points: list[ResponsePoint]) -> SecondOrderFit:
-        """Fit eq. 8 to measured response points."""
+        """Fit eq. 8 to measured response points (``method_`` is ``"points"``).
+
+        Parameters
+        ----------
+        points : list of ResponsePoint
+            At least ``MIN_FREQUENCIES`` measured points.
+
+        Returns
+        -------
+        SecondOrderFit
+            self, fitted.
+        """
+        return self._fit_points(points, "points")
+
+    def _fit_points(self, points: list[ResponsePoint], method: str) -> SecondOrderFit:
         if len(points) < MIN_FREQUENCIES:
             raise IdentificationError(
                 f"the sweep has {len(points)} usable frequencies; at least {MIN_FREQUENCIES} "
@@ -154,31 +243,38 @@ class SecondOrderFit:
         below = np.flatnonzero(g < -3.0)
         wn0 = w[below[0]] if below.size else w[-1]
 
-        def resid(x):
-            return _gain_db(x[0], x[1], w) - g
+        def resid(x: np.ndarray) -> np.ndarray:
+            return gain_db(x[0], x[1], w) - g
 
         if not np.all(np.isfinite(g)):
             raise IdentificationError("sweep: the measured gain is not finite (no output motion?)")
         wn0 = float(min(max(wn0, 0.2), 9e3))
         res = optimize.least_squares(resid, x0=[0.7, wn0], bounds=([0.05, 0.1], [10.0, 1e4]))
-        self.zeta_ = float(res.x[0])
-        self.wn_rad_s_ = float(res.x[1])
-        self.points_ = points
-        self.rmse_db_ = float(np.sqrt(np.mean(res.fun**2)))
-        self.bandwidth_hz_ = float(control.bandwidth(self.transfer_function()) / (2 * np.pi))
+        zeta, wn = float(res.x[0]), float(res.x[1])
+        self._model = SecondOrderModel(
+            zeta, wn, float(control.bandwidth(second_order(zeta, wn)) / (2 * np.pi)),
+            tuple(points), method, float(np.sqrt(np.mean(res.fun**2))))
         return self
 
-    def fit(self, t, ref, out, *, method: str = "auto") -> SecondOrderFit:
+    def fit(self, t: Any, ref: Any, out: Any, *, method: SweepMethod | None = None) -> SecondOrderFit:
         """Estimate the response from time series and fit eq. 8.
 
         Parameters
         ----------
-        t : ndarray, shape (n,)
+        t : array_like, shape (n,)
             Time [s].
-        ref, out : ndarray, shape (n,)
+        ref, out : array_like, shape (n,)
             Desired and measured pressure (any one unit).
-        method : {"auto", "stepped", "chirp"}
+        method : {"auto", "stepped", "chirp"}, optional
+            Overrides the constructor's ``method`` for this fit.
+
+        Returns
+        -------
+        SecondOrderFit
+            self, fitted.
         """
+        method = self.method if method is None else method
+        _check_method(method)
         t = np.asarray(t, float)
         ref = np.asarray(ref, float)
         out = np.asarray(out, float)
@@ -190,42 +286,108 @@ class SecondOrderFit:
                 "record a sinusoidal pressure reference over several cycles per frequency")
         segments = find_segments(t, ref) if method in ("auto", "stepped") else []
         if method == "stepped" or (method == "auto" and len(segments) >= MIN_FREQUENCIES):
-            points = stepped_sine_response(t, ref, out, segments)
-            self.method_ = "stepped-sine"
-        else:
-            points = chirp_response(t, ref, out)
-            self.method_ = "chirp"
-        return self.fit_points(points)
+            return self._fit_points(stepped_sine_response(t, ref, out, segments), "stepped-sine")
+        return self._fit_points(chirp_response(t, ref, out, min_coherence=self.min_coherence), "chirp")
+
+    @property
+    def model_(self) -> SecondOrderModel:
+        """The fitted value (:class:`SecondOrderModel`)."""
+        if not hasattr(self, "_model"):
+            raise NotFittedError("this SecondOrderFit is not fitted yet; call fit first")
+        return self._model
+
+    @property
+    def zeta_(self) -> float:
+        """Damping ratio [-]."""
+        return self.model_.zeta
+
+    @property
+    def wn_rad_s_(self) -> float:
+        """Natural frequency [rad/s]."""
+        return self.model_.wn_rad_s
+
+    @property
+    def bandwidth_hz_(self) -> float:
+        """-3 dB frequency of the fit [Hz]."""
+        return self.model_.bandwidth_hz
+
+    @property
+    def points_(self) -> tuple[ResponsePoint, ...]:
+        """Measured response points the fit used."""
+        return self.model_.points
+
+    @property
+    def method_(self) -> str:
+        """How the points were estimated (``"stepped-sine"``, ``"chirp"``, ``"points"``)."""
+        return self.model_.method
+
+    @property
+    def rmse_db_(self) -> float:
+        """RMS gain error of the fit at the measured points [dB]."""
+        return self.model_.rmse_db
 
     def transfer_function(self) -> control.TransferFunction:
-        """The fitted eq. 8."""
-        self._check()
-        return second_order(self.zeta_, self.wn_rad_s_)
+        """The fitted eq. 8 as a python-control transfer function."""
+        return self.model_.transfer_function()
 
-    def predict(self, freq_hz):
-        """Gain [dB] of the fit at ``freq_hz``."""
-        self._check()
-        return _gain_db(self.zeta_, self.wn_rad_s_, 2 * np.pi * np.asarray(freq_hz, float))
+    def predict(self, freq_hz: Any) -> np.ndarray:
+        """Gain of the fit [dB] at ``freq_hz``.
 
-    def score(self) -> float:
-        """RMS gain error of the fit at the measured points [dB]."""
-        self._check()
-        return self.rmse_db_
+        Parameters
+        ----------
+        freq_hz : array_like
+            Frequencies [Hz].
 
-    def _check(self) -> None:
-        if not hasattr(self, "zeta_"):
-            raise NotFittedError("this SecondOrderFit is not fitted yet; call fit first")
+        Returns
+        -------
+        ndarray
+        """
+        return self.model_.predict(freq_hz)
 
-    def to_json_dict(self) -> dict:
+    def score(self, points: list[ResponsePoint] | None = None) -> float:
+        """RMS gain error of the fit [dB] at response points.
+
+        Parameters
+        ----------
+        points : list of ResponsePoint, optional
+            Measured points (for instance from another sweep); default the fitted ones.
+
+        Returns
+        -------
+        float
+        """
+        m = self.model_
+        if points is None:
+            return m.rmse_db
+        f = np.array([p.freq_hz for p in points], float)
+        g = np.array([p.gain_db for p in points], float)
+        return float(np.sqrt(np.mean((m.predict(f) - g) ** 2)))
+
+    def to_json_dict(self) -> dict[str, Any]:
         """The ``identify bandwidth --json`` object."""
-        self._check()
-        return {"zeta": self.zeta_, "wn_rad_s": self.wn_rad_s_,
-                "bandwidth_hz": self.bandwidth_hz_, "method": self.method_,
-                "rmse_db": self.rmse_db_,
-                "points": [{"freq_hz": p.freq_hz, "gain_db": p.gain_db,
-                            "phase_deg": p.phase_deg, "coherence": p.coherence}
-                           for p in self.points_]}
+        return self.model_.to_json_dict()
 
     def save(self, path: str | Path) -> None:
-        """Write the fit as JSON."""
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        """Write the fit as JSON (:meth:`load` reads it back).
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+        """
+        self.model_.save(path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SecondOrderModel:
+        """Read a fit written by :meth:`save` (the fitted value, :class:`SecondOrderModel`).
+
+        Parameters
+        ----------
+        path : str or Path
+            Model JSON file.
+
+        Returns
+        -------
+        SecondOrderModel
+        """
+        return SecondOrderModel.load(path)
