@@ -154,4 +154,4 @@ def test_corrupt_model_files_give_clean_errors(tmp_path):
                  '{"valve": "sideways", "a": 1, "b": 1, "c": 1}'):
         bad.write_text(text)
         with pytest.raises(PneuhapticError):
-            _ = PowerFlowModel.load(bad).map_
+            PowerFlowModel.load(bad)

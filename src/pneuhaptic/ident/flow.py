@@ -1,7 +1,7 @@
 """Duty-cycle flow maps of the PWM valves (paper eqs. 6-7) from bench flow logs.
 
 For each sample, the Lohm value that delivers the measured flow at the measured pressures
-is found from the Lee law (:func:`~pneuhaptic.plant.valves.lohm_from_flow`; absolute
+is found from the Lee law (:func:`~pneuhaptic.physics.lee.lohm_from_flow`; absolute
 pressures, K = 271 for air, ``f_T`` at the gas temperature):
 
 * outlet (``--valve out``): bladder -> atmosphere,
@@ -24,39 +24,31 @@ from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
 from scipy import optimize
 
 from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
-from ..models.flow import FlowMap
+from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
+from .force import check_range
 
-
-@dataclass(frozen=True)
-class FlowSelection:
-    """Counts of the samples the fit used and excluded."""
-
-    n_total: int
-    n_used: int
-    n_saturated: int
-    n_below_floor: int
-    n_closed: int
-    n_small_drop: int
-    n_settling: int = 0
+__all__ = ["FlowSelection", "PowerFlowModel"]
 
 
 class PowerFlowModel:
-    """Estimator of ``DC = a L^(-b) + c`` (paper eqs. 6-7).
+    """Estimator of ``DC = a L^(-b) + c`` (paper eqs. 6-7): ``fit(frame)`` returns self; then
+    ``model_`` (a :class:`~pneuhaptic.models.flow.FlowMap`), ``predict``, ``score``.
 
     Parameters
     ----------
     valve : {"in", "out"}
+        The valve the log exercises: the outlet (bladder -> atmosphere) or the inlet
+        (supply -> bladder).
     atmosphere_psia : float
         Local atmosphere [psia].
     supply_psig : float
@@ -71,9 +63,27 @@ class PowerFlowModel:
         Smallest pressure drop across the valve for a usable sample [psi].
     settle_s : float
         Samples closer than this to a duty step (> 5 points) are excluded [s].
+    pwm_hz : float, optional
+        PWM frequency of the test [Hz]; recorded in the saved model only.
 
-    Fitted attributes: ``a_``, ``b_``, ``c_``, ``rmse_pct_``, ``n_samples_``,
-    ``selection_``, ``map_`` (a :class:`~pneuhaptic.control.allocation.FlowMap`).
+    Attributes
+    ----------
+    model_ : FlowMap
+        The fitted value (dead band clipped to 0-99 %); ``map_`` is the same.
+    a_ : float
+        Scale [% Lohm^b].
+    b_ : float
+        Exponent [-].
+    c_ : float
+        Dead band [%] (unclipped).
+    rmse_pct_ : float
+        RMS duty residual [% duty].
+    n_samples_ : int
+        Samples used.
+    selection_ : FlowSelection
+        Counts of used and excluded samples.
+    duty_, lohm_ : ndarray, shape (n_samples_,)
+        Duty [%] and effective resistance [Lohm] of the samples used.
     """
 
     def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
@@ -83,6 +93,7 @@ class PowerFlowModel:
                  pwm_hz: float | None = None) -> None:
         if valve not in ("in", "out"):
             raise IdentificationError(f"valve={valve!r}: expected 'in' or 'out'")
+        self.valve: Literal["in", "out"]
         self.valve = valve
         self.atmosphere_psia = atmosphere_psia
         self.supply_psig = supply_psig
@@ -94,6 +105,13 @@ class PowerFlowModel:
         self.settle_s = settle_s
         self.pwm_hz = pwm_hz
 
+    def __repr__(self) -> str:
+        state = (f"{self.model_!r}, RMSE {self.rmse_pct_:.3g} % on {self.n_samples_} samples"
+                 if hasattr(self, "a_") else "not fitted")
+        return (f"PowerFlowModel(valve={self.valve!r}, atmosphere_psia={self.atmosphere_psia:g}, "
+                f"supply_psig={self.supply_psig:g}, flow_floor_lpm={self.flow_floor_lpm:g}, "
+                f"flow_full_scale_lpm={self.flow_full_scale_lpm:g}): {state}")
+
     @property
     def duty_column(self) -> str:
         """The log column with this valve's duty."""
@@ -103,8 +121,27 @@ class PowerFlowModel:
         """Columns a log must have."""
         return ["pressure_psi", "flow_lpm", self.duty_column]
 
-    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log"):
-        """Duty [%] and effective Lohm of the usable samples, and the selection counts."""
+    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log"
+                     ) -> tuple[np.ndarray, np.ndarray, FlowSelection]:
+        """Duty and effective resistance of the usable samples, and the selection counts.
+
+        Parameters
+        ----------
+        frame : DataFrame, shape (n, ...)
+            Flow log in canonical columns (``pressure_psi``, ``flow_lpm``, the valve's duty;
+            ``supply_psi`` and ``time_s`` when present).
+        source : str
+            Name of the data in warnings.
+
+        Returns
+        -------
+        duty : ndarray, shape (m,)
+            Duty of the usable samples [%].
+        lohm : ndarray, shape (m,)
+            Their effective resistance [Lohm].
+        selection : FlowSelection
+            Counts of used and excluded samples.
+        """
         p = frame["pressure_psi"].to_numpy(float) + self.atmosphere_psia
         q = frame["flow_lpm"].to_numpy(float)
         duty = frame[self.duty_column].to_numpy(float)
@@ -145,9 +182,20 @@ class PowerFlowModel:
         return out
 
     def fit(self, frame: pd.DataFrame, *, source: str = "log") -> PowerFlowModel:
-        """Fit the power model to a bench flow log (canonical columns)."""
-        from .force import check_range
+        """Fit the power model to a bench flow log.
 
+        Parameters
+        ----------
+        frame : DataFrame, shape (n, ...)
+            Flow log in canonical columns (:meth:`required_columns`).
+        source : str
+            Name of the data in error messages.
+
+        Returns
+        -------
+        PowerFlowModel
+            self, fitted.
+        """
         check_range(source, "pressure_psi", frame["pressure_psi"].to_numpy(float), 500.0, "psi")
         check_range(source, "flow_lpm", frame["flow_lpm"].to_numpy(float), 1e4, "L/min")
         duty, lohm, sel = self.lohm_samples(frame, source=source)
@@ -187,18 +235,41 @@ class PowerFlowModel:
         self._check()
         return FlowMap(self.a_, self.b_, min(max(self.c_, 0.0), 99.0))
 
-    def predict(self, lohm):
-        """Duty [%] for an effective resistance [Lohm]."""
+    def predict(self, lohm: Any) -> np.ndarray:
+        """Duty of the fitted (unclipped) power law.
+
+        Parameters
+        ----------
+        lohm : array_like
+            Effective resistance [Lohm].
+
+        Returns
+        -------
+        ndarray
+            Duty [%], same shape as ``lohm``.
+        """
         self._check()
         return self.a_ * np.asarray(lohm, float) ** (-self.b_) + self.c_
 
     def score(self, frame: pd.DataFrame) -> float:
-        """Duty RMSE [%] on another log."""
+        """Duty RMSE on another log.
+
+        Parameters
+        ----------
+        frame : DataFrame, shape (n, ...)
+            Flow log in canonical columns.
+
+        Returns
+        -------
+        float
+            RMS duty error [% duty].
+        """
+        self._check()
         duty, lohm, _ = self.lohm_samples(frame)
         ok = np.isfinite(lohm)
         return float(np.sqrt(np.mean((self.predict(lohm[ok]) - duty[ok]) ** 2)))
 
-    def to_json_dict(self) -> dict:
+    def to_json_dict(self) -> dict[str, Any]:
         """The ``identify flow --json`` object."""
         self._check()
         sel = self.selection_
@@ -212,26 +283,36 @@ class PowerFlowModel:
                              "valve_closed": sel.n_closed, "small_drop": sel.n_small_drop}}
 
     def save(self, path: str | Path) -> None:
-        """Write the fitted model as JSON."""
+        """Write the fitted model as JSON (:meth:`load` reads its map back).
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+        """
         Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
 
     @classmethod
-    def load(cls, path: str | Path) -> PowerFlowModel:
-        """Read a model written by :meth:`save`."""
-        from ..io.models import load_json
+    def load(cls, path: str | Path, *, valve: Literal["in", "out"] | None = None) -> FlowMap:
+        """Read a model written by :meth:`save`: the fitted value, a :class:`FlowMap`.
 
-        d = load_json(path, ("valve", "a", "b", "c"))
-        m = cls(d["valve"], atmosphere_psia=d.get("p_atm_psia", STANDARD_ATMOSPHERE_PSIA),
-                supply_psig=d.get("supply_psi", 10.0), lee_k=d.get("K", K_AIR))
-        m.a_, m.b_, m.c_ = float(d["a"]), float(d["b"]), float(d["c"])
-        m.rmse_pct_ = float(d.get("rmse_pct", np.nan))
-        m.n_samples_ = int(d.get("n_samples", 0))
-        m.selection_ = FlowSelection(0, m.n_samples_, 0, 0, 0, 0)
-        return m
+        Parameters
+        ----------
+        path : str or Path
+            Model JSON file.
+        valve : {"in", "out"}, optional
+            The valve the caller expects; a file for the other valve is refused.
+
+        Returns
+        -------
+        FlowMap
+            As :attr:`model_` was (:meth:`FlowMap.load`).
+        """
+        return FlowMap.load(path, valve=valve)
 
 
 def _fit_power(duty: np.ndarray, lohm: np.ndarray) -> tuple[float, float, float]:
-    best = None
+    best: tuple[float, float, float, float] | None = None
     for b in np.linspace(0.3, 1.6, 27):
         basis = np.column_stack([lohm ** (-b), np.ones_like(lohm)])
         coef, *_ = np.linalg.lstsq(basis, duty, rcond=None)
@@ -243,7 +324,7 @@ def _fit_power(duty: np.ndarray, lohm: np.ndarray) -> tuple[float, float, float]
                                   "and flow columns belong to the same valve")
     _, a0, b0, c0 = best
 
-    def resid(x):
+    def resid(x: np.ndarray) -> np.ndarray:
         return np.exp(x[0]) * lohm ** (-x[1]) + x[2] - duty
 
     # a dead band is a duty in [0, 100) and the exponent positive: bounded trust region
