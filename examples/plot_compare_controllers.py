@@ -1,8 +1,10 @@
-# %% [markdown]
-# # Compare controllers
-#
-# The sliding-mode controller (eqs. 10-13, the paper's gains) against the PD baseline on
-# C3 at 8 mm/s, with the same identified models (here the paper's own).
+"""
+Compare controllers
+===================
+
+The sliding-mode controller (eqs. 10-13, the paper's gains) against the PD baseline on
+C3 at 8 mm/s, with the same identified models (here the paper's own).
+"""
 
 # %%
 import os

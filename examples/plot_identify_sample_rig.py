@@ -1,11 +1,13 @@
-# %% [markdown]
-# # Identify a rig from its logs
-#
-# The package ships the bench logs of a sample rig (a bladder that is *not* the default
-# twin). This example identifies the paper's models from them, as you would from your own
-# rig's CSV or MAT files: the force polynomial (eq. 4), the outlet and inlet duty maps
-# (eqs. 6-7), the volume, and the closed-loop bandwidth (eq. 8), then gathers them into
-# the models a force controller uses.
+"""
+Identify a rig from its logs
+============================
+
+The package ships the bench logs of a sample rig (a bladder that is *not* the default
+twin). This example identifies the paper's models from them, as you would from your own
+rig's CSV or MAT files: the force polynomial (eq. 4), the outlet and inlet duty maps
+(eqs. 6-7), the volume, and the closed-loop bandwidth (eq. 8), then gathers them into
+the models a force controller uses.
+"""
 
 # %%
 import matplotlib.pyplot as plt
@@ -23,10 +25,11 @@ from pneuhaptic.models.flow import AllocationParams
 
 rig = sample_rig_dir()
 
-# %% [markdown]
-# ## Force model (eq. 4)
-# Quasi-static compressions at regulated pressures: columns `z_mm`, `pressure_psi`
-# (gauge), `force_N`.
+# %%
+# Force model (eq. 4)
+# -------------------
+# Quasi-static compressions at regulated pressures: columns ``z_mm``, ``pressure_psi``
+# (gauge), ``force_N``.
 
 # %%
 force_log = read_log(rig / "force.csv", required=["z_mm", "pressure_psi", "force_N"])
@@ -36,8 +39,9 @@ for name, value in force.coefficients.items():
     print(f"{name:>4}: {value:9.4g}   (paper {paper.EQ4_COEFFICIENTS[name]:9.4g})")
 print(f"R^2 = {force.r2:.4f} (paper {paper.EQ4_R2})")
 
-# %% [markdown]
-# ## Flow maps (eqs. 6-7) and volume
+# %%
+# Flow maps (eqs. 6-7) and volume
+# -------------------------------
 
 # %%
 outlet = PowerFlowModel("out").fit(read_log(rig / "flow_out.csv",
@@ -50,8 +54,9 @@ sealed = read_log(rig / "volume.csv", required=["z_mm", "pressure_psi"])
 volume = VolumeModel(force_model=force).fit(sealed["z_mm"], sealed["pressure_psi"]).model_
 print(volume)
 
-# %% [markdown]
-# ## Bandwidth (eq. 8)
+# %%
+# Bandwidth (eq. 8)
+# -----------------
 
 # %%
 sweep = read_log(rig / "sweep.csv", required=["time_s", "pressure_des_psi", "pressure_psi"])
@@ -59,8 +64,9 @@ fit = SecondOrderFit().fit(sweep["time_s"], sweep["pressure_des_psi"], sweep["pr
 print(f"zeta = {fit.zeta_:.2f}, omega_n = {fit.wn_rad_s_:.1f} rad/s, "
       f"bandwidth = {fit.bandwidth_hz_:.2f} Hz (paper at 40 Hz PWM: 7.3 Hz)")
 
-# %% [markdown]
-# ## Models for the controller, and Fig. 5
+# %%
+# Models for the controller, and Fig. 5
+# -------------------------------------
 
 # %%
 models = ControllerModels.from_identified(

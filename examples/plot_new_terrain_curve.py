@@ -1,10 +1,12 @@
-# %% [markdown]
-# # Write and render a new terrain curve
-#
-# A terrain curve is a table of the force one bladder should display against its
-# compression (`z_mm`, `force_N`). Here: loose gravel, soft for the first 3 mm while the
-# stones settle, then stiff. We check it against the haptic workspace and let the
-# sliding-mode controller render it on the twin at 8 mm/s.
+"""
+Write and render a new terrain curve
+====================================
+
+A terrain curve is a table of the force one bladder should display against its
+compression (``z_mm``, ``force_N``). Here: loose gravel, soft for the first 3 mm while the
+stones settle, then stiff. We check it against the haptic workspace and let the
+sliding-mode controller render it on the twin at 8 mm/s.
+"""
 
 # %%
 import os
@@ -30,7 +32,7 @@ path = Path(tempfile.mkdtemp()) / "gravel.csv"
 pd.DataFrame({"z_mm": z, "force_N": force}).to_csv(path, index=False)
 gravel = TerrainCurve.from_csv(path, name="gravel")
 
-# %% [markdown]
+# %%
 # Where does the curve leave the workspace of the paper's force model?
 
 # %%

@@ -1,10 +1,12 @@
-# %% [markdown]
-# # Prototype a control law in plain Python
-#
-# Before writing a compiled kernel, try a law as an ordinary Python function: it receives
-# the measurement vector and fills the command vector (layouts in
-# `pneuhaptic.control.signals`), and the twin runs it through the same loop as the compiled
-# controllers. Here: a proportional force law on C1 with the paper's outlet/inlet maps.
+"""
+Prototype a control law in plain Python
+=======================================
+
+Before writing a compiled kernel, try a law as an ordinary Python function: it receives
+the measurement vector and fills the command vector (layouts in
+``pneuhaptic.control.signals``), and the twin runs it through the same loop as the compiled
+controllers. Here: a proportional force law on C1 with the paper's outlet/inlet maps.
+"""
 
 # %%
 import os

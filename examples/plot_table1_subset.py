@@ -1,9 +1,11 @@
-# %% [markdown]
-# # A subset of Table 1
-#
-# The paper's evaluation (compress 20 mm at a rate, hold, release; error inside the
-# workspace) for two curves at two rates, with the sliding-mode controller and the paper's
-# gains. `pneuhaptic evaluate` and `pneuhaptic reproduce` run the whole table.
+"""
+A subset of Table 1
+===================
+
+The paper's evaluation (compress 20 mm at a rate, hold, release; error inside the
+workspace) for two curves at two rates, with the sliding-mode controller and the paper's
+gains. ``pneuhaptic evaluate`` and ``pneuhaptic reproduce`` run the whole table.
+"""
 
 # %%
 import os
