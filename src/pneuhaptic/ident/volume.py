@@ -16,6 +16,7 @@ A_b,u of the contact area (reported with a 10 % margin).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import integrate
@@ -28,11 +29,45 @@ from .force import check_range
 
 
 class VolumeModel:
-    """Estimator of V(z) from a sealed compression; fitted ``v0_m3_``, ``v_min_m3_``,
-    ``v_max_m3_``, ``area_max_m2_``, ``z_mm_``, ``volume_m3_``, ``area_m2_``."""
+    """Estimator of V(z) from a sealed compression: ``fit(z, p)`` returns self; then
+    ``model_`` (a :class:`~pneuhaptic.models.volume.VolumeFit`), ``predict``, ``score``.
+
+    Parameters
+    ----------
+    polytropic_exponent : float
+        n of the compression, 1.0 (isothermal, slow) to 1.67; 1.4 for a fast, adiabatic
+        compression of air [-].
+    atmosphere_psia : float
+        Local atmosphere [psia].
+    force_model : ForceModel, optional
+        Force model whose dF/dP is the contact area (default: the paper's eq. 4).
+    area_margin : float
+        Margin on the largest contact area for the controller's bound A_b,u [-].
+
+    Attributes
+    ----------
+    model_ : VolumeFit
+        The fitted value.
+    v0_m3_ : float
+        Volume at z = 0 [m^3].
+    v_min_m3_, v_max_m3_ : float
+        Smallest and largest volume over the compressed range [m^3].
+    area_max_m2_ : float
+        Bound A_b,u of the contact area (with the margin) [m^2].
+    z_mm_ : ndarray, shape (41,)
+        Compression grid [mm].
+    volume_m3_, area_m2_, area_model_m2_ : ndarray, shape (41,)
+        V(z) [m^3], A = -dV/dz from the data [m^2] and A = dF/dP of the force model [m^2].
+    p0_psia_ : float
+        Absolute pressure at z = 0 [psia].
+    n_samples_ : int
+        Samples in contact used.
+    rmse_m3_ : float
+        RMS residual of the V0 fit [m^3].
+    """
 
     def __init__(self, *, polytropic_exponent: float = 1.4, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
-                 force_model: ForceModel | None = None, area_margin: float = 0.10):
+                 force_model: ForceModel | None = None, area_margin: float = 0.10) -> None:
         if not 1.0 <= polytropic_exponent <= 1.67:
             raise IdentificationError(
                 f"polytropic_exponent={polytropic_exponent}: expected 1.0 (isothermal) to 1.67")
@@ -41,8 +76,29 @@ class VolumeModel:
         self.force_model = PAPER_EQ4 if force_model is None else force_model
         self.area_margin = area_margin
 
-    def fit(self, z_mm, p_psi, *, source: str = "log") -> VolumeModel:
-        """Fit from compression [mm] and gauge pressure [psi] samples of a sealed test."""
+    def __repr__(self) -> str:
+        state = repr(self.model_) if hasattr(self, "v0_m3_") else "not fitted"
+        return (f"VolumeModel(polytropic_exponent={self.polytropic_exponent:g}, "
+                f"atmosphere_psia={self.atmosphere_psia:g}, area_margin={self.area_margin:g}, "
+                f"force_model={self.force_model!r}): {state}")
+
+    def fit(self, z_mm: Any, p_psi: Any, *, source: str = "log") -> VolumeModel:
+        """Fit from the samples of a sealed compression.
+
+        Parameters
+        ----------
+        z_mm : array_like, shape (n,)
+            Compression [mm].
+        p_psi : array_like, shape (n,)
+            Gauge pressure [psi].
+        source : str
+            Name of the data in error messages.
+
+        Returns
+        -------
+        VolumeModel
+            self, fitted.
+        """
         z = np.asarray(z_mm, float)
         p = np.asarray(p_psi, float) + self.atmosphere_psia
         ok = np.isfinite(z) & np.isfinite(p)
@@ -111,19 +167,76 @@ class VolumeModel:
         if not hasattr(self, "v0_m3_"):
             raise NotFittedError("this VolumeModel is not fitted yet; call fit first")
 
-    def predict(self, z_mm):
-        """Volume [m^3] at compression [mm] (interpolated on the fitted curve)."""
+    def predict(self, z_mm: Any) -> np.ndarray:
+        """Volume at compression (interpolated on the fitted curve).
+
+        Parameters
+        ----------
+        z_mm : array_like
+            Compression [mm].
+
+        Returns
+        -------
+        ndarray
+            Volume [m^3], same shape as ``z_mm``.
+        """
         return self.model_.predict(z_mm)
 
-    def to_json_dict(self) -> dict:
+    def score(self, z_mm: Any, p_psi: Any) -> float:
+        """RMS volume error on another sealed compression.
+
+        The data's volume is the gas law's ``V0 (P0 / P)^(1/n)`` with the fitted V0 and the
+        data's own pressure at z = 0.
+
+        Parameters
+        ----------
+        z_mm : array_like, shape (n,)
+            Compression [mm].
+        p_psi : array_like, shape (n,)
+            Gauge pressure [psi].
+
+        Returns
+        -------
+        float
+            RMS difference to :meth:`predict` over the samples in contact [m^3].
+        """
+        m = self.model_
+        z = np.asarray(z_mm, float)
+        p = np.asarray(p_psi, float) + self.atmosphere_psia
+        ok = np.isfinite(z) & np.isfinite(p) & (p > 0)
+        z, p = z[ok], p[ok]
+        if z.size == 0:
+            raise IdentificationError("score: no finite samples with a positive absolute pressure")
+        p0 = float(np.median(p[z <= z.min() + 0.05]))
+        contact = z > 0.05
+        v = m.v0_m3 * (p0 / p[contact]) ** (1.0 / self.polytropic_exponent)
+        return float(np.sqrt(np.mean((v - m.predict(z[contact])) ** 2)))
+
+    def to_json_dict(self) -> dict[str, Any]:
         """The ``identify volume --json`` object (volumes in mL, areas in mm^2)."""
         return self.model_.to_json_dict()
 
     def save(self, path: str | Path) -> None:
-        """Write the fit as JSON."""
+        """Write the fit as JSON (:meth:`load` reads it back).
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+        """
         self.model_.save(path)
 
     @classmethod
     def load(cls, path: str | Path) -> VolumeFit:
-        """Read a fit written by :meth:`save` (the fitted value, :class:`VolumeFit`)."""
+        """Read a fit written by :meth:`save` (the fitted value, :class:`VolumeFit`).
+
+        Parameters
+        ----------
+        path : str or Path
+            Model JSON file.
+
+        Returns
+        -------
+        VolumeFit
+        """
         return VolumeFit.load(path)

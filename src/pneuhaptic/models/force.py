@@ -252,9 +252,22 @@ class ForceModel:
                 raise ParameterError(f"{path}: {key!r}={v!r}: expected a number")
             return float(v)
 
+        def pair(key: str, v: Any) -> tuple[float, float]:
+            if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                raise ParameterError(f"{path}: {key!r}={v!r}: expected two numbers")
+            return float(v[0]), float(v[1])
+
+        ci = d.get("ci95", {})
+        if not isinstance(ci, dict):
+            raise ParameterError(f"{path}: 'ci95': expected a mapping of term names to intervals")
         try:
             return cls(coefs, bound_fraction=num("bound_fraction", 0.05), r2=num("r2", math.nan),
-                       rmse_n=num("rmse_N", math.nan), n_samples=int(num("n_samples", 0)))
+                       rmse_n=num("rmse_N", math.nan), n_samples=int(num("n_samples", 0)),
+                       ci95={str(k): pair(f"ci95.{k}", v) for k, v in ci.items()},
+                       residual_p95_n=num("residual_p95_N", math.nan),
+                       z_range_mm=pair("z_range_mm", d.get("z_range_mm", (0.0, 20.0))),
+                       p_range_psi=pair("p_range_psi", d.get("p_range_psi", (0.0, 10.0))))
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
 

@@ -138,6 +138,7 @@ class VolumeFit:
                        arr("area_mm2") * 1e-6, arr("area_force_model_mm2") * 1e-6,
                        polytropic_exponent=num("polytropic_exponent", 1.4),
                        p0_psia=num("p0_psia", STANDARD_ATMOSPHERE_PSIA),
-                       n_samples=int(num("n_samples", 0)))
+                       n_samples=int(num("n_samples", 0)),
+                       rmse_m3=num("rmse_mL", float("nan")) * 1e-6)
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
