@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pneuhaptic.control.allocation import allocate, flow_for_duty_lpm, pack_allocation
+from pneuhaptic.control.force_step import S
 from pneuhaptic.control.signals import CMD, MEAS
 from pneuhaptic.control.smc import ForceController, force_tracking_step
 from pneuhaptic.errors import ParameterError
@@ -82,7 +83,7 @@ def test_pressure_limits_and_invalid_samples_go_safe():
     out, _ = _step(ctrl, 5e-3, 10.0, 10.0 * PA_PER_PSI)  # at the supply: no more inflow
     assert out[0] == 0.0 and int(out[4]) & 8
     out, state = _step(ctrl, 5e-3, float("nan"), 5 * PA_PER_PSI)
-    assert out[0] == 0.0 and out[1] == 1.0 and int(out[4]) & 2 and state[3] == 0.0
+    assert out[0] == 0.0 and out[1] == 1.0 and int(out[4]) & 2 and state[S.INITIALISED] == 0.0
 
 
 def test_error_reaches_and_stays_in_the_boundary_layer():
