@@ -32,7 +32,7 @@ def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
     Examples
     --------
     >>> round(lowpass_alpha(40.0, 1e-3), 4)   # the force filter at 1 kHz
-    0.2009
+    0.2008
     """
     tau = 1.0 / (2.0 * math.pi * cutoff_hz)
     return dt / (tau + dt)

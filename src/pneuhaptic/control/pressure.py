@@ -22,8 +22,10 @@ are then predictions. The response is sensitive to the flow maps: the minimum ai
 the valves pass just past their dead band sets the loop gain for small errors.
 Integration stops while the valves are saturated (no wind-up).
 
-Parameter array: [n_ref, dt_ref, w_c, w_i, volume_m3, n_poly, p_atm_pa, <allocation 11>,
-reference samples [Pa gauge]...]. State: [integral].
+Parameter array: :func:`pi_params_layout` (enum :data:`R`): the reference length and
+sample period, the gains, the assumed volume and exponent, the atmosphere, the allocation
+(:data:`~pneuhaptic.control.allocation.ALLOC`) and the reference samples [Pa gauge], last.
+State: :data:`PI_STATE` (the error integral [Pa s]).
 """
 
 from __future__ import annotations
@@ -35,32 +37,75 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
+from ..layout import Layout
 from ..models.flow import AllocationParams
 from ..units import PA_PER_PSI
-from .allocation import A, allocate, pack_allocation
+from .allocation import ALLOC, allocate, pack_allocation
 from .base import CompiledController
+from .signals import C, M
 
-_HEAD = 7
+
+def pi_params_layout(n_ref: int) -> Layout:
+    """Layout of the :class:`PressureController` parameter array.
+
+    Parameters
+    ----------
+    n_ref : int
+        Number of reference samples.
+
+    Returns
+    -------
+    Layout
+        Fields ``n_ref``, ``dt_s`` [s], ``w_c_rad_s`` [rad/s], ``w_i_rad2_s2`` [rad^2/s^2],
+        ``volume_m3`` [m^3], ``n_poly`` [-], ``p_atm_pa`` [Pa], ``alloc``
+        (:data:`~pneuhaptic.control.allocation.ALLOC`), ``reference_pa`` (n_ref) [Pa gauge].
+    """
+    return Layout("PI_PARAMS", [
+        ("n_ref", 1), ("dt_s", 1), ("w_c_rad_s", 1), ("w_i_rad2_s2", 1), ("volume_m3", 1),
+        ("n_poly", 1), ("p_atm_pa", 1), ("alloc", ALLOC.size), ("reference_pa", n_ref)])
+
+
+R = pi_params_layout(1).enum
+"""Parameter offsets (the reference is last, so none depends on its length)."""
+
+PI_STATE = Layout("PI_STATE", [("integral_pa_s", 1)])
+"""State of :func:`pressure_pi_step`: the integral of the pressure error [Pa s]."""
+PS = PI_STATE.enum
 
 
 @njit(cache=True, inline="always")
-def pressure_pi_step(t, meas, params, state, out):
-    """PI pressure law (see module doc)."""
-    n_ref = int(params[0])
-    k = int(t / params[1] + 0.5)
+def pressure_pi_step(t: float, meas: np.ndarray, params: np.ndarray, state: np.ndarray,
+                     out: np.ndarray) -> None:
+    """PI pressure law (see module doc); integration stops while the valves saturate.
+
+    Parameters
+    ----------
+    t : float
+        Sample time [s]; selects the reference sample.
+    meas : ndarray, shape (MEAS.size,)
+        Measurement vector (:data:`.signals.MEAS`).
+    params : ndarray
+        Parameter array (:func:`pi_params_layout`).
+    state : ndarray, shape (PI_STATE.size,)
+        State (:data:`PI_STATE`), updated in place.
+    out : ndarray, shape (CMD.size,)
+        Command vector (:data:`.signals.CMD`): duties and desired flow are written.
+    """
+    n_ref = int(params[R.N_REF])
+    k = int(t / params[R.DT_S] + 0.5)
     if k >= n_ref:
         k = n_ref - 1
-    ref = params[_HEAD + A.SIZE + k]
-    p_g = meas[2]
-    p_abs = p_g + params[6]
+    ref = params[R.REFERENCE_PA + k]
+    p_g = meas[M.PRESSURE_PA]
+    p_abs = p_g + params[R.P_ATM_PA]
     e = ref - p_g
-    scale = params[4] / (params[5] * p_abs)
-    q = scale * (params[2] * e + params[3] * state[0])
-    allocate(q, p_abs, params, _HEAD, out)
-    saturated = (out[0] >= 1.0 and e > 0.0) or (out[1] >= 1.0 and e < 0.0)
+    scale = params[R.VOLUME_M3] / (params[R.N_POLY] * p_abs)
+    q = scale * (params[R.W_C_RAD_S] * e + params[R.W_I_RAD2_S2] * state[PS.INTEGRAL_PA_S])
+    allocate(q, p_abs, params, R.ALLOC, out)
+    saturated = (out[C.DUTY_IN] >= 1.0 and e > 0.0) or (out[C.DUTY_OUT] >= 1.0 and e < 0.0)
     if not saturated:
-        state[0] += e * params[1]
-    out[2] = q
+        state[PS.INTEGRAL_PA_S] += e * params[R.DT_S]
+    out[C.Q_DES_M3S] = q
 
 
 def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
@@ -69,6 +114,25 @@ def tune_crossover(pwm_hz: float, pull_in_delay_s: float = 3.0e-3,
 
     The loop is an integrator (90 deg) plus dead time ``1/(2 f_pwm) + pull-in delay``;
     the crossover is where the dead time costs ``90 - phase_margin_deg`` degrees.
+
+    Parameters
+    ----------
+    pwm_hz : float
+        PWM frequency [Hz].
+    pull_in_delay_s : float
+        Valve pull-in delay [s].
+    phase_margin_deg : float
+        Phase margin to leave [deg].
+
+    Returns
+    -------
+    float
+        Crossover w_c [rad/s].
+
+    Examples
+    --------
+    >>> round(tune_crossover(40.0), 2)
+    33.78
     """
     tau = 0.5 / pwm_hz + pull_in_delay_s
     return math.radians(90.0 - phase_margin_deg) / tau
@@ -86,11 +150,13 @@ class PressureController:
     crossover_rad_s : float
         Loop crossover w_c [rad/s]; see :func:`tune_crossover`.
     integral_ratio : float
-        w_i / w_c^2 ... expressed as the integral corner relative to w_c [-].
+        Integral corner relative to the crossover, w_i / w_c^2 [-].
     volume_m3 : float
         Volume the law assumes (uncompressed bladder) [m^3].
     polytropic_exponent : float
+        Exponent n of the gas law the law assumes [-].
     allocation : AllocationParams
+        Flow maps and pressures for the allocation.
     """
 
     reference_psig: np.ndarray
@@ -101,7 +167,17 @@ class PressureController:
     allocation: AllocationParams = field(default_factory=AllocationParams)
 
     def build(self, sample_rate_hz: float) -> CompiledController:
-        """Kernel at ``sample_rate_hz`` [Hz]."""
+        """Kernel, parameters and state.
+
+        Parameters
+        ----------
+        sample_rate_hz : float
+            Controller sample rate [Hz]; one reference sample per controller sample.
+
+        Returns
+        -------
+        CompiledController
+        """
         ref = np.atleast_1d(np.asarray(self.reference_psig, dtype=float))
         if not np.all(np.isfinite(ref)):
             raise ParameterError("PressureController.reference_psig: expected finite pressures")
@@ -110,9 +186,10 @@ class PressureController:
                 f"PressureController.crossover_rad_s={self.crossover_rad_s!r}: expected > 0")
         w_c = self.crossover_rad_s
         w_i = (self.integral_ratio * w_c) * w_c
-        head = np.array([ref.size, 1.0 / sample_rate_hz, w_c, w_i, self.volume_m3,
-                         self.polytropic_exponent,
-                         self.allocation.atmosphere_psia * PA_PER_PSI])
-        params = np.concatenate([head, pack_allocation(self.allocation), ref * PA_PER_PSI])
+        params = pi_params_layout(ref.size).pack(
+            n_ref=ref.size, dt_s=1.0 / sample_rate_hz, w_c_rad_s=w_c, w_i_rad2_s2=w_i,
+            volume_m3=self.volume_m3, n_poly=self.polytropic_exponent,
+            p_atm_pa=self.allocation.atmosphere_psia * PA_PER_PSI,
+            alloc=pack_allocation(self.allocation), reference_pa=ref * PA_PER_PSI)
         meta = {"kind": "pressure-pi", "crossover_rad_s": w_c, "integral_rad_s": w_i / w_c}
-        return CompiledController(pressure_pi_step, params, np.zeros(1), "pressure-pi", meta)
+        return CompiledController(pressure_pi_step, params, PI_STATE.zeros(), "pressure-pi", meta)
