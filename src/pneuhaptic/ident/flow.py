@@ -35,12 +35,13 @@ from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
 from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
+from .base import Estimator
 from .force import check_range
 
 __all__ = ["FlowSelection", "PowerFlowModel"]
 
 
-class PowerFlowModel:
+class PowerFlowModel(Estimator):
     """Estimator of ``DC = a L^(-b) + c`` (paper eqs. 6-7): ``fit(frame)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.flow.FlowMap`), ``predict``, ``score``.
 

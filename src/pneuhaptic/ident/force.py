@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..errors import IdentificationError, NotFittedError
+from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.force import ForceModel, design_matrix, term_name
+from .base import Estimator
 
 
 def check_range(source: str, column: str, values: np.ndarray, limit: float, unit: str) -> None:
@@ -74,7 +75,7 @@ def basis_terms(z_order: int = 3, p_order: int = 1) -> list[tuple[int, int]]:
     return sorted(terms, key=lambda ij: (order.get(ij, 100), ij[0] + ij[1], -ij[0]))
 
 
-class PolynomialForceModel:
+class PolynomialForceModel(Estimator):
     """Estimator of F(z, P) (eq. 4): ``fit(z, p, f)`` returns self; then ``model_``,
     ``predict``, ``score``.
 
@@ -155,17 +156,21 @@ class PolynomialForceModel:
         names = [term_name(i, j) for i, j in terms]
         ss_tot = float(np.sum((f - f.mean()) ** 2))
         fhat = x @ coef
+        try:
+            model = ForceModel(
+                dict(zip(names, map(float, coef), strict=True)),
+                bound_fraction=float(np.percentile(np.abs(resid) / np.maximum(fhat, 10.0), 95)),
+                r2=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0,
+                rmse_n=float(np.sqrt(np.mean(resid**2))),
+                n_samples=int(f.size),
+                ci95={n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
+                residual_p95_n=float(np.percentile(np.abs(resid), 95)),
+                z_range_mm=(float(z.min()), float(z.max())),
+                p_range_psi=(float(p.min()), float(p.max())))
+        except ParameterError as exc:  # e.g. residuals too large for the bounds' delta
+            raise IdentificationError(f"{source}: the fitted model is not usable ({exc})") from None
         self.terms_ = terms
-        self.model_ = ForceModel(
-            dict(zip(names, map(float, coef), strict=True)),
-            bound_fraction=float(np.percentile(np.abs(resid) / np.maximum(fhat, 10.0), 95)),
-            r2=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0,
-            rmse_n=float(np.sqrt(np.mean(resid**2))),
-            n_samples=int(f.size),
-            ci95={n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
-            residual_p95_n=float(np.percentile(np.abs(resid), 95)),
-            z_range_mm=(float(z.min()), float(z.max())),
-            p_range_psi=(float(p.min()), float(p.max())))
+        self.model_ = model
         return self
 
     def _fitted(self) -> ForceModel:

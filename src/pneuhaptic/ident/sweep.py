@@ -28,10 +28,12 @@ from typing import Any, Literal, get_args
 
 import control
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
-from ..errors import IdentificationError, NotFittedError
+from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.second_order import ResponsePoint, SecondOrderModel, gain_db, second_order
+from .base import Estimator
+from .response import chirp_response, find_segments, stepped_sine_response
 
 __all__ = ["MIN_FREQUENCIES", "ResponsePoint", "SecondOrderFit", "SecondOrderModel", "SweepMethod",
            "chirp_response", "find_segments", "second_order", "stepped_sine_response"]
@@ -43,139 +45,12 @@ SweepMethod = Literal["auto", "stepped", "chirp"]
 """How the response is estimated: from constant-frequency segments, by Welch, or either."""
 
 
-def _sine_fit(t: np.ndarray, y: np.ndarray, freq: float) -> tuple[complex, float]:
-    w = 2 * np.pi * freq
-    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    fit = basis @ coef
-    resid = y - fit
-    var = np.var(y)
-    explained = 1.0 - np.var(resid) / var if var > 0 else 0.0
-    # complex amplitude of sin(w t + phi): A sin + B cos = Re{(B + jA)... } -> use A - jB
-    return complex(coef[0], coef[1]), float(explained)
-
-
-def find_segments(t: np.ndarray, ref: np.ndarray, *, tol: float = 0.01,
-                  min_cycles: int = 3) -> list[tuple[int, int, float]]:
-    """Constant-frequency segments of a stepped-sine reference.
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Time [s].
-    ref : ndarray, shape (n,)
-        Reference signal (any unit).
-    tol : float
-        Relative agreement of successive periods within one segment [-].
-    min_cycles : int
-        Fewest periods that form a segment.
-
-    Returns
-    -------
-    list of (int, int, float)
-        ``(start, stop, freq_hz)``: sample indices of the segment and its frequency [Hz].
-    """
-    x = ref - np.median(ref)
-    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
-    if up.size < min_cycles + 1:
-        return []
-    # sub-sample crossing times
-    frac = -x[up] / (x[up + 1] - x[up])
-    tc = t[up] + frac * (t[up + 1] - t[up])
-    periods = np.diff(tc)
-    segments = []
-    i = 0
-    while i < periods.size:
-        j = i + 1
-        while j < periods.size and abs(periods[j] - periods[i]) <= tol * periods[i]:
-            j += 1
-        if j - i >= min_cycles:
-            start, stop = up[i], up[j]
-            segments.append((int(start), int(stop), float(1.0 / np.mean(periods[i:j]))))
-        i = j
-    return segments
-
-
-def _refine_frequency(t: np.ndarray, r: np.ndarray, f0: float) -> float:
-    def neg_power(f: float) -> float:
-        b = np.exp(-2j * np.pi * f * t)
-        return -abs(np.dot(r - r.mean(), b))
-    res = optimize.minimize_scalar(neg_power, bounds=(0.97 * f0, 1.03 * f0), method="bounded",
-                                   options={"xatol": 1e-6 * f0})
-    return float(res.x)
-
-
-def stepped_sine_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray,
-                          segments: list[tuple[int, int, float]]) -> list[ResponsePoint]:
-    """Frequency response at each segment of a stepped sine (see the module doc).
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Time [s].
-    ref, out : ndarray, shape (n,)
-        Reference and output (one unit for both).
-    segments : list of (int, int, float)
-        From :func:`find_segments`.
-
-    Returns
-    -------
-    list of ResponsePoint
-        One per segment.
-    """
-    points = []
-    for start, stop, f0 in segments:
-        n = stop - start
-        a = start + n // 3
-        ts, rs, ys = t[a:stop], ref[a:stop], out[a:stop]
-        f = _refine_frequency(ts, rs, f0)
-        cr, _ = _sine_fit(ts, rs, f)
-        cy, coh = _sine_fit(ts, ys, f)
-        h = cy / cr
-        points.append(ResponsePoint(f, 20 * np.log10(abs(h)), float(np.degrees(np.angle(h))),
-                                    float(max(0.0, coh))))
-    return points
-
-
-def chirp_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray, *,
-                   min_coherence: float = 0.8) -> list[ResponsePoint]:
-    """Welch estimate of the response of a broadband (chirp) test.
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Time [s], uniformly sampled.
-    ref, out : ndarray, shape (n,)
-        Reference and output (one unit for both).
-    min_coherence : float
-        Bins with a lower magnitude-squared coherence are dropped [-].
-
-    Returns
-    -------
-    list of ResponsePoint
-        One per kept frequency bin.
-    """
-    fs = 1.0 / np.median(np.diff(t))
-    nper = int(min(len(t) // 8, 4 * fs))
-    nper = max(nper, 64)
-    r = ref - ref.mean()
-    y = out - out.mean()
-    f, p_rr = signal.welch(r, fs, nperseg=nper)
-    _, p_ry = signal.csd(r, y, fs, nperseg=nper)
-    _, coh = signal.coherence(r, y, fs, nperseg=nper)
-    h = p_ry / np.where(p_rr > 0, p_rr, np.inf)
-    keep = (f > 0) & (coh >= min_coherence) & (p_rr > 1e-6 * p_rr.max())
-    return [ResponsePoint(float(fi), float(20 * np.log10(abs(hi))),
-                          float(np.degrees(np.angle(hi))), float(ci))
-            for fi, hi, ci in zip(f[keep], h[keep], coh[keep], strict=True)]
-
-
 def _check_method(method: str) -> None:
     if method not in get_args(SweepMethod):
         raise IdentificationError(f"method={method!r}: expected one of {list(get_args(SweepMethod))}")
 
 
-class SecondOrderFit:
+class SecondOrderFit(Estimator):
     """Estimator of eq. 8 from a closed-loop sweep: ``fit(t, ref, out)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.second_order.SecondOrderModel`), ``predict``,
     ``score``.
@@ -228,12 +103,12 @@ class SecondOrderFit:
         SecondOrderFit
             self, fitted.
         """
-        return self._fit_points(points, "points")
+        return self._fit_points(points, "points", "points")
 
-    def _fit_points(self, points: list[ResponsePoint], method: str) -> SecondOrderFit:
+    def _fit_points(self, points: list[ResponsePoint], method: str, source: str) -> SecondOrderFit:
         if len(points) < MIN_FREQUENCIES:
             raise IdentificationError(
-                f"the sweep has {len(points)} usable frequencies; at least {MIN_FREQUENCIES} "
+                f"{source}: the sweep has {len(points)} usable frequencies; at least {MIN_FREQUENCIES} "
                 "are needed to fit eq. 8. Record more frequencies, up to where the gain falls "
                 "below -10 dB")
         f = np.array([p.freq_hz for p in points])
@@ -247,16 +122,20 @@ class SecondOrderFit:
             return gain_db(x[0], x[1], w) - g
 
         if not np.all(np.isfinite(g)):
-            raise IdentificationError("sweep: the measured gain is not finite (no output motion?)")
+            raise IdentificationError(f"{source}: the measured gain is not finite (no output motion?)")
         wn0 = float(min(max(wn0, 0.2), 9e3))
         res = optimize.least_squares(resid, x0=[0.7, wn0], bounds=([0.05, 0.1], [10.0, 1e4]))
         zeta, wn = float(res.x[0]), float(res.x[1])
-        self._model = SecondOrderModel(
-            zeta, wn, float(control.bandwidth(second_order(zeta, wn)) / (2 * np.pi)),
-            tuple(points), method, float(np.sqrt(np.mean(res.fun**2))))
+        try:
+            self._model = SecondOrderModel(
+                zeta, wn, float(control.bandwidth(second_order(zeta, wn)) / (2 * np.pi)),
+                tuple(points), method, float(np.sqrt(np.mean(res.fun**2))))
+        except ParameterError as exc:
+            raise IdentificationError(f"{source}: the fitted eq. 8 is not usable ({exc})") from None
         return self
 
-    def fit(self, t: Any, ref: Any, out: Any, *, method: SweepMethod | None = None) -> SecondOrderFit:
+    def fit(self, t: Any, ref: Any, out: Any, *, method: SweepMethod | None = None,
+            source: str = "sweep") -> SecondOrderFit:
         """Estimate the response from time series and fit eq. 8.
 
         Parameters
@@ -267,6 +146,8 @@ class SecondOrderFit:
             Desired and measured pressure (any one unit).
         method : {"auto", "stepped", "chirp"}, optional
             Overrides the constructor's ``method`` for this fit.
+        source : str
+            Name of the data in error messages.
 
         Returns
         -------
@@ -279,15 +160,16 @@ class SecondOrderFit:
         ref = np.asarray(ref, float)
         out = np.asarray(out, float)
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(ref)) and np.all(np.isfinite(out))):
-            raise IdentificationError("sweep: time, reference and output must be finite")
+            raise IdentificationError(f"{source}: time, reference and output must be finite")
         if t.size < 100 or np.ptp(ref) <= 0:
             raise IdentificationError(
-                f"sweep: {t.size} samples with a reference spanning {np.ptp(ref) if t.size else 0:.3g}; "
+                f"{source}: {t.size} samples with a reference spanning {np.ptp(ref) if t.size else 0:.3g}; "
                 "record a sinusoidal pressure reference over several cycles per frequency")
         segments = find_segments(t, ref) if method in ("auto", "stepped") else []
         if method == "stepped" or (method == "auto" and len(segments) >= MIN_FREQUENCIES):
-            return self._fit_points(stepped_sine_response(t, ref, out, segments), "stepped-sine")
-        return self._fit_points(chirp_response(t, ref, out, min_coherence=self.min_coherence), "chirp")
+            return self._fit_points(stepped_sine_response(t, ref, out, segments), "stepped-sine", source)
+        return self._fit_points(chirp_response(t, ref, out, min_coherence=self.min_coherence), "chirp",
+                                source)
 
     @property
     def model_(self) -> SecondOrderModel:

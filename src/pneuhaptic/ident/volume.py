@@ -21,14 +21,15 @@ from typing import Any
 import numpy as np
 from scipy import integrate
 
-from ..errors import IdentificationError, NotFittedError
+from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.force import PAPER_EQ4, ForceModel
 from ..models.volume import VolumeFit
 from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA
+from .base import Estimator
 from .force import check_range
 
 
-class VolumeModel:
+class VolumeModel(Estimator):
     """Estimator of V(z) from a sealed compression: ``fit(z, p)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.volume.VolumeFit`), ``predict``, ``score``.
 
@@ -140,32 +141,37 @@ class VolumeModel:
         zg = np.linspace(0.0, float(zc.max()), 41)
         vg = np.polyval(coef, zg)
         ag = -np.polyval(np.polyder(coef), zg) * 1e3  # m^3/mm -> m^2
+        area_m2 = np.maximum(ag, 0.0)
+        area_model_m2 = fm.d_dp(zg, 0.0) / PA_PER_PSI
+        try:
+            model = VolumeFit(
+                v0, float(v.min()), float(max(v0, vg.max())),
+                float(max(area_m2.max(), area_model_m2.max()) * (1.0 + self.area_margin)),
+                zg, vg, area_m2, area_model_m2, polytropic_exponent=self.polytropic_exponent,
+                p0_psia=p0, n_samples=int(zc.size),
+                rmse_m3=float(np.sqrt(np.mean((v0 * x - swept_c) ** 2))))
+        except ParameterError as exc:
+            raise IdentificationError(f"{source}: the fitted volume is not usable ({exc})") from None
+        self._model = model
         self.p0_psia_ = p0
         self.v0_m3_ = v0
-        self.v_max_m3_ = float(max(v0, vg.max()))
-        self.v_min_m3_ = float(v.min())
+        self.v_max_m3_ = model.v_max_m3
+        self.v_min_m3_ = model.v_min_m3
         self.z_mm_ = zg
         self.volume_m3_ = vg
-        self.area_m2_ = np.maximum(ag, 0.0)
-        self.area_model_m2_ = fm.d_dp(zg, 0.0) / PA_PER_PSI
-        self.area_max_m2_ = float(max(self.area_m2_.max(), self.area_model_m2_.max())
-                                  * (1.0 + self.area_margin))
-        self.n_samples_ = int(zc.size)
-        self.rmse_m3_ = float(np.sqrt(np.mean((v0 * x - swept_c) ** 2)))
+        self.area_m2_ = area_m2
+        self.area_model_m2_ = area_model_m2
+        self.area_max_m2_ = model.area_max_m2
+        self.n_samples_ = model.n_samples
+        self.rmse_m3_ = model.rmse_m3
         return self
 
     @property
     def model_(self) -> VolumeFit:
         """The fitted value (what the force controller consumes)."""
-        self._check()
-        return VolumeFit(self.v0_m3_, self.v_min_m3_, self.v_max_m3_, self.area_max_m2_,
-                         self.z_mm_, self.volume_m3_, self.area_m2_, self.area_model_m2_,
-                         polytropic_exponent=self.polytropic_exponent, p0_psia=self.p0_psia_,
-                         n_samples=self.n_samples_, rmse_m3=self.rmse_m3_)
-
-    def _check(self) -> None:
-        if not hasattr(self, "v0_m3_"):
+        if "_model" not in vars(self):
             raise NotFittedError("this VolumeModel is not fitted yet; call fit first")
+        return self._model
 
     def predict(self, z_mm: Any) -> np.ndarray:
         """Volume at compression (interpolated on the fitted curve).
