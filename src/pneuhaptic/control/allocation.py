@@ -61,6 +61,7 @@ def pack_allocation(ap: AllocationParams) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def _duty(q_std, drive, a, b, c):
+    """Duty [0-1] of the map ``a L^(-b) + c`` [%] for the Lohm value ``drive / q_std``."""
     if drive <= 0.0 or q_std <= 0.0:
         return 0.0
     lohm = drive / q_std
@@ -69,10 +70,23 @@ def _duty(q_std, drive, a, b, c):
 
 
 @njit(cache=True, inline="always")
-def allocate(q_des_m3s, p_abs_pa, ap, offset, out):
-    """Write inlet/outlet duties [0-1] for ``q_des_m3s`` into ``out`` (command layout).
+def allocate(q_des_m3s: float, p_abs_pa: float, ap: np.ndarray, offset: int,
+             out: np.ndarray) -> None:
+    """Write the inlet and outlet duties for a desired flow into the command vector.
 
-    ``ap[offset:offset + ALLOC.size]`` holds the packed :class:`AllocationParams`.
+    Parameters
+    ----------
+    q_des_m3s : float
+        Desired flow [m^3/s at bladder conditions], + through the inlet, - through the
+        outlets; NaN or 0 shuts both.
+    p_abs_pa : float
+        Absolute bladder pressure [Pa].
+    ap : ndarray
+        Array holding the packed :class:`AllocationParams` (:data:`ALLOC`) at ``offset``.
+    offset : int
+        Offset of the allocation parameters in ``ap``.
+    out : ndarray, shape (CMD.size,)
+        Command vector; ``duty_in`` and ``duty_out`` [0-1] are written.
     """
     out[C.DUTY_IN] = 0.0
     out[C.DUTY_OUT] = 0.0
@@ -106,11 +120,12 @@ def flow_for_duty_lpm(fmap: FlowMap, duty_pct: Any, p_up_psia: Any, p_down_psia:
     p_up_psia, p_down_psia : array_like
         Absolute pressures up- and downstream [psia].
     lee_k, f_t : float
-        Lee gas constant and temperature factor.
+        Lee gas constant [-] and temperature factor [-].
 
     Returns
     -------
     ndarray
+        Standard flow [SLPM], the broadcast shape of the inputs.
     """
     drive = np.vectorize(lohm_drive)(p_up_psia, p_down_psia, lee_k, f_t)
     return drive / fmap.lohm(duty_pct)
