@@ -5,7 +5,14 @@ import pytest
 
 from pneuhaptic.errors import PneuhapticError
 from pneuhaptic.models.workspace import Workspace
-from pneuhaptic.terrain.curves import TerrainCurve, get_curve, library
+from pneuhaptic.terrain.curves import (
+    TerrainCurve,
+    bekker_sand_n,
+    get_curve,
+    grass_on_soil_n,
+    library,
+    linear_offset_n,
+)
 
 
 def test_paper_curves():
@@ -53,3 +60,31 @@ def test_workspace_band_and_where_curves_leave_it():
     assert c1[0]["side"] == "above" and c1[0]["from_mm"] == pytest.approx(8.65, abs=0.1)
     c3 = ws.outside_ranges(get_curve("C3"))
     assert c3[0]["side"] == "below" and c3[0]["to_mm"] < 7.0  # the start of C3 is outside
+
+
+def test_curve_generators_have_their_physical_anchors():
+    # C4: 56.2 N/mm from a 9 mm offset; dry sand: 250 N at 20 mm with Bekker n = 1.1;
+    # grass: the 6 mm turf at 4 N/mm (24 N), 220 N at 20 mm
+    assert linear_offset_n([8.0, 10.0], 56.2, 9.0).tolist() == pytest.approx([0.0, 56.2])
+    assert bekker_sand_n(20.0) == pytest.approx(250.0)
+    assert bekker_sand_n(10.0) == pytest.approx(250.0 * 0.5 ** 1.1)
+    assert bekker_sand_n(-1.0) == 0.0
+    assert grass_on_soil_n([6.0, 20.0]).tolist() == pytest.approx([24.0, 220.0])
+
+
+def test_extended_table_keeps_the_last_slope():
+    c1 = get_curve("C1")
+    ext = c1.extended(30.0)
+    assert ext.z_mm[-1] == 30.0 and ext.force_at(30.0) == pytest.approx(28.1 * 30.0)
+    assert ext.extended(25.0) is ext
+
+
+@pytest.mark.parametrize("z, f, match", [
+    ([0.0, 10.0], [0.0, -1.0], "must be >= 0"),
+    ([2.0, 10.0], [0.0, 1.0], "start at 0 mm"),
+    ([0.0, 200.0], [0.0, 1.0], "um or m"),
+    ([0.0], [0.0], "at least 2 points"),
+])
+def test_bad_tables_are_refused_with_the_reason(z, f, match):
+    with pytest.raises(PneuhapticError, match=match):
+        TerrainCurve("bad", np.array(z), np.array(f))

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from ..errors import PneuhapticError
 
@@ -43,22 +44,71 @@ SAND_EXPONENT = 1.1
 SAND_FORCE_AT_20MM_N = 250.0
 
 
-def linear_offset_n(z_mm, stiffness_n_per_mm: float, offset_mm: float):
-    """Linear stiffness from an offset [N]: ``k (z - d)`` for z > d, else 0."""
+def linear_offset_n(z_mm: ArrayLike, stiffness_n_per_mm: float, offset_mm: float) -> np.ndarray:
+    """Linear stiffness from an offset [N]: ``k (z - d)`` for z > d, else 0.
+
+    Parameters
+    ----------
+    z_mm : array_like
+        Compression [mm].
+    stiffness_n_per_mm : float
+        Stiffness k [N/mm].
+    offset_mm : float
+        Compression d at which the force starts [mm].
+
+    Returns
+    -------
+    ndarray
+        Force [N], the shape of ``z_mm``.
+    """
     z = np.asarray(z_mm, float)
     return stiffness_n_per_mm * np.clip(z - offset_mm, 0.0, None)
 
 
-def bekker_sand_n(z_mm, *, exponent: float = SAND_EXPONENT,
-                  force_at_20mm_n: float = SAND_FORCE_AT_20MM_N):
-    """Bekker pressure-sinkage ``F = F20 (z / 20 mm)^n`` [N] (see module doc)."""
+def bekker_sand_n(z_mm: ArrayLike, *, exponent: float = SAND_EXPONENT,
+                  force_at_20mm_n: float = SAND_FORCE_AT_20MM_N) -> np.ndarray:
+    """Bekker pressure-sinkage ``F = F20 (z / 20 mm)^n`` [N] (see module doc).
+
+    Parameters
+    ----------
+    z_mm : array_like
+        Sinkage (compression) [mm]; negative values give 0.
+    exponent : float
+        Bekker sinkage exponent n [-] (dry sand: 1.1).
+    force_at_20mm_n : float
+        Force at 20 mm [N].
+
+    Returns
+    -------
+    ndarray
+        Force [N], the shape of ``z_mm``.
+    """
     z = np.clip(np.asarray(z_mm, float), 0.0, None)
     return force_at_20mm_n * (z / 20.0) ** exponent
 
 
-def grass_on_soil_n(z_mm, *, turf_mm: float = 6.0, turf_n_per_mm: float = 4.0,
-                    soil_exponent: float = 0.8, force_at_20mm_n: float = 220.0):
-    """Turf layer then soil [N]: linear and soft through the turf, Bekker beyond it."""
+def grass_on_soil_n(z_mm: ArrayLike, *, turf_mm: float = 6.0, turf_n_per_mm: float = 4.0,
+                    soil_exponent: float = 0.8, force_at_20mm_n: float = 220.0) -> np.ndarray:
+    """Turf layer then soil [N]: linear and soft through the turf, Bekker beyond it.
+
+    Parameters
+    ----------
+    z_mm : array_like
+        Compression [mm]; negative values give 0.
+    turf_mm : float
+        Turf thickness [mm].
+    turf_n_per_mm : float
+        Turf stiffness [N/mm].
+    soil_exponent : float
+        Bekker exponent of the soil [-].
+    force_at_20mm_n : float
+        Force at 20 mm [N].
+
+    Returns
+    -------
+    ndarray
+        Force [N], the shape of ``z_mm``.
+    """
     z = np.clip(np.asarray(z_mm, float), 0.0, None)
     turf = turf_n_per_mm * np.minimum(z, turf_mm)
     f_turf = turf_n_per_mm * turf_mm
@@ -74,11 +124,13 @@ class TerrainCurve:
     Attributes
     ----------
     name : str
-    z_mm : ndarray
-        Increasing compressions [mm], starting at 0.
-    force_n : ndarray
+        Curve name (C1-C4, a library entry or the CSV file's stem).
+    z_mm : ndarray, shape (n,)
+        Increasing compressions [mm], starting at 0, spanning at least 1 mm, at most 100 mm.
+    force_n : ndarray, shape (n,)
         Desired force at each compression [N], >= 0.
     description : str
+        One line on what the curve represents (a CSV file's first comment line).
     """
 
     name: str
@@ -108,8 +160,19 @@ class TerrainCurve:
         object.__setattr__(self, "z_mm", z)
         object.__setattr__(self, "force_n", f)
 
-    def force_at(self, z_mm):
-        """Desired force [N] at compression(s) [mm] (end slopes extrapolated)."""
+    def force_at(self, z_mm: ArrayLike) -> np.ndarray:
+        """Desired force at compression(s), linear between points, the last segment extrapolated.
+
+        Parameters
+        ----------
+        z_mm : array_like
+            Compression [mm]; at or below 0 the first force is returned.
+
+        Returns
+        -------
+        ndarray
+            Desired force [N], the shape of ``z_mm``.
+        """
         z = np.asarray(z_mm, float)
         f = np.interp(z, self.z_mm, self.force_n)
         hi = z > self.z_mm[-1]
@@ -119,7 +182,17 @@ class TerrainCurve:
         return np.where(z <= 0, self.force_n[0], f)
 
     def extended(self, z_max_mm: float = 25.0) -> TerrainCurve:
-        """The table extended linearly to ``z_max_mm`` (for the controller's lookup)."""
+        """The table extended linearly to ``z_max_mm`` (for the controller's lookup).
+
+        Parameters
+        ----------
+        z_max_mm : float
+            Compression the table must reach [mm]; a longer table is returned unchanged.
+
+        Returns
+        -------
+        TerrainCurve
+        """
         if self.z_mm[-1] >= z_max_mm:
             return self
         z = np.append(self.z_mm, z_max_mm)
@@ -127,7 +200,25 @@ class TerrainCurve:
 
     @classmethod
     def from_csv(cls, path: str | Path, name: str | None = None) -> TerrainCurve:
-        """Read a curve from a CSV with columns ``z_mm, force_N`` (``#`` comment lines ok)."""
+        """Read a curve from a CSV with columns ``z_mm, force_N`` (``#`` comment lines ok).
+
+        Parameters
+        ----------
+        path : str or Path
+            CSV file: compression ``z_mm`` [mm] and desired force ``force_N`` [N]; a first
+            ``#`` line becomes the description.
+        name : str, optional
+            Curve name; default the file's stem.
+
+        Returns
+        -------
+        TerrainCurve
+
+        Raises
+        ------
+        PneuhapticError
+            Missing file or column, non-numeric values, or a table that is not a curve.
+        """
         p = Path(path)
         if not p.exists():
             raise PneuhapticError(f"{p}: curve file not found")
@@ -154,6 +245,7 @@ class TerrainCurve:
 
 
 def _comment_lines(p: Path) -> int:
+    """Number of leading ``#`` lines of ``p``."""
     n = 0
     for line in p.read_text().splitlines():
         if line.startswith("#"):
@@ -164,7 +256,13 @@ def _comment_lines(p: Path) -> int:
 
 
 def library() -> dict[str, TerrainCurve]:
-    """Every curve shipped in ``terrain/data`` by name."""
+    """Every curve shipped in ``terrain/data``.
+
+    Returns
+    -------
+    dict of str to TerrainCurve
+        Library name -> curve.
+    """
     out = {}
     data = resources.files("pneuhaptic.terrain") / "data"
     for entry in sorted(data.iterdir(), key=lambda e: e.name):
@@ -181,7 +279,23 @@ PAPER_CURVES = {"C1": "concrete_foam_sole", "C2": "beside_stone", "C3": "dry_san
 
 
 def get_curve(name: str) -> TerrainCurve:
-    """A curve by paper name (C1-C4), library name, or path to a CSV file."""
+    """A curve by paper name (C1-C4), library name, or path to a CSV file.
+
+    Parameters
+    ----------
+    name : str
+        ``"C1"``-``"C4"`` (any case), a :func:`library` name, or a CSV file
+        (:meth:`TerrainCurve.from_csv`).
+
+    Returns
+    -------
+    TerrainCurve
+
+    Raises
+    ------
+    PneuhapticError
+        For a name that is none of these (the message lists the library).
+    """
     lib = library()
     key = PAPER_CURVES.get(name.upper(), name) if len(name) == 2 else name
     if key in lib:
