@@ -13,7 +13,7 @@ from pneuhaptic.ident.flow import PowerFlowModel
 from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.ident.sweep import SecondOrderFit
 from pneuhaptic.ident.volume import VolumeModel
-from pneuhaptic.io.logs import read_log
+from pneuhaptic.io.logs import canonical_name, read_log
 from pneuhaptic.sim.params import TwinParams
 
 COLUMNS = ["time_s", "time_ms", "z_mm", "z_m", "pressure_psi", "pressure_kPa", "pressure_psia",
@@ -35,27 +35,79 @@ def logs(draw):
     return pd.DataFrame(data)
 
 
+FORCE = ["z_mm", "pressure_psi", "force_N"]
+FLOW = ["pressure_psi", "flow_lpm", "duty_out_pct"]
+VOLUME = ["z_mm", "pressure_psi"]
+SWEEP = ["time_s", "pressure_des_psi", "pressure_psi"]
+
+
+def _fit_force(path):
+    f = read_log(path, required=FORCE)
+    return PolynomialForceModel().fit(*(f[c] for c in FORCE), source=str(path)), len(f)
+
+
+def _fit_flow(path):
+    f = read_log(path, required=FLOW)
+    return PowerFlowModel("out").fit(f, source=str(path)), len(f)
+
+
+def _fit_volume(path):
+    f = read_log(path, required=VOLUME)
+    return VolumeModel().fit(*(f[c] for c in VOLUME), source=str(path)), len(f)
+
+
+def _fit_sweep(path):
+    f = read_log(path, required=SWEEP)
+    return SecondOrderFit().fit(*(f[c] for c in SWEEP), source=str(path)), len(f)
+
+
+def _check_force(m, n):
+    """A fit on <= n rows: finite, the contact samples within the checked ranges."""
+    assert 15 <= m.n_samples_ <= n
+    assert 0 < m.z_range_mm_[0] <= m.z_range_mm_[1] <= 200.0
+    assert -500.0 <= m.p_range_psi_[0] <= m.p_range_psi_[1] <= 500.0
+    assert m.p_range_psi_[1] - m.p_range_psi_[0] >= 1.0
+    assert m.r2_ <= 1.0 + 1e-9 and m.rmse_n_ >= 0 and 0 <= m.bound_fraction_ < 1
+
+
+def _check_flow(m, n):
+    assert 10 <= m.n_samples_ <= n
+    assert m.a_ > 0 and 0.05 <= m.b_ <= 3.0 and 0.0 <= m.c_ <= 99.0 and m.rmse_pct_ >= 0
+    assert m.model_.a == m.a_
+
+
+def _check_volume(m, n):
+    v = m.model_
+    assert 1 <= v.n_samples <= n
+    assert 0 < v.v_min_m3 <= v.v_max_m3 and v.v0_m3 > 0 and v.area_max_m2 > 0
+
+
+def _check_sweep(m, n):
+    assert n >= 100 and len(m.points_) >= 3
+    assert 0.05 <= m.zeta_ <= 10.0 and 0.1 <= m.wn_rad_s_ <= 1e4 and m.bandwidth_hz_ > 0
+
+
+ESTIMATORS = [(_fit_force, _check_force, FORCE), (_fit_flow, _check_flow, FLOW),
+              (_fit_volume, _check_volume, VOLUME), (_fit_sweep, _check_sweep, SWEEP)]
+
+
 def _fit_all(path):
-    """Every estimator on one file: each must raise PneuhapticError or give finite values."""
+    """Every estimator on one file: a PneuhapticError whose message names the file, or a fit
+    whose values are finite and within the physical ranges the estimator promises."""
     outcomes = []
-    for fit in (
-        lambda: PolynomialForceModel().fit(*(read_log(path, required=c)[c[i]] for i in range(3)
-                                             for c in [["z_mm", "pressure_psi", "force_N"]])),
-        lambda: PowerFlowModel("out").fit(read_log(path, required=["pressure_psi", "flow_lpm",
-                                                                    "duty_out_pct"])),
-        lambda: VolumeModel().fit(*(read_log(path, required=["z_mm", "pressure_psi"])[c]
-                                    for c in ("z_mm", "pressure_psi"))),
-        lambda: SecondOrderFit().fit(*(read_log(path, required=["time_s", "pressure_des_psi",
-                                                                "pressure_psi"])[c]
-                                       for c in ("time_s", "pressure_des_psi", "pressure_psi"))),
-    ):
+    for fit, check, needed in ESTIMATORS:
         try:
-            model = fit()
-        except PneuhapticError:
+            model, n_rows = fit(path)
+        except PneuhapticError as exc:
+            # every error names the file (the CLI prints only the message) ...
+            assert str(path) in str(exc), f"{fit.__name__}: {exc}"
             outcomes.append("error")
             continue
-        numbers = [v for v in _numbers(model.to_json_dict())]
-        assert all(np.isfinite(numbers)), model.to_json_dict()
+        # ... and a fit came from a file that has the columns, with finite numbers
+        assert set(needed) <= set(read_log(path).columns)
+        numbers = list(_numbers(model.to_json_dict()))
+        assert numbers and all(np.isfinite(numbers)), model.to_json_dict()
+        check(model, n_rows)
         outcomes.append("fit")
     return outcomes
 
@@ -84,7 +136,26 @@ def test_random_logs_give_clean_errors_or_finite_fits(tmp_path, frame, fmt):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         outcomes = _fit_all(path)
-    assert len(outcomes) == 4 and set(outcomes) <= {"error", "fit"}
+    # a file without a required column cannot give that estimator a fit
+    for (_, _, needed), outcome in zip(ESTIMATORS, outcomes, strict=True):
+        if not set(needed) <= {canonical_name(c)[0] for c in frame.columns}:
+            assert outcome == "error"
+
+
+def test_fit_checks_catch_bad_fits(tmp_path):
+    """The checks used above can fail: a clean, valid force log fits and passes them, and
+    an error message without the file's name is caught."""
+    z = np.tile(np.linspace(0.0, 20.0, 50), 3)
+    p = np.repeat([0.0, 5.0, 10.0], 50)
+    path = tmp_path / "force.csv"
+    pd.DataFrame({"z_mm": z, "pressure_psi": p, "force_N": 20 * z + 3 * z * p}).to_csv(path, index=False)
+    assert _fit_all(path)[0] == "fit"
+    m, n = _fit_force(path)
+    with pytest.raises(AssertionError):
+        _check_force(m, 10)  # more samples used than rows
+    pd.DataFrame({"z_mm": z, "pressure_psi": p * 0, "force_N": z}).to_csv(path, index=False)
+    with pytest.raises(PneuhapticError, match="force.csv: the pressures span only"):
+        _fit_force(path)
 
 
 @FUZZ

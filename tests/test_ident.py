@@ -20,6 +20,7 @@ from pneuhaptic.models.force import PAPER_EQ4
 from pneuhaptic.physics.lee import lohm_drive
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.units import PA_PER_PSI
+from pneuhaptic.units import STANDARD_ATMOSPHERE_PSIA as ATM
 
 PAPER = {"z": 21.52, "z2": -2.245, "zP": 3.028, "z3": 0.07648, "z2P": -0.1165}
 
@@ -61,9 +62,9 @@ def _synthetic_flow_log(fmap: FlowMap, valve: str, rng):
     p = rng.uniform(1.0, 10.0, duty.size)  # psig
     lohm = fmap.lohm(duty)
     if valve == "out":
-        drive = np.array([lohm_drive(pi + 14.696, 14.696, 271.0, 1.0) for pi in p])
+        drive = np.array([lohm_drive(pi + ATM, ATM, 271.0, 1.0) for pi in p])
     else:
-        drive = np.array([lohm_drive(24.696, pi + 14.696, 271.0, 1.0) for pi in p])
+        drive = np.array([lohm_drive(10.0 + ATM, pi + ATM, 271.0, 1.0) for pi in p])
     flow = drive / lohm * (1 + rng.normal(0, 0.005, duty.size))
     col = "duty_out_pct" if valve == "out" else "duty_in_pct"
     return pd.DataFrame({"time_s": np.arange(duty.size) * 1e-3, "pressure_psi": p,
@@ -136,8 +137,8 @@ def test_volume_fit_recovers_v0_from_a_sealed_isothermal_compression():
     z = np.linspace(0, 18, 400)
     v0 = 80e-6
     area_int = (3.028 * z**2 / 2 - 0.1165 * z**3 / 3) / PA_PER_PSI * 1e-3
-    p_abs = 14.696 * v0 / (v0 - area_int)
-    m = VolumeModel(polytropic_exponent=1.0).fit(z, p_abs - 14.696)
+    p_abs = ATM * v0 / (v0 - area_int)
+    m = VolumeModel(polytropic_exponent=1.0).fit(z, p_abs - ATM)
     assert m.v0_m3_ == pytest.approx(v0, rel=1e-3)
     assert m.v_min_m3_ == pytest.approx(v0 - area_int[-1], rel=2e-3)
     # area from the data alone agrees with the force model's dF/dP

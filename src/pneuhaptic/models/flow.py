@@ -78,7 +78,7 @@ class FlowMap:
             Effective resistance [Lohm]; inf inside the dead band (``duty_pct <= c``).
         """
         d = np.asarray(duty_pct, dtype=float)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return np.where(d > self.c, ((d - self.c) / self.a) ** (-1.0 / self.b), np.inf)
 
     @classmethod
