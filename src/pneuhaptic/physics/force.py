@@ -7,7 +7,7 @@ The paper's eq. 4 is a polynomial in compression z [mm] and gauge pressure P [ps
 whose P = 0 part is the wall force ``F_kw(z)`` and whose P-proportional part is the air
 pressure force ``F_a = P A(z)`` (see :mod:`pneuhaptic.plant.geometry`). The twin adds an
 optional ``c6 z^3 P`` term that eq. 4's basis does not contain; the dynamic force adds
-damping and hysteresis (:mod:`pneuhaptic.sim.kernels`).
+damping and hysteresis (:mod:`pneuhaptic.sim.gas`).
 """
 
 from __future__ import annotations

@@ -58,8 +58,47 @@ def temperature_factor(temperature_f: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def lee_coefficient(lohm: float, k_gas: float, f_t: float) -> float:
+    """The Lee law's ``2 K f_T / L`` [SLPM/psi], the factor the hot path folds in.
+
+    Parameters
+    ----------
+    lohm : float
+        Flow resistance [Lohm] (inf gives 0: no flow).
+    k_gas : float
+        Gas constant of the law (:data:`K_AIR`).
+    f_t : float
+        Temperature factor (:func:`temperature_factor`) [-].
+
+    Returns
+    -------
+    float
+        ``2 K f_T / L``; :func:`lee_flow_coef` takes it as ``c2``.
+
+    Examples
+    --------
+    >>> lee_coefficient(271.0, 271.0, 1.0)
+    2.0
+    """
+    return 2.0 * k_gas * f_t / lohm
+
+
+@njit(cache=True, inline="always")
 def lee_flow_coef(p_up_psia: float, p_down_psia: float, c2: float) -> float:
-    """:func:`lee_flow_slpm` with ``c2 = 2 K f_T / L`` folded in (the simulator's hot path)."""
+    """:func:`lee_flow_slpm` with ``c2 = 2 K f_T / L`` folded in (the simulator's hot path).
+
+    Parameters
+    ----------
+    p_up_psia, p_down_psia : float
+        Upstream and downstream absolute pressures [psia].
+    c2 : float
+        :func:`lee_coefficient` of the orifice [SLPM/psi].
+
+    Returns
+    -------
+    float
+        Signed flow [SLPM], positive from ``p_up`` to ``p_down``.
+    """
     if p_up_psia >= p_down_psia:
         hi = p_up_psia
         lo = p_down_psia
@@ -89,7 +128,7 @@ def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
     >>> round(lee_flow_slpm(19.7, 14.7, 4640.0, 276.0, 0.98), 3)
     1.0
     """
-    return lee_flow_coef(p_up_psia, p_down_psia, 2.0 * k_gas * f_t / lohm)
+    return lee_flow_coef(p_up_psia, p_down_psia, lee_coefficient(lohm, k_gas, f_t))
 
 
 def lee_flow_slpm_handbook(p_up_psia: float, p_down_psia: float, lohm: float,

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,8 @@ import numpy as np
 from ..control.signals import ST_IMPLAUSIBLE, ST_INVALID, ST_OVERPRESSURE, ST_SAFE, ST_STALE
 from ..errors import ParameterError
 from ..units import PA_PER_PSI
-from . import kernels as K
+from . import layouts as K
+from .layouts import FAULT
 
 # name -> (code, value unit, default value, scale to SI, description)
 KINDS: dict[str, tuple[int, str, float, float, str]] = {
@@ -126,13 +128,20 @@ class Fault:
                 "unit": KINDS[self.kind][1]}
 
 
-def pack_faults(faults) -> np.ndarray:
-    """Fault rows for the setup array (kind, start, end, value, memory = NaN)."""
-    rows = np.zeros(len(faults) * K.FAULT_W)
-    for i, f in enumerate(faults):
-        rows[i * K.FAULT_W:(i + 1) * K.FAULT_W] = (KINDS[f.kind][0], f.start_s, f.end_s,
-                                                    f.si_value, math.nan)
-    return rows
+def pack_faults(faults: Sequence[Fault]) -> np.ndarray:
+    """Fault rows for the setup array (layout ``FAULT``; memory NaN = unset).
+
+    Parameters
+    ----------
+    faults : sequence of Fault
+
+    Returns
+    -------
+    ndarray, shape (len(faults) * FAULT.size,)
+    """
+    rows = [FAULT.pack(kind=KINDS[f.kind][0], start_s=f.start_s, end_s=f.end_s,
+                       value=f.si_value, memory=math.nan) for f in faults]
+    return np.concatenate(rows) if rows else np.zeros(0)
 
 
 def describe() -> str:

@@ -1,56 +1,268 @@
 """Compiled loops per controller kernel, produced here so that no controller builds its own.
 
-numba can cache a function on disk only if every function it calls is a module-level
-global. A loop that takes the controller kernel as an argument therefore cannot be
-cached, and compiling the whole twin for each process costs seconds. This module holds one
-cacheable specialisation of :func:`~pneuhaptic.sim.kernels.run_loop` and
-:func:`~pneuhaptic.sim.kernels.run_batch` per built-in kernel and falls back to the generic
-(uncached) loops for any other kernel, such as a user's new controller.
+Every loop is a ``for`` over :func:`pneuhaptic.sim.tick.tick`. numba caches a function on
+disk only if every function it calls is a module-level global, so a loop that takes the
+controller kernel as an argument cannot be cached, and compiling the twin costs seconds
+per process. For each kernel that is importable by ``kernel.py_func.__module__`` and
+``__qualname__``, :func:`loop_for` therefore writes a tiny generated module (the template
+:data:`_TEMPLATE`) into the cache directory (``NUMBA_CACHE_DIR`` if set, else
+``~/.cache/pneuhaptic``; ``PNEUHAPTIC_LOOP_DIR`` overrides both), imports it, and
+memoises its ``run_loop`` and ``run_batch``, which numba caches beside it. The file is
+rewritten (atomically) only if its text changed; the text carries a digest of the twin's
+and the kernel's sources, so a change to either recompiles instead of reusing a stale
+cache. Kernels that cannot be imported that way (defined in ``__main__`` or a closure)
+get the uncached generic loops.
+
+Fork-based process pools keep working: the parent compiles (``simulate.warm_up``) and the
+children inherit the imported module.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib
+import importlib.util
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numba import njit, prange
+
+from .layouts import N_VALVES, VS, L, W
+from .tick import NO_ROW, scratch, tick
+from .valves import reset_valves
+
+_N_VS, _N_PWM, _N_LOG = int(VS.SIZE), int(W.SIZE), int(L.SIZE)
+LOG_ROW = 0
+"""The one row of the batch loop's scratch log."""
+
+
+@njit(cache=True, inline="always")
+def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n_ticks, rng,
+              log):
+    """Ticks ``k0 .. k0 + n_ticks - 1`` of one bladder, logging row ``k - k0``.
+
+    Parameters
+    ----------
+    prm : ndarray, shape (PLANT.size,)
+    setup : ndarray
+        Setup array.
+    aprm : ndarray, shape (ACTUATOR.size,)
+    kt, kz : ndarray, shape (n_knots,)
+        Profile [s], [m].
+    y, vs, pwm : ndarray
+        Plant, valve and PWM state (updated, so consecutive calls continue a run).
+    ctrl : numba dispatcher
+        ``ctrl(t, meas, cparams, cstate, out)``.
+    cparams, cstate : ndarray
+        Controller parameters and state (updated).
+    k0, n_ticks : int
+        First tick and number of ticks.
+    rng : ndarray of uint64, shape (1,)
+    log : ndarray, shape (n_ticks, LOG.size)
+    """
+    work = scratch()
+    for k in range(k0, k0 + n_ticks):
+        tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log,
+             k - k0)
+
+
+@njit(cache=True, parallel=True, inline="always")
+def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+               decimate, force_out, pressure_out):
+    """Many bladders in parallel (rows of ``prm2``), recording every ``decimate`` ticks.
+
+    Parameters
+    ----------
+    prm2 : ndarray, shape (n_bladders, PLANT.size)
+    setup : ndarray
+    aprm : ndarray, shape (ACTUATOR.size,)
+    kt, kz : ndarray, shape (n_knots,)
+    y0s : ndarray, shape (n_bladders, STATE.size)
+        Initial states.
+    ctrl : numba dispatcher
+    cparams2, cstate2 : ndarray, shape (n_bladders, ...)
+    n_ticks : int
+    seeds : ndarray of uint64, shape (n_bladders,)
+    decimate : int
+    force_out, pressure_out : ndarray, shape (n_bladders, n_samples)
+        Receive the measured force [N] and the true gauge pressure [psi].
+    """
+    nb = prm2.shape[0]
+    for b in prange(nb):
+        prm = prm2[b]
+        y = y0s[b].copy()
+        vs = np.zeros((N_VALVES, _N_VS))
+        pwm = np.zeros(_N_PWM)
+        reset_valves(vs, pwm)
+        rng = np.zeros(1, dtype=np.uint64)
+        rng[0] = seeds[b]
+        cstate = cstate2[b].copy()
+        cparams = cparams2[b]
+        work = scratch()
+        row = np.zeros((1, _N_LOG))
+        for k in range(n_ticks):
+            rec = k % decimate == 0
+            tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
+                 row, LOG_ROW if rec else NO_ROW)
+            if rec:
+                force_out[b, k // decimate] = row[LOG_ROW, L.FORCE_N]
+                pressure_out[b, k // decimate] = row[LOG_ROW, L.PRESSURE_TRUE_PSI]
+
+
+_TEMPLATE = """\
+# Generated by pneuhaptic.sim.loops for {module}.{qualname}; do not edit.
+# sources digest {digest}
 from numba import njit
 
-from ..control.openloop import open_loop_step
-from ..control.pressure import pressure_pi_step
-from ..control.smc import force_tracking_step
-from . import kernels as K
+from pneuhaptic.sim.loops import batch_body, loop_body
+from {module} import {head} as _root
+
+kernel = _root{tail}
 
 
 @njit(cache=True)
-def _loop_force(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    K.run_loop(prm, setup, kt, kz, y, vs, pwm, force_tracking_step, params, state, k0, n_ticks,
-               rng, log)
-
-
-@njit(cache=True)
-def _loop_pressure(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    K.run_loop(prm, setup, kt, kz, y, vs, pwm, pressure_pi_step, params, state, k0, n_ticks,
-               rng, log)
-
-
-@njit(cache=True)
-def _loop_open(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    K.run_loop(prm, setup, kt, kz, y, vs, pwm, open_loop_step, params, state, k0, n_ticks, rng, log)
+def run_loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
+    loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0, n_ticks, rng,
+              log)
 
 
 @njit(cache=True, parallel=True)
-def _batch_force(prm2, setup, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-                 force_out, pressure_out):
-    K.run_batch(prm2, setup, kt, kz, y0s, force_tracking_step, cparams2, cstate2, n_ticks, seeds,
-                decimate, force_out, pressure_out)
+def run_batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
+              force_out, pressure_out):
+    batch_body(prm2, setup, aprm, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks, seeds,
+               decimate, force_out, pressure_out)
+"""
+
+_MEMO: dict[Any, tuple[Any, Any]] = {}
+_DIGEST: list[str] = []
 
 
-_LOOPS = {force_tracking_step: _loop_force, pressure_pi_step: _loop_pressure,
-          open_loop_step: _loop_open}
-_BATCHES = {force_tracking_step: _batch_force}
+@njit
+def _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0, n_ticks, rng,
+                  log):
+    loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0, n_ticks, rng, log)
+
+
+@njit(parallel=True)
+def _generic_batch(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+                   decimate, force_out, pressure_out):
+    batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+               decimate, force_out, pressure_out)
+
+
+def cache_dir() -> Path:
+    """Directory of the generated loop modules (created if missing).
+
+    Returns
+    -------
+    Path
+        ``$PNEUHAPTIC_LOOP_DIR``, else ``$NUMBA_CACHE_DIR/pneuhaptic_loops``, else
+        ``$XDG_CACHE_HOME/pneuhaptic/loops`` (default ``~/.cache/pneuhaptic/loops``).
+    """
+    if os.environ.get("PNEUHAPTIC_LOOP_DIR"):
+        d = Path(os.environ["PNEUHAPTIC_LOOP_DIR"])
+    elif os.environ.get("NUMBA_CACHE_DIR"):
+        d = Path(os.environ["NUMBA_CACHE_DIR"]) / "pneuhaptic_loops"
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        d = Path(base) / "pneuhaptic" / "loops"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _sources_digest(kernel_file: str | None) -> str:
+    """Digest of the twin's sources (the loop inlines them) and the kernel's module."""
+    if not _DIGEST:
+        import numba
+
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256(numba.__version__.encode())
+        for sub in ("sim", "physics", "control"):
+            for f in sorted((root / sub).glob("*.py")):
+                h.update(f.name.encode())
+                h.update(f.read_bytes())
+        for name in ("layout.py", "units.py"):
+            h.update((root / name).read_bytes())
+        _DIGEST.append(h.hexdigest())
+    h = hashlib.sha256(_DIGEST[0].encode())
+    if kernel_file and os.path.exists(kernel_file):
+        h.update(Path(kernel_file).read_bytes())
+    return h.hexdigest()[:20]
+
+
+def _importable(kernel: Any) -> tuple[str, str] | None:
+    """``(module, qualname)`` if ``kernel`` is reachable by them, else None."""
+    py = getattr(kernel, "py_func", None)
+    if py is None:
+        return None
+    module, qualname = py.__module__, py.__qualname__
+    if module == "__main__" or "<" in qualname:
+        return None
+    try:
+        obj: Any = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError):
+        return None
+    return (module, qualname) if obj is kernel else None
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    if path.exists() and path.read_text() == text:
+        return
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def _generated(module: str, qualname: str) -> tuple[Any, Any]:
+    name = "pneuhaptic_loop_" + re.sub(r"\W", "_", f"{module}__{qualname}")
+    head, _, rest = qualname.partition(".")
+    text = _TEMPLATE.format(module=module, qualname=qualname, head=head,
+                            tail="".join(f".{p}" for p in rest.split(".") if p),
+                            digest=_sources_digest(getattr(sys.modules[module], "__file__", None)))
+    path = cache_dir() / f"{name}.py"
+    _write_if_changed(path, text)
+    mod = sys.modules.get(name)
+    if mod is None or getattr(mod, "__file__", None) != str(path):
+        spec = importlib.util.spec_from_file_location(name, path)
+        assert spec is not None and spec.loader is not None
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    return mod.run_loop, mod.run_batch
+
+
+def _loops(kernel: Any) -> tuple[Any, Any]:
+    got = _MEMO.get(kernel)
+    if got is not None:
+        return got
+    where = _importable(kernel)
+    if where is not None:
+        got = _generated(*where)
+    else:
+        def generic(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
+            _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0,
+                          n_ticks, rng, log)
+
+        def generic_batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds,
+                          decimate, force_out, pressure_out):
+            _generic_batch(prm2, setup, aprm, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks,
+                           seeds, decimate, force_out, pressure_out)
+
+        got = (generic, generic_batch)
+    _MEMO[kernel] = got
+    return got
 
 
 def loop_for(kernel: Any) -> Any:
-    """The compiled single-bladder loop for ``kernel``.
+    """The compiled single-bladder loop for ``kernel`` (cached on disk when importable).
 
     Parameters
     ----------
@@ -60,16 +272,9 @@ def loop_for(kernel: Any) -> Any:
     Returns
     -------
     callable
-        ``loop(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log)``.
+        ``loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log)``.
     """
-    cached = _LOOPS.get(kernel)
-    if cached is not None:
-        return cached
-
-    def generic(prm, setup, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-        K.run_loop(prm, setup, kt, kz, y, vs, pwm, kernel, params, state, k0, n_ticks, rng, log)
-
-    return generic
+    return _loops(kernel)[0]
 
 
 def batch_for(kernel: Any) -> Any:
@@ -83,14 +288,7 @@ def batch_for(kernel: Any) -> Any:
     Returns
     -------
     callable
+        ``batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
+        force_out, pressure_out)``.
     """
-    cached = _BATCHES.get(kernel)
-    if cached is not None:
-        return cached
-
-    def generic(prm2, setup, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-                force_out, pressure_out):
-        K.run_batch(prm2, setup, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks, seeds, decimate,
-                    force_out, pressure_out)
-
-    return generic
+    return _loops(kernel)[1]

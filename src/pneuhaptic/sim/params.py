@@ -38,9 +38,8 @@ import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field, fields
-from enum import IntEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import tomli_w
@@ -48,8 +47,8 @@ import tomli_w
 from .. import paper
 from ..errors import ParameterError
 from ..physics.geometry import swept_volume_m3
-from ..physics.lee import K_AIR, temperature_factor
-from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA, fahrenheit_to_kelvin
+from ..physics.lee import K_AIR
+from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA
 
 PAPER_EQ4_MM_PSI: tuple[float, float, float, float, float] = tuple(  # type: ignore[assignment]
     paper.EQ4_COEFFICIENTS[k] for k in ("z", "z2", "zP", "z3", "z2P"))
@@ -225,7 +224,8 @@ class EnvironmentParams:
     Attributes
     ----------
     atmosphere_psia : float
-        Local atmospheric pressure [psia] (sea level 14.696; Salt Lake City about 12.6).
+        Local atmospheric pressure [psia] (sea level :data:`~pneuhaptic.units.STANDARD_ATMOSPHERE_PSIA`;
+        Salt Lake City about 12.6).
     supply_psig : float
         Regulated supply pressure behind the inlet valve [psi gauge].
     exhaust_psig : float
@@ -336,7 +336,7 @@ class TwinParams:
     sensors: SensorParams = field(default_factory=SensorParams)
     pwm_hz: float = 40.0
     max_step_s: float = 1e-3
-    integrator: str = "rk4"
+    integrator: Literal["rk4", "rk2"] = "rk4"
 
     def __post_init__(self) -> None:
         if self.integrator not in ("rk4", "rk2"):
@@ -477,104 +477,11 @@ def _build(cls: type, value: Any, source: str, where: str) -> Any:
         raise ParameterError(f"{source}: {exc}") from None
 
 
-# -- packing for the kernels -----------------------------------------------------------------
-class P(IntEnum):
-    """Indices into the packed plant parameter array (see :func:`pack_plant`)."""
+# -- packing for the kernels: the layout and pack_plant live in pneuhaptic.sim.layouts
+from .layouts import PLANT, VALVE, P, pack_plant  # noqa: E402
 
-    P_ATM = 0
-    P_SUP = 1
-    P_EXH = 2
-    T_AMB = 3
-    N_POLY = 4
-    HEAT_RATE = 5
-    V0 = 6
-    C1 = 7  # C1..C5 = 7..11
-    C6 = 12
-    DAMPING = 13
-    HYST_OFF = 14
-    HYST_RATIO = 15
-    HYST_LEN = 16
-    LEAK_LOHM = 17
-    K_GAS = 18
-    F_T = 19
-    PWM_PERIOD = 20
-    VALVES = 21  # 3 valves x VALVE_SIZE, fields in ValveParams order
-    F_NOISE = 42
-    F_RES = 43
-    P_NOISE = 44
-    P_RES = 45
-    Z_NOISE = 46
-    Z_RES = 47
-    FLOW_FS = 48
-    FLOW_NOISE = 49
-    FLOW_TAU = 50
-    CTRL_DT = 51
-    H_MAX = 52
-    # derived constants for the hot loop (Lee law with 2 K f_T / L folded in, psia)
-    LEE_IN = 53
-    LEE_OUT1 = 54
-    LEE_OUT2 = 55
-    LEE_LEAK = 56
-    P_SUP_PSIA = 57
-    P_EXH_PSIA = 58
-    P_ATM_PSIA = 59
-    HYST_LEN_INV = 60
-    FLOW_TAU_INV = 61
-    METHOD = 62
-    SIZE = 63
+VALVE_SIZE = VALVE.size
+"""Packed fields per valve (layout :data:`~pneuhaptic.sim.layouts.VALVE`)."""
 
-
-VALVE_SIZE = 7
-"""Packed fields per valve: lohm, coil rise, coil decay, pull-in frac, release frac,
-opening time, closing time."""
-
-
-def pack_plant(params: TwinParams) -> np.ndarray:
-    """Pack twin parameters into the SI float array the kernels read (indices in :class:`P`)."""
-    b, e, s = params.bladder, params.environment, params.sensors
-    out = np.zeros(P.SIZE)
-    out[P.P_ATM] = e.atmosphere_psia * PA_PER_PSI
-    out[P.P_SUP] = (e.atmosphere_psia + e.supply_psig) * PA_PER_PSI
-    out[P.P_EXH] = (e.atmosphere_psia + e.exhaust_psig) * PA_PER_PSI
-    out[P.T_AMB] = fahrenheit_to_kelvin(e.temperature_f)
-    out[P.N_POLY] = b.polytropic_exponent
-    out[P.HEAT_RATE] = 1.0 / b.heat_transfer_time_s
-    out[P.V0] = b.volume_uncompressed_m3
-    out[P.C1:P.C1 + 5] = b.force_poly_mm_psi
-    out[P.C6] = b.force_z3p_n_per_mm3_psi
-    out[P.DAMPING] = b.damping_n_s_per_m
-    out[P.HYST_OFF] = b.hysteresis_offset_n
-    out[P.HYST_RATIO] = b.hysteresis_ratio
-    out[P.HYST_LEN] = b.hysteresis_length_m
-    out[P.LEAK_LOHM] = b.leak_lohm
-    out[P.K_GAS] = e.lee_k
-    out[P.F_T] = temperature_factor(e.temperature_f)
-    out[P.PWM_PERIOD] = 1.0 / params.pwm_hz
-    for i, v in enumerate((params.inlet, *params.outlets)):
-        k = P.VALVES + VALVE_SIZE * i
-        out[k:k + VALVE_SIZE] = (v.lohm, v.coil_rise_time_s, v.coil_decay_time_s,
-                                 v.pull_in_current_frac, v.release_current_frac,
-                                 v.opening_time_s, v.closing_time_s)
-    out[P.F_NOISE] = s.force_noise_n
-    out[P.F_RES] = s.force_resolution_n
-    out[P.P_NOISE] = s.pressure_noise_psi * PA_PER_PSI
-    out[P.P_RES] = s.pressure_resolution_psi * PA_PER_PSI
-    out[P.Z_NOISE] = s.z_noise_mm * 1e-3
-    out[P.Z_RES] = s.z_resolution_mm * 1e-3
-    out[P.FLOW_FS] = s.flow_full_scale_lpm
-    out[P.FLOW_NOISE] = s.flow_noise_lpm
-    out[P.FLOW_TAU] = s.flow_time_constant_s
-    out[P.CTRL_DT] = 1.0 / s.sample_rate_hz
-    out[P.H_MAX] = params.max_step_s
-    two_k_ft = 2.0 * out[P.K_GAS] * out[P.F_T]
-    out[P.LEE_IN] = two_k_ft / params.inlet.lohm
-    out[P.LEE_OUT1] = two_k_ft / params.outlets[0].lohm
-    out[P.LEE_OUT2] = two_k_ft / params.outlets[1].lohm
-    out[P.LEE_LEAK] = two_k_ft / b.leak_lohm
-    out[P.P_SUP_PSIA] = e.atmosphere_psia + e.supply_psig
-    out[P.P_EXH_PSIA] = e.atmosphere_psia + e.exhaust_psig
-    out[P.P_ATM_PSIA] = e.atmosphere_psia
-    out[P.HYST_LEN_INV] = 1.0 / b.hysteresis_length_m
-    out[P.FLOW_TAU_INV] = 1.0 / s.flow_time_constant_s
-    out[P.METHOD] = 4.0 if params.integrator == "rk4" else 2.0
-    return out
+__all__ = ["PLANT", "VALVE", "P", "pack_plant", "BladderParams", "ValveParams",
+           "EnvironmentParams", "SensorParams", "TwinParams", "PAPER_EQ4_MM_PSI"]

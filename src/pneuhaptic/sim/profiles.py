@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..errors import ParameterError
 
@@ -136,3 +137,41 @@ class Profile:
     def from_array(cls, t_s, z_mm) -> Profile:
         """A user's own profile: times [s] (starting at 0) and compressions [mm]."""
         return cls(np.asarray(t_s, dtype=float), np.asarray(z_mm, dtype=float) * 1e-3)
+
+
+EPS_T = 1e-12
+"""Time tolerance of event and knot comparisons [s]."""
+
+
+@njit(cache=True, inline="always")
+def profile_at(t, kt, kz, seg):
+    """Compression and velocity of the piecewise-linear profile at time ``t``.
+
+    Before the first knot and after the last the robot holds.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    kt, kz : ndarray, shape (n_knots,)
+        Knot times [s] and positions [m].
+    seg : ndarray of int64, shape (1,)
+        The current segment; only moves forward (updated in place).
+
+    Returns
+    -------
+    z : float
+        Compression [m].
+    zdot : float
+        Velocity [m/s].
+    """
+    n = kt.shape[0]
+    i = seg[0]
+    while i + 1 < n and kt[i + 1] <= t + EPS_T:
+        i += 1
+    seg[0] = i
+    if t < kt[0] or i + 1 >= n:
+        return (kz[0] if t < kt[0] else kz[n - 1]), 0.0
+    dt = kt[i + 1] - kt[i]
+    vel = (kz[i + 1] - kz[i]) / dt
+    return kz[i] + vel * (t - kt[i]), vel

@@ -6,83 +6,25 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 
 from .. import __version__
+from ..control.actuator import default_actuator
 from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..io.logs import StreamingLog
-from ..physics.lee import temperature_factor
-from ..units import PA_PER_PSI
-from . import kernels as K
+from .backend import BenchSetup, TwinBackend, prepare
 from .faults import events as fault_events
-from .faults import pack_faults
+from .layouts import CHANNELS, LOG, L
 from .loops import batch_for, loop_for
-from .params import TwinParams, pack_plant
+from .params import TwinParams
 from .profiles import Profile
 from .result import SimulationResult
+from .sensors import seed_rng
 
-
-@dataclass(frozen=True)
-class BenchSetup:
-    """How the bench is plumbed for an experiment (not a property of the bladder).
-
-    Attributes
-    ----------
-    regulator_psig : float or None
-        Connect a relieving pressure regulator at this gauge pressure [psi] to the bladder
-        (the force and outlet-flow tests hold the bladder at regulated pressures).
-    regulator_lohm : float
-        Resistance of the regulator connection [Lohm].
-    flow_meter : {"none", "inlet", "outlet"}
-        Where the flow meter sits: in the supply line (inlet valve flow) or on the outlet
-        port (both outlet valves).
-    initial_psig : float
-        Bladder gauge pressure at t = 0 [psi].
-    faults : tuple of Fault
-        Faults injected during the run (:mod:`pneuhaptic.sim.faults`).
-    """
-
-    regulator_psig: float | None = None
-    regulator_lohm: float = 60.0
-    flow_meter: Literal["none", "inlet", "outlet"] = "none"
-    initial_psig: float = 0.0
-    faults: tuple = ()
-
-    def pack(self, params: TwinParams) -> np.ndarray:
-        """The setup array the kernels read."""
-        s = np.zeros(K.S_SIZE)
-        p_atm = params.environment.atmosphere_psia
-        if self.regulator_psig is not None:
-            if self.regulator_psig + p_atm <= 0:
-                raise ParameterError(f"BenchSetup.regulator_psig={self.regulator_psig}: below vacuum")
-            if not self.regulator_lohm > 0:
-                raise ParameterError(f"BenchSetup.regulator_lohm={self.regulator_lohm}: expected > 0")
-            s[K.S_REG_PSIA] = p_atm + self.regulator_psig
-            k_ft = params.environment.lee_k * temperature_factor(params.environment.temperature_f)
-            s[K.S_REG_LEE] = 2.0 * k_ft / self.regulator_lohm
-        ports = {"none": 0.0, "inlet": 1.0, "outlet": 2.0}
-        if self.flow_meter not in ports:
-            raise ParameterError(
-                f"BenchSetup.flow_meter={self.flow_meter!r}: expected one of {list(ports)}")
-        s[K.S_METER_PORT] = ports[self.flow_meter]
-        s[K.S_NFAULT] = len(self.faults)
-        return np.concatenate([s, pack_faults(self.faults)])
-
-
-def _prepare(params: TwinParams, profile: Profile, setup: BenchSetup, duration_s: float | None):
-    prm = pack_plant(params)
-    dur = profile.duration_s if duration_s is None else float(duration_s)
-    if not dur > 0:
-        raise ParameterError(f"duration_s={duration_s!r}: expected > 0 s")
-    n_ticks = int(round(dur * params.sensors.sample_rate_hz))
-    p0 = (params.environment.atmosphere_psia + setup.initial_psig) * PA_PER_PSI
-    y = K.initial_state(prm, profile.z_m[0], p0)
-    vs, pwm = K.initial_valves()
-    return prm, setup.pack(params), y, vs, pwm, n_ticks
-
+__all__ = ["BatchResult", "BenchSetup", "simulate", "simulate_batch", "simulate_python",
+           "warm_up"]
 
 def _metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed: int,
               profile: Profile, extra: dict | None) -> dict:
@@ -138,21 +80,22 @@ def simulate(profile: Profile, controller: CompiledController, *,
     """
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
-    prm, st, y, vs, pwm, n_ticks = _prepare(params, profile, setup, duration_s)
+    prm, st, y, vs, pwm, n_ticks = prepare(params, profile, setup, duration_s)
     meta = _metadata(params, controller.metadata, setup, seed, profile, metadata)
-    log = np.zeros((n_ticks, K.N_CH))
+    log = np.zeros((n_ticks, LOG.size))
     state = controller.state0.copy()
-    rng = K.seed_rng(seed)
+    rng = seed_rng(seed)
+    aprm = default_actuator()
     chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
-    writer = None if stream_to is None else StreamingLog(stream_to, K.CHANNELS, meta)
+    writer = None if stream_to is None else StreamingLog(stream_to, CHANNELS, meta)
     loop = loop_for(controller.kernel)
     k0 = 0
     try:
         while k0 < n_ticks:
             n = min(chunk, n_ticks - k0)
             part = log[k0:k0 + n]
-            loop(prm, st, profile.t_s, profile.z_m, y, vs, pwm, controller.params, state, k0, n,
-                 rng, part)
+            loop(prm, st, aprm, profile.t_s, profile.z_m, y, vs, pwm, controller.params, state,
+                 k0, n, rng, part)
             if writer is not None:
                 writer.append(part)
             k0 += n
@@ -161,11 +104,11 @@ def simulate(profile: Profile, controller: CompiledController, *,
             writer.close(complete=False)
         raise
     if setup.faults:
-        meta["events"] = fault_events(log[:, 0], log[:, K.CHANNELS.index("status")], setup.faults)
-    result = SimulationResult(log, K.CHANNELS, meta)
-    if writer is not None:
+        meta["events"] = fault_events(log[:, L.TIME_S], log[:, L.STATUS], setup.faults)
+    result = SimulationResult(log, CHANNELS, meta)
+    if writer is not None and stream_to is not None:
         writer.close(complete=True)
-        result.to_csv(stream_to) if Path(stream_to).suffix != ".parquet" else result.to_parquet(stream_to)
+        result.to_csv(stream_to)  # write_log picks CSV or Parquet by the suffix
         writer.remove_partial()
     return result
 
@@ -190,31 +133,10 @@ def simulate_python(profile: Profile,
     """
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
-    prm, st, y, vs, pwm, n_ticks = _prepare(params, profile, setup, duration_s)
-    dt = prm[K.P.CTRL_DT]
-    log = np.zeros((n_ticks, K.N_CH))
-    rng = K.seed_rng(seed)
-    meas = np.zeros(K.M_SIZE)
-    truth = np.zeros(5)
-    out = np.zeros(K.O_SIZE)
-    cmd = np.zeros(2)
-    seg = np.zeros(1, dtype=np.int64)
-    seg_s = np.zeros(1, dtype=np.int64)
-    work = np.zeros((8, K.N_STATE))
-    kt, kz = profile.t_s, profile.z_m
-    for k in range(n_ticks):
-        t = k * dt
-        K.sample_sensors(t, y, prm, st, kt, kz, seg_s, rng, meas, truth)
-        out[:] = 0.0
-        controller(t, meas, out)
-        K.sanitize_command(out)
-        cmd[0] = out[K.O_DUTY_IN]
-        cmd[1] = out[K.O_DUTY_OUT]
-        m4, m5 = y[4], y[5]
-        K.advance(t, (k + 1) * dt, y, vs, pwm, cmd, prm, st, kt, kz, seg, work)
-        K._record(log, k, t, meas, truth, out, m4, m5, y, dt)
-    return SimulationResult(log, K.CHANNELS, _metadata(params, {"kind": name}, setup, seed,
-                                                        profile, None))
+    backend = TwinBackend(params, profile, setup=setup, duration_s=duration_s, seed=seed)
+    backend.run(controller)
+    return SimulationResult(backend.log, CHANNELS,
+                            _metadata(params, {"kind": name}, setup, seed, profile, None))
 
 
 @dataclass
@@ -253,7 +175,7 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     prms, y0s = [], []
     n_ticks = None
     for p in params_list:
-        prm, st, y, _, _, nt = _prepare(p, profile, setup, duration_s)
+        prm, st, y, _, _, nt = prepare(p, profile, setup, duration_s)
         if n_ticks is not None and nt != n_ticks:
             raise ParameterError("simulate_batch: all parameter sets must share one sample rate")
         n_ticks = nt
@@ -266,9 +188,9 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     n_out = (n_ticks + decimate - 1) // decimate
     force = np.zeros((nb, n_out))
     pressure = np.zeros((nb, n_out))
-    seeds = np.array([K.seed_rng(seed + i)[0] for i in range(nb)], dtype=np.uint64)
-    batch_for(kernel)(np.stack(prms), st, profile.t_s, profile.z_m, np.stack(y0s), cparams, cstates,
-                      n_ticks, seeds, decimate, force, pressure)
+    seeds = np.array([seed_rng(seed + i)[0] for i in range(nb)], dtype=np.uint64)
+    batch_for(kernel)(np.stack(prms), st, default_actuator(), profile.t_s, profile.z_m,
+                      np.stack(y0s), cparams, cstates, n_ticks, seeds, decimate, force, pressure)
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     return BatchResult(np.arange(n_out) * dt * decimate, force, pressure)
 

@@ -1,0 +1,223 @@
+"""Event-landing integration of the twin from one control tick to the next.
+
+All corners of the valve lifts, all PWM period starts, all control ticks, fault starts and
+ends and all knots of the compression profile are events, and the integrator (classical
+RK4 or Heun, steps of at most ``P.H_MAX``) lands exactly on each. Between events the
+right-hand side is smooth, so large steps stay accurate. Plant faults (valves stuck, supply
+loss, a leak) act here; sensor faults in :mod:`pneuhaptic.sim.sensors`.
+
+With the compression as a plant state (planned, see :mod:`pneuhaptic.sim.layouts`),
+``z0, zd`` come from the state and its own dynamics instead of :func:`profile_at`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..physics.geometry import volume_m3
+from ..physics.lee import lee_coefficient
+from ..units import R_AIR_J_KG_K
+from .gas import derivatives
+from .layouts import (
+    F_INLET_CLOSED,
+    F_INLET_OPEN,
+    F_LEAK,
+    F_OUTLETS_CLOSED,
+    F_OUTLETS_OPEN,
+    F_SUPPLY_LOSS,
+    N_VALVES,
+    STATE,
+    VALVE_IN,
+    VALVE_OUT1,
+    VALVE_OUT2,
+    VS,
+    F,
+    P,
+    S,
+    W,
+    Y,
+)
+from .profiles import EPS_T, profile_at
+from .valves import process_events, valve_rate
+
+# Fast-math without the no-NaN/no-inf assumptions: events use inf for "none pending" and
+# the safeguards test for NaN, so only reassociation, contraction, reciprocal and
+# approximate-function flags are allowed.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+RK4 = 4.0
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
+    """Integrate from ``t`` to ``t_end``, landing on every event.
+
+    Parameters
+    ----------
+    t, t_end : float
+        Start and end [s].
+    y : ndarray, shape (STATE.size,)
+        Plant state (updated).
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+        Valve state (updated).
+    pwm : ndarray, shape (PWM.size,)
+        PWM driver (updated).
+    drive : ndarray, shape (DRIVE.size,)
+        Duties from the actuator, latched at PWM period starts.
+    prm : ndarray, shape (PLANT.size,)
+    setup : ndarray
+        Setup array with fault rows.
+    kt, kz : ndarray, shape (n_knots,)
+        Profile knot times [s] and compressions [m].
+    seg : ndarray of int64, shape (1,)
+        Profile segment cache of the integrator.
+    rates : ndarray, shape (N_VALVES,)
+        Scratch for the lift rates.
+
+    Returns
+    -------
+    float
+        ``t_end``.
+    """
+    hmax = prm[P.H_MAX]
+    rk4 = prm[P.METHOD] == RK4
+    n_fault = int(setup[S.N_FAULT])
+    pe = prm.copy() if n_fault > 0 else prm  # parameters as modified by active plant faults
+    while t < t_end - EPS_T:
+        process_events(t, vs, pwm, drive, prm)
+        tn = t_end
+        force_in = -1.0  # lift override of the inlet (-1: none)
+        force_out = -1.0
+        if n_fault > 0:
+            pe[P.P_SUP_PSIA] = prm[P.P_SUP_PSIA]
+            pe[P.LEE_LEAK] = prm[P.LEE_LEAK]
+            for i in range(n_fault):
+                b = S.SIZE + F.SIZE * i
+                t0 = setup[b + F.START_S]
+                t1 = setup[b + F.END_S]
+                if t + EPS_T < t0:
+                    if t0 < tn:
+                        tn = t0
+                    continue
+                if t + EPS_T >= t1:
+                    continue
+                if t1 < tn:
+                    tn = t1
+                kind = int(setup[b + F.KIND])
+                if kind == F_INLET_OPEN:
+                    force_in = 1.0
+                elif kind == F_INLET_CLOSED:
+                    force_in = 0.0
+                elif kind == F_OUTLETS_OPEN:
+                    force_out = 1.0
+                elif kind == F_OUTLETS_CLOSED:
+                    force_out = 0.0
+                elif kind == F_SUPPLY_LOSS:
+                    pe[P.P_SUP_PSIA] = prm[P.P_ATM_PSIA]
+                elif kind == F_LEAK:
+                    pe[P.LEE_LEAK] = lee_coefficient(setup[b + F.VALUE], prm[P.K_GAS], prm[P.F_T])
+        if pwm[W.NEXT_START_S] < tn:
+            tn = pwm[W.NEXT_START_S]
+        for i in range(N_VALVES):
+            for j in (VS.FALL_S, VS.PULL_S, VS.RELEASE_S):
+                if vs[i, j] < tn:
+                    tn = vs[i, j]
+            r = valve_rate(vs, i, prm)
+            rates[i] = r
+            if r > 0.0:
+                ts = t + (1.0 - vs[i, VS.X]) / r
+                if ts < tn:
+                    tn = ts
+            elif r < 0.0:
+                ts = t - vs[i, VS.X] / r
+                if ts < tn:
+                    tn = ts
+        z0, zd = profile_at(t, kt, kz, seg)
+        i_seg = seg[0]
+        if i_seg + 1 < kt.shape[0] and kt[i_seg + 1] < tn:
+            tn = kt[i_seg + 1]
+        h = tn - t
+        if h > hmax:
+            h = hmax
+            tn = t + h
+        # lifts and compression linear over the step
+        x0 = vs[VALVE_IN, VS.X]
+        x1 = vs[VALVE_OUT1, VS.X]
+        x2 = vs[VALVE_OUT2, VS.X]
+        r0 = rates[VALVE_IN]
+        r1 = rates[VALVE_OUT1]
+        r2 = rates[VALVE_OUT2]
+        if force_in >= 0.0:
+            x0 = force_in
+            r0 = 0.0
+        if force_out >= 0.0:
+            x1 = force_out
+            x2 = force_out
+            r1 = 0.0
+            r2 = 0.0
+        hh = 0.5 * h
+        p0 = y[Y.PRESSURE_PA]
+        m0 = y[Y.MASS_KG]
+        h0 = y[Y.HYSTERESIS]
+        q0 = y[Y.METER_SLPM]
+        zm0 = z0 * 1e3
+        zmh = (z0 + zd * hh) * 1e3
+        zm1 = (z0 + zd * h) * 1e3
+        a0, a1, a2, a3, a4, a5 = derivatives(p0, m0, h0, q0, zm0, zd, x0, x1, x2, pe, setup)
+        if rk4:
+            b0, b1, b2, b3, b4, b5 = derivatives(
+                p0 + hh * a0, m0 + hh * a1, h0 + hh * a2, q0 + hh * a3, zmh, zd,
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
+            c0, c1, c2, c3, c4, c5 = derivatives(
+                p0 + hh * b0, m0 + hh * b1, h0 + hh * b2, q0 + hh * b3, zmh, zd,
+                x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
+            d0, d1, d2, d3, d4, d5 = derivatives(
+                p0 + h * c0, m0 + h * c1, h0 + h * c2, q0 + h * c3, zm1, zd,
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
+            w = h / 6.0
+            y[Y.PRESSURE_PA] = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
+            y[Y.MASS_KG] = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
+            y[Y.HYSTERESIS] = h0 + w * (a2 + 2.0 * (b2 + c2) + d2)
+            y[Y.METER_SLPM] = q0 + w * (a3 + 2.0 * (b3 + c3) + d3)
+            y[Y.MASS_IN_KG] += w * (a4 + 2.0 * (b4 + c4) + d4)
+            y[Y.MASS_OUT_KG] += w * (a5 + 2.0 * (b5 + c5) + d5)
+        else:  # Heun (explicit trapezoidal, RK2)
+            d0, d1, d2, d3, d4, d5 = derivatives(
+                p0 + h * a0, m0 + h * a1, h0 + h * a2, q0 + h * a3, zm1, zd,
+                x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
+            y[Y.PRESSURE_PA] = p0 + hh * (a0 + d0)
+            y[Y.MASS_KG] = m0 + hh * (a1 + d1)
+            y[Y.HYSTERESIS] = h0 + hh * (a2 + d2)
+            y[Y.METER_SLPM] = q0 + hh * (a3 + d3)
+            y[Y.MASS_IN_KG] += hh * (a4 + d4)
+            y[Y.MASS_OUT_KG] += hh * (a5 + d5)
+        for i in range(N_VALVES):
+            x = vs[i, VS.X] + rates[i] * h
+            vs[i, VS.X] = min(1.0, max(0.0, x))
+            if rates[i] > 0.0 and x > 1.0 - 1e-9:
+                vs[i, VS.X] = 1.0
+            elif rates[i] < 0.0 and x < 1e-9:
+                vs[i, VS.X] = 0.0
+        t = tn
+    return t_end
+
+
+def initial_state(prm: np.ndarray, z0_m: float = 0.0, p0_pa: float | None = None) -> np.ndarray:
+    """The plant at rest at ambient temperature.
+
+    Parameters
+    ----------
+    prm : ndarray, shape (PLANT.size,)
+        Plant parameters.
+    z0_m : float
+        Initial compression [m].
+    p0_pa : float, optional
+        Initial pressure [Pa abs]; default atmospheric.
+
+    Returns
+    -------
+    ndarray, shape (STATE.size,)
+    """
+    p0 = prm[P.P_ATM] if p0_pa is None else p0_pa
+    v = volume_m3(z0_m * 1e3, prm[P.V0], prm[P.C3], prm[P.C5], prm[P.C6])
+    return STATE.pack(pressure_pa=p0, mass_kg=p0 * v / (R_AIR_J_KG_K * prm[P.T_AMB]))

@@ -1,0 +1,137 @@
+"""The one control tick of the twin, used by every loop (single, batch, Python prototype).
+
+``tick`` = sample the sensors -> call the controller kernel -> the actuator layer
+(:func:`pneuhaptic.control.actuator.actuate`) -> integrate to the next tick -> record the
+log row. :mod:`pneuhaptic.sim.loops` compiles loops around it per controller kernel, and
+:func:`pneuhaptic.sim.simulate.simulate_python` calls its ``py_func`` with a Python
+controller (the pieces it calls stay compiled).
+
+The working arrays of a run are one tuple made by :func:`scratch`, so every loop allocates
+them the same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..control.actuator import D, actuate
+from ..units import M3S_PER_LPM, PA_PER_PSI
+from .gas import KG_S_PER_SLPM
+from .integrator import advance
+from .layouts import N_VALVES, C, L, M, P, T, Y
+from .sensors import sample_sensors
+
+_N_MEAS, _N_TRUTH, _N_CMD, _N_DRIVE = int(M.SIZE), int(T.SIZE), int(C.SIZE), int(D.SIZE)
+NO_ROW = -1
+"""``row`` value of :func:`tick` that records nothing."""
+
+
+@njit(cache=True, inline="always")
+def record(log, row, t, meas, truth, out, m_in0, m_out0, y, dt_ctrl):
+    """Write one log row (layout ``LOG``).
+
+    Parameters
+    ----------
+    log : ndarray, shape (n_rows, LOG.size)
+        The log.
+    row : int
+        Row to write.
+    t : float
+        Sample time [s].
+    meas : ndarray, shape (MEAS.size,)
+        Readings at ``t``.
+    truth : ndarray, shape (TRUTH.size,)
+        Exact values at ``t``.
+    out : ndarray, shape (CMD.size,)
+        The sanitised command.
+    m_in0, m_out0 : float
+        Cumulative mass in and out at ``t`` [kg].
+    y : ndarray, shape (STATE.size,)
+        State at ``t + dt_ctrl``.
+    dt_ctrl : float
+        Control period [s].
+    """
+    log[row, L.TIME_S] = t
+    log[row, L.Z_MM] = meas[M.Z_M] * 1e3
+    log[row, L.FORCE_N] = meas[M.FORCE_N]
+    log[row, L.PRESSURE_PSI] = meas[M.PRESSURE_PA] / PA_PER_PSI
+    log[row, L.FLOW_LPM] = meas[M.FLOW_SLPM]
+    log[row, L.DUTY_IN_PCT] = out[C.DUTY_IN] * 100.0
+    log[row, L.DUTY_OUT_PCT] = out[C.DUTY_OUT] * 100.0
+    log[row, L.Q_DES_LPM] = out[C.Q_DES_M3S] / M3S_PER_LPM
+    log[row, L.FORCE_DES_N] = out[C.FORCE_DES_N]
+    log[row, L.Z_TRUE_MM] = truth[T.Z_M] * 1e3
+    log[row, L.FORCE_TRUE_N] = truth[T.FORCE_N]
+    log[row, L.PRESSURE_TRUE_PSI] = truth[T.PRESSURE_PA] / PA_PER_PSI
+    log[row, L.FLOW_IN_LPM] = (y[Y.MASS_IN_KG] - m_in0) / dt_ctrl / KG_S_PER_SLPM
+    log[row, L.FLOW_OUT_LPM] = (y[Y.MASS_OUT_KG] - m_out0) / dt_ctrl / KG_S_PER_SLPM
+    log[row, L.TEMPERATURE_K] = truth[T.TEMPERATURE_K]
+    log[row, L.STATUS] = out[C.STATUS]
+
+
+@njit(cache=True, inline="always")
+def scratch():
+    """The working arrays of one run.
+
+    Returns
+    -------
+    meas : ndarray, shape (MEAS.size,)
+    truth : ndarray, shape (TRUTH.size,)
+    out : ndarray, shape (CMD.size,)
+    drive : ndarray, shape (DRIVE.size,)
+    seg, seg_s : ndarray of int64, shape (1,)
+        Profile segment caches of the integrator and of the sensors.
+    rates : ndarray, shape (N_VALVES,)
+    """
+    return (np.zeros(_N_MEAS), np.zeros(_N_TRUTH), np.zeros(_N_CMD), np.zeros(_N_DRIVE),
+            np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(N_VALVES))
+
+
+@njit(cache=True, inline="always")
+def tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log, row):
+    """One control period ``k``: sense, control, actuate, integrate, record.
+
+    Parameters
+    ----------
+    k : int
+        Tick index; the tick runs from ``k * dt`` to ``(k + 1) * dt`` with ``dt =
+        prm[P.CTRL_DT]`` [s].
+    prm : ndarray, shape (PLANT.size,)
+        Plant parameters.
+    setup : ndarray
+        Setup array with fault rows.
+    aprm : ndarray, shape (ACTUATOR.size,)
+        Actuator parameters.
+    kt, kz : ndarray, shape (n_knots,)
+        Profile knot times [s] and compressions [m].
+    y, vs, pwm : ndarray
+        Plant, valve and PWM state (updated).
+    ctrl : callable
+        ``ctrl(t, meas, cparams, cstate, out)``: a compiled kernel, or in the Python path
+        any Python callable.
+    cparams, cstate : ndarray
+        The controller's parameters and state (updated).
+    rng : ndarray of uint64, shape (1,)
+        Noise generator state.
+    work : tuple
+        :func:`scratch`.
+    log : ndarray, shape (n_rows, LOG.size)
+        The log.
+    row : int
+        Row of ``log`` to write, or :data:`NO_ROW`.
+    """
+    meas, truth, out, drive, seg, seg_s, rates = work
+    dt = prm[P.CTRL_DT]
+    t = k * dt
+    sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
+    for j in range(_N_CMD):
+        out[j] = 0.0
+    ctrl(t, meas, cparams, cstate, out)
+    actuate(out, aprm, drive)
+    m_in0 = y[Y.MASS_IN_KG]
+    m_out0 = y[Y.MASS_OUT_KG]
+    advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)
+    if row >= 0:
+        record(log, row, t, meas, truth, out, m_in0, m_out0, y, dt)
+

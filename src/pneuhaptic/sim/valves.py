@@ -1,0 +1,180 @@
+"""PWM solenoid valves: coil current, armature and the PWM driver, as discrete events.
+
+Each valve's lift x(t) in [0, 1] is piecewise linear in time (see
+:class:`~pneuhaptic.sim.params.ValveParams`). The driver energises the coils at every PWM
+period start for the latched duty; the coil current is exponential between switchings, so
+pull-in and release times are known in closed form when the coil switches. All these times
+are events the integrator (:mod:`pneuhaptic.sim.integrator`) lands on.
+
+Valve ``i`` (0 inlet, 1-2 outlets) has parameters at ``P.INLET + i * V.SIZE`` and its state
+in row ``vs[i]`` (layout ``VSTATE``); times are absolute [s], ``inf`` means none pending.
+The PWM driver state is ``pwm`` (layout ``PWM``) and the duties come from the actuator's
+drive vector (layout :data:`pneuhaptic.control.actuator.DRIVE`). A variable number of
+valves replaces ``N_VALVES`` by a count in the plant array and the inlet/outlet choice of
+the duty by a PWM channel index per valve (see :mod:`pneuhaptic.sim.layouts`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..control.actuator import D
+from .layouts import N_VALVES, PWM, VALVE_IN, VS, VSTATE, P, V, W
+from .profiles import EPS_T
+
+INF = math.inf
+_N_VS, _N_PWM = int(VS.SIZE), int(W.SIZE)
+
+
+@njit(cache=True, inline="always")
+def valve_base(i):
+    """Offset of valve ``i``'s parameters in the plant array.
+
+    Parameters
+    ----------
+    i : int
+        Valve index (0 inlet, 1-2 outlets).
+    """
+    return P.INLET + V.SIZE * i
+
+
+@njit(cache=True, inline="always")
+def valve_rate(vs, i, prm) -> float:
+    """Lift rate of valve ``i`` [1/s]: armature opening, closing, or at rest.
+
+    Parameters
+    ----------
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+        Valve state.
+    i : int
+        Valve index.
+    prm : ndarray, shape (PLANT.size,)
+    """
+    k = valve_base(i)
+    if vs[i, VS.ARMATURE] == 1.0 and vs[i, VS.X] < 1.0:
+        return 1.0 / prm[k + V.OPENING_TIME_S]
+    if vs[i, VS.ARMATURE] == 0.0 and vs[i, VS.X] > 0.0:
+        return -1.0 / prm[k + V.CLOSING_TIME_S]
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def coil_current(vs, i, t, prm) -> float:
+    """Coil current of valve ``i`` at time ``t`` [fraction of steady state].
+
+    Parameters
+    ----------
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+    i : int
+    t : float
+        Time [s].
+    prm : ndarray, shape (PLANT.size,)
+    """
+    k = valve_base(i)
+    dt = t - vs[i, VS.T_LAST_S]
+    if vs[i, VS.COIL] == 1.0:
+        return 1.0 - (1.0 - vs[i, VS.CURRENT]) * math.exp(-dt / prm[k + V.COIL_RISE_TIME_S])
+    return vs[i, VS.CURRENT] * math.exp(-dt / prm[k + V.COIL_DECAY_TIME_S])
+
+
+@njit(cache=True, inline="always")
+def process_events(t, vs, pwm, drive, prm):
+    """Apply every valve/PWM event due at ``t``.
+
+    Coil switch-offs, the PWM period start (latching the drive's duties and switching coils
+    on), pull-ins and releases.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+        Valve state (updated).
+    pwm : ndarray, shape (PWM.size,)
+        PWM driver state (updated).
+    drive : ndarray, shape (DRIVE.size,)
+        Inlet and outlet duty [0-1] from the actuator.
+    prm : ndarray, shape (PLANT.size,)
+    """
+    tt = t + EPS_T
+    for i in range(N_VALVES):
+        if vs[i, VS.FALL_S] <= tt:
+            k = valve_base(i)
+            cur = coil_current(vs, i, t, prm)
+            vs[i, VS.CURRENT] = cur
+            vs[i, VS.T_LAST_S] = t
+            vs[i, VS.FALL_S] = INF
+            vs[i, VS.COIL] = 0.0
+            if vs[i, VS.PULL_S] < INF:
+                vs[i, VS.PULL_S] = INF  # switched off before the pull-in current: no lift
+            elif vs[i, VS.ARMATURE] == 1.0:
+                hold = prm[k + V.RELEASE_CURRENT_FRAC]
+                delay = prm[k + V.COIL_DECAY_TIME_S] * math.log(cur / hold) if cur > hold else 0.0
+                vs[i, VS.RELEASE_S] = t + delay
+    if pwm[W.NEXT_START_S] <= tt:
+        period = prm[P.PWM_PERIOD]
+        pwm[W.DUTY_IN] = drive[D.DUTY_IN]
+        pwm[W.DUTY_OUT] = drive[D.DUTY_OUT]
+        for i in range(N_VALVES):
+            d = pwm[W.DUTY_IN] if i == VALVE_IN else pwm[W.DUTY_OUT]
+            if d > 0.0:
+                k = valve_base(i)
+                if vs[i, VS.COIL] == 0.0:
+                    vs[i, VS.CURRENT] = coil_current(vs, i, t, prm)
+                    vs[i, VS.T_LAST_S] = t
+                    vs[i, VS.COIL] = 1.0
+                if vs[i, VS.RELEASE_S] < INF:
+                    vs[i, VS.RELEASE_S] = INF  # re-energised before drop-out: stays held
+                elif vs[i, VS.ARMATURE] == 0.0 and vs[i, VS.PULL_S] == INF:
+                    cur = vs[i, VS.CURRENT]
+                    pull = prm[k + V.PULL_IN_CURRENT_FRAC]
+                    delay = (prm[k + V.COIL_RISE_TIME_S] * math.log((1.0 - cur) / (1.0 - pull))
+                             if cur < pull else 0.0)
+                    vs[i, VS.PULL_S] = t + delay
+                vs[i, VS.FALL_S] = t + min(d, 1.0) * period
+        pwm[W.PERIODS] += 1.0
+        pwm[W.NEXT_START_S] = pwm[W.PERIODS] * period
+    for i in range(N_VALVES):
+        if vs[i, VS.PULL_S] <= tt:
+            vs[i, VS.PULL_S] = INF
+            vs[i, VS.ARMATURE] = 1.0
+        if vs[i, VS.RELEASE_S] <= tt:
+            vs[i, VS.RELEASE_S] = INF
+            vs[i, VS.ARMATURE] = 0.0
+
+
+def initial_valves() -> tuple[np.ndarray, np.ndarray]:
+    """Closed valves and a PWM whose first period starts at t = 0.
+
+    Returns
+    -------
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+    pwm : ndarray, shape (PWM.size,)
+    """
+    vs = np.zeros((N_VALVES, VSTATE.size))
+    vs[:, VS.FALL_S] = INF
+    vs[:, VS.PULL_S] = INF
+    vs[:, VS.RELEASE_S] = INF
+    return vs, PWM.zeros()
+
+
+@njit(cache=True, inline="always")
+def reset_valves(vs, pwm):
+    """Set ``vs`` and ``pwm`` in place to :func:`initial_valves` (for compiled loops).
+
+    Parameters
+    ----------
+    vs : ndarray, shape (N_VALVES, VSTATE.size)
+    pwm : ndarray, shape (PWM.size,)
+    """
+    for i in range(N_VALVES):
+        for j in range(_N_VS):
+            vs[i, j] = 0.0
+        vs[i, VS.FALL_S] = INF
+        vs[i, VS.PULL_S] = INF
+        vs[i, VS.RELEASE_S] = INF
+    for j in range(_N_PWM):
+        pwm[j] = 0.0
