@@ -1,8 +1,13 @@
-"""Shared fixtures: bench logs recorded once per test session on the twin."""
+"""Shared fixtures: bench logs recorded once per test session on the twin, and one quick
+``pneuhaptic reproduce`` whose outputs several tests read."""
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -31,3 +36,17 @@ def bench_dir(tmp_path_factory):
 def force_log():
     """Full force protocol (0-10 psi) of the default twin."""
     return pr.force_test()
+
+
+@pytest.fixture(scope="session")
+def reproduced(tmp_path_factory) -> tuple[Path, dict, str]:
+    """One ``pneuhaptic reproduce --quick --json --jobs 2`` run in-process, shared by the
+    tests that read its outputs: (output folder, the JSON it printed, its stderr)."""
+    from pneuhaptic.cli import main
+
+    out = tmp_path_factory.mktemp("reproduce") / "results"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["reproduce", "--quick", "--out", str(out), "--json", "--jobs", "2"])
+    assert code == 0, stderr.getvalue()
+    return out, json.loads(stdout.getvalue()), stderr.getvalue()

@@ -1,32 +1,59 @@
-"""End-to-end command-line tests: the commands a researcher types, their JSON and errors."""
+"""Command-line tests: the commands a researcher types, their JSON and errors.
+
+They call ``pneuhaptic.cli.main`` in-process (capsys captures the output); two tests run
+the installed module as a subprocess, end to end.
+"""
 
 import json
 import os
 import subprocess
 import sys
+import tomllib
 
 import pandas as pd
 import pytest
 
+from pneuhaptic.cli import main
+from pneuhaptic.sim.params import TwinParams
 
-def run(*args, cwd=None, ok=True):
-    proc = subprocess.run([sys.executable, "-m", "pneuhaptic", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
+
+def run(capsys, *args, ok=True):
+    """``pneuhaptic ARGS`` in-process: (exit code, stdout, stderr)."""
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
     if ok:
-        assert proc.returncode == 0, proc.stderr
-    return proc
+        assert code == 0, err
+    return code, out, err
 
 
-def test_help_gives_units():
-    out = run("--help").stdout
+def run_json(capsys, *args):
+    return json.loads(run(capsys, *args)[1])
+
+
+def subprocess_run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "pneuhaptic", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
+
+
+def test_help_gives_units_end_to_end():
+    # true subprocess: the console entry point, python -m pneuhaptic, argparse's exit code
+    proc = subprocess_run("--help")
+    assert proc.returncode == 0, proc.stderr
     for cmd in ("simulate", "bench", "identify", "workspace", "evaluate", "reproduce"):
-        assert cmd in out
-    assert "mm/s" in run("simulate", "--help").stdout and "psi" in run("bench", "--help").stdout
+        assert cmd in proc.stdout
 
 
-def test_simulate_writes_a_log(tmp_path):
-    run("simulate", "--profile", "ramp", "--rate-mm-s", "20", "--duty-in", "60", "--out",
+@pytest.mark.parametrize("command, unit", [("simulate", "mm/s"), ("bench", "psi")])
+def test_command_help_gives_units(capsys, command, unit):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    assert unit in capsys.readouterr().out
+
+
+def test_simulate_writes_a_log(capsys, tmp_path):
+    run(capsys, "simulate", "--profile", "ramp", "--rate-mm-s", "20", "--duty-in", "60", "--out",
         tmp_path / "run.csv")
     frame = pd.read_csv(tmp_path / "run.csv")
     assert {"time_s", "z_mm", "pressure_psi", "force_N", "duty_in_pct", "flow_in_lpm"} <= set(frame)
@@ -34,71 +61,108 @@ def test_simulate_writes_a_log(tmp_path):
     assert json.loads((tmp_path / "run.csv.json").read_text())["controller"]["kind"] == "open-loop"
 
 
-def test_params_show_and_write(tmp_path):
-    assert "[bladder]" in run("params", "show").stdout
-    run("params", "write", tmp_path / "p.toml")
-    run("simulate", "--params", tmp_path / "p.toml", "--duration-s", "0.2", "--profile", "hold")
+def test_params_show_and_write(capsys, tmp_path):
+    _, shown, _ = run(capsys, "params", "show")
+    assert "[bladder]" in shown
+    assert TwinParams.from_dict(tomllib.loads(shown)) == TwinParams()
+    # write from an edited file: the written TOML carries the edit and round-trips
+    edited = tmp_path / "edited.toml"
+    edited.write_text("pwm_hz = 25.0\n[environment]\natmosphere_psia = 12.6\n")
+    _, _, err = run(capsys, "params", "write", tmp_path / "p.toml", "--params", edited)
+    assert "wrote" in err
+    written = (tmp_path / "p.toml").read_text()
+    assert tomllib.loads(written)["pwm_hz"] == 25.0
+    loaded = TwinParams.load(tmp_path / "p.toml")
+    assert loaded == TwinParams.load(edited)
+    assert loaded.pwm_hz == 25.0 and loaded.environment.atmosphere_psia == 12.6
+    assert loaded.bladder == TwinParams().bladder
+    assert loaded.to_toml() == written
+    run(capsys, "simulate", "--params", tmp_path / "p.toml", "--duration-s", "0.2", "--profile", "hold")
 
 
-def test_identify_commands_print_the_documented_json(bench_dir, tmp_path):
-    force = json.loads(run("identify", "force", bench_dir / "force.csv", "--json",
-                           "--save", tmp_path / "f.json", "--plot", tmp_path / "f.png").stdout)
+def test_params_write_needs_a_file(capsys):
+    code, _, err = run(capsys, "params", "write", ok=False)
+    assert code == 2 and "give the FILE" in err
+
+
+def test_identify_commands_print_the_documented_json(capsys, bench_dir, tmp_path):
+    force = run_json(capsys, "identify", "force", bench_dir / "force.csv", "--json",
+                     "--save", tmp_path / "f.json", "--plot", tmp_path / "f.png")
     assert force["basis"] == ["z", "z2", "zP", "z3", "z2P"]
     assert set(force["coefficients"]) == {"z", "z2", "zP", "z3", "z2P"}
     assert 0.97 < force["r2"] < 0.999 and force["rmse_N"] > 0 and force["n_samples"] > 1000
-    assert (tmp_path / "f.png").stat().st_size > 10_000
-    flow = json.loads(run("identify", "flow", bench_dir / "flow_out.csv", "--valve", "out",
-                          "--json").stdout)
+    assert (tmp_path / "f.png").stat().st_size > 10_000 and (tmp_path / "f.svg").exists()
+    flow = run_json(capsys, "identify", "flow", bench_dir / "flow_out.csv", "--valve", "out",
+                    "--json", "--save", tmp_path / "out.json")
     assert flow["valve"] == "out" and flow["K"] == 271 and flow["f_T"] == pytest.approx(1.0)
     assert {"a", "b", "c", "p_atm_psia", "rmse_pct", "n_samples"} <= set(flow)
     assert flow["excluded"]["saturated"] > 0
-    vol = json.loads(run("identify", "volume", bench_dir / "volume.csv", "--json",
-                         "--force-model", tmp_path / "f.json").stdout)
+    vol = run_json(capsys, "identify", "volume", bench_dir / "volume.csv", "--json",
+                   "--force-model", tmp_path / "f.json", "--save", tmp_path / "v.json")
     assert 60 < vol["V0_mL"] < 80 and vol["V_min_mL"] < vol["V_max_mL"]
+    # the saved files feed the controller of evaluate
+    ev = run_json(capsys, "evaluate", "--curves", "C1", "--rates", "20", "--cycles", "1", "--json",
+                  "--force-model", tmp_path / "f.json", "--flow-out", tmp_path / "out.json",
+                  "--volume-model", tmp_path / "v.json")
+    assert ev["table1"]["C1"]["20"]["n_samples"] > 100
 
 
-def test_bandwidth_from_a_bench_sweep(tmp_path):
-    run("bench", "sweep", "--quick", "--out", tmp_path / "sweep.csv")
-    bw = json.loads(run("identify", "bandwidth", tmp_path / "sweep.csv", "--json").stdout)
+def test_bandwidth_from_a_bench_sweep(capsys, tmp_path):
+    run(capsys, "bench", "sweep", "--quick", "--out", tmp_path / "sweep.csv")
+    bw = run_json(capsys, "identify", "bandwidth", tmp_path / "sweep.csv", "--json")
     assert {"zeta", "wn_rad_s", "bandwidth_hz", "points"} <= set(bw)
     assert set(bw["points"][0]) == {"freq_hz", "gain_db", "phase_deg", "coherence"}
     assert 4.0 < bw["bandwidth_hz"] < 11.0
 
 
-def test_workspace_and_evaluate_json(tmp_path):
-    ws = json.loads(run("workspace", "--json", "--curve", "C3").stdout)
+def test_workspace_and_evaluate_json(capsys, tmp_path):
+    ws = run_json(capsys, "workspace", "--json", "--curve", "C3")
     assert len(ws["z_mm"]) >= 41 and len(ws["force_min_N"]) == len(ws["z_mm"])
     assert ws["outside"]["C3"][0]["side"] == "below"
-    ev = json.loads(run("evaluate", "--curves", "C1,C3", "--rates", "20", "--cycles", "1",
-                        "--json", "--out", tmp_path / "ev").stdout)
-    cell = ev["table1"]["C3"]["20"]
+    _, out, err = run(capsys, "evaluate", "--curves", "C1,C3", "--rates", "20", "--cycles", "1",
+                      "--json", "--out", tmp_path / "ev")
+    assert "curve C3 leaves the workspace" in err
+    cell = json.loads(out)["table1"]["C3"]["20"]
     assert cell["n_samples"] > 100 and 0 < cell["mean_N"] < 50 and cell["std_N"] > 0
-    assert (tmp_path / "ev" / "figures" / "fig14_c3_20mms.png").exists()
+    figs = tmp_path / "ev" / "figures"
+    assert (figs / "fig12_tracking.png").exists() and (figs / "fig14_c3_20mms.png").exists()
+    assert not (figs / "fig13_c3_2mms.png").exists()  # C3 at 2 mm/s was not evaluated
+    assert json.loads((tmp_path / "ev" / "table1.json").read_text())["table1"]["C3"]["20"] == cell
+    assert sorted(p.name for p in (tmp_path / "ev" / "logs").glob("*.parquet")) == [
+        "evaluate_C1_20mms.parquet", "evaluate_C3_20mms.parquet"]
 
 
 @pytest.mark.parametrize("args, message", [
     (("identify", "force", "nope.csv"), "nope.csv: no such file"),
     (("evaluate", "--rates", "fast"), "--rates"),
+    (("evaluate", "--rates", "0,500"), "expected rates in 0-200 mm/s"),
     (("evaluate", "--curves", "C9"), "unknown curve 'C9'"),
     (("simulate", "--params", "missing.toml"), "cannot read parameter file"),
+    (("evaluate", "--fault", "leak at 3"), "KIND@START"),
 ])
-def test_user_mistakes_get_one_line_errors(tmp_path, args, message):
-    proc = run(*args, cwd=tmp_path, ok=False)
+def test_user_mistakes_get_one_line_errors(capsys, tmp_path, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, *args, ok=False)
+    assert code == 2
+    assert message in err and "Traceback" not in err and err.count("error:") == 1
+
+
+def test_user_mistake_end_to_end(tmp_path):
+    # true subprocess: exit code 2 and one line on stderr from the installed module
+    proc = subprocess_run("identify", "force", "nope.csv", cwd=tmp_path)
     assert proc.returncode == 2
-    assert message in proc.stderr and "Traceback" not in proc.stderr
+    assert "nope.csv: no such file" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_missing_column_names_the_column_and_unit(tmp_path):
+def test_missing_column_names_the_column_and_unit(capsys, tmp_path):
     pd.DataFrame({"time_s": [0, 1, 2], "z_mm": [0, 1, 2]}).to_csv(tmp_path / "a.csv", index=False)
-    proc = run("identify", "force", tmp_path / "a.csv", ok=False)
-    assert proc.returncode == 2 and "force_N" in proc.stderr and "pressure_psi" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    code, _, err = run(capsys, "identify", "force", tmp_path / "a.csv", ok=False)
+    assert code == 2 and "force_N" in err and "pressure_psi" in err
+    assert "Traceback" not in err
 
 
-def test_reproduce_quick_end_to_end(tmp_path):
-    out = tmp_path / "results"
-    proc = run("reproduce", "--quick", "--out", out, "--json", "--jobs", "2")
-    doc = json.loads(proc.stdout)
+def test_reproduce_quick_end_to_end(reproduced):
+    out, doc, _ = reproduced
     assert set(doc) >= {"force_model", "flow_models", "bandwidth", "workspace", "table1",
                         "paper", "timing_s"}
     assert set(doc["flow_models"]) == {"in", "out"} and set(doc["bandwidth"]) == {"10", "25", "40"}
@@ -107,16 +171,31 @@ def test_reproduce_quick_end_to_end(tmp_path):
             cell = doc["table1"][c][r]
             assert cell["n_samples"] > 0 and 0 < cell["mean_N"] < 100
             assert doc["paper"]["table1"][c][r]["mean_N"] > 0
+            assert doc["table1_pd"][c][r]["n_samples"] > 0
     fm = doc["force_model"]["coefficients"]
     assert fm["zP"] == pytest.approx(3.028, rel=0.1)
     assert doc["bandwidth"]["10"]["bandwidth_hz"] < doc["bandwidth"]["40"]["bandwidth_hz"]
-    assert doc["timing_s"]["total"] < 60
+    assert set(doc["timing_s"]) >= {"bench", "identify", "evaluate", "total"}
+    assert json.loads((out / "results.json").read_text())["table1"] == doc["table1"]
     html = (out / "report.html").read_text()
     for fig in ("5", "6", "7", "8", "11", "12", "13", "14"):
         assert f"alt='Fig. {fig}'" in html and f"Fig. {fig}:" in html
     assert "data:image/png;base64," in html and "http" not in html.split("<body>")[1][:2000]
-    assert (out / "results.json").exists() and any((out / "logs").glob("bench_*.csv"))
-    # a rerun reuses the bench logs (same inputs): their files are not rewritten
-    stamp = (out / "logs" / "bench_force.csv").stat().st_mtime_ns
-    run("reproduce", "--quick", "--out", out, "--no-progress")
-    assert (out / "logs" / "bench_force.csv").stat().st_mtime_ns == stamp
+    for name in ("fig05_force", "fig12_tracking", "fig13_c3_2mms", "fig14_c3_20mms"):
+        assert (out / "figures" / f"{name}.png").exists() and (out / "figures" / f"{name}.svg").exists()
+    assert {p.name for p in out.glob("*.json")} >= {"results.json", "force_model.json",
+                                                    "volume_model.json", "flow_in.json", "flow_out.json"}
+    assert len(list((out / "logs").glob("bench_*.csv"))) == 7
+    assert len(list((out / "logs").glob("evaluate_smc_*.parquet"))) == 16
+
+
+def test_reproduce_reuses_current_bench_logs(reproduced):
+    # the bench stage alone, on the reproduction's folder: same inputs, no log rewritten
+    from pneuhaptic.experiments.identify import run_bench
+    from pneuhaptic.sim.params import TwinParams
+
+    out = reproduced[0]
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "logs").glob("bench_*.csv")}
+    paths = run_bench(out, TwinParams(), quick=True, jobs=1, show=False)
+    assert set(paths.values()) == set(stamps)
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps

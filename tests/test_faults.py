@@ -5,6 +5,7 @@ import pytest
 
 from pneuhaptic.control.signals import ST_OVERPRESSURE, ST_SAFE
 from pneuhaptic.control.smc import ForceController
+from pneuhaptic.errors import ParameterError
 from pneuhaptic.sim.faults import KINDS, Fault
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import BenchSetup, simulate
@@ -83,9 +84,9 @@ def test_fault_syntax():
     f = Fault.parse("leak@3:2=1500")
     assert (f.kind, f.start_s, f.end_s, f.value) == ("leak", 3.0, 5.0, 1500.0)
     assert Fault.parse("stale@1").end_s == float("inf")
-    with pytest.raises(Exception, match="KIND@START"):
+    with pytest.raises(ParameterError, match=r"--fault 'leak at 3': expected KIND@START"):
         Fault.parse("leak at 3")
-    with pytest.raises(Exception, match="expected one of"):
+    with pytest.raises(ParameterError, match=r"fault kind 'gremlin': expected one of"):
         Fault.parse("gremlin@1")
 
 

@@ -12,7 +12,27 @@ T = TypeVar("T")
 
 def progress(items: Iterable[T], *, label: str, total: int | None = None,
              enabled: bool = True) -> Iterator[T]:
-    """Yield ``items`` while drawing ``label [####....] k/n  t s`` on stderr."""
+    """Yield ``items`` while drawing ``label [####....] k/n  t s`` on stderr.
+
+    On a terminal the bar is redrawn after each item; otherwise one line is written at the
+    end.
+
+    Parameters
+    ----------
+    items : iterable
+        The items, passed through unchanged.
+    label : str
+        Text before the bar.
+    total : int, optional
+        Number of items (default: ``len(list(items))``, which consumes an iterator first).
+    enabled : bool
+        Draw the bar; ``False`` only passes the items through.
+
+    Yields
+    ------
+    object
+        Each item of ``items``.
+    """
     seq = list(items) if total is None else items
     n = len(seq) if total is None else total  # type: ignore[arg-type]
     start = time.perf_counter()

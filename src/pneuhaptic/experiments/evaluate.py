@@ -1,154 +1,203 @@
-"""The paper's closed-loop evaluation (Table 1, Figs. 12-14) on the twin.
+"""``evaluate``: the paper's closed-loop evaluation (Table 1, Figs. 12-14) on the twin.
 
-Protocol (the paper does not spell it out; this is our reading of Sec. VI and Figs. 13-14):
-start at atmospheric pressure and z = 0, hold 1 s, compress 20 mm at the rate, hold 1 s,
-release at the rate, three cycles, then hold 1 s. The metric is the mean and standard
-deviation of |F - F_des| (measured force) over the samples whose (z, F_des) lie inside the
-workspace of the controller's force model, as in the paper; the number of those samples
-is reported with them.
+:func:`run` evaluates curves at rates (the cases of :mod:`pneuhaptic.experiments.cases`)
+and writes their logs; :func:`time_response_runs` decides which runs Figs. 13 and 14 show;
+:func:`controller_models` loads the controller's models from identification files.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
-from multiprocessing import get_context
+import dataclasses
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-import numpy as np
-import pandas as pd
-
-from ..control.smc import ForceController, paper_gains
+from ..io.logs import write_log
 from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
 from ..paper import heldout
 from ..sim.params import TwinParams
-from ..sim.profiles import Profile
-from ..sim.simulate import BenchSetup, simulate
-from ..terrain.curves import TerrainCurve, get_curve
+from ..terrain.curves import get_curve
+from .cases import (
+    CURVES,
+    CaseResult,
+    EvaluationCase,
+    Law,
+    Progress,
+    evaluate,
+    run_case,
+    table1,
+    tracking_stats,
+)
 
 PAPER_TABLE1 = heldout.TABLE1
+RATES_MM_S = (2.0, 4.0, 8.0, 20.0)
+#: The runs shown against time: (figure number, curve, rate [mm/s]) -- Figs. 13 and 14.
+TIME_RESPONSE_RUNS = ((13, "C3", 2.0), (14, "C3", 20.0))
 
 
-@dataclass(frozen=True)
-class EvaluationCase:
-    """One curve at one rate."""
+def time_response_runs(results: Iterable[CaseResult]) -> list[tuple[int, CaseResult]]:
+    """The runs shown against time, Figs. 13 and 14 (:data:`TIME_RESPONSE_RUNS`).
 
-    curve: TerrainCurve
-    rate_mm_s: float
-    law: str = "smc"
-    cycles: int = 3
-    hold_s: float = 1.0
-    depth_mm: float = 20.0
-    seed: int = 0
-    faults: tuple = ()
+    The one place that decides it, for ``pneuhaptic evaluate --out`` and the report alike.
+
+    Parameters
+    ----------
+    results : iterable of CaseResult
+        Sliding-mode evaluation runs.
+
+    Returns
+    -------
+    list of (int, CaseResult)
+        ``(figure number, run)`` for each of C3 at 2 and 20 mm/s present in ``results``.
+    """
+    results = list(results)
+    out = []
+    for no, curve, rate in TIME_RESPONSE_RUNS:
+        r = next((r for r in results if r.curve == curve and r.rate_mm_s == rate), None)
+        if r is not None:
+            out.append((no, r))
+    return out
+
+
+def controller_models(force_model: str | Path | None = None, flow_in: str | Path | None = None,
+                      flow_out: str | Path | None = None, volume_model: str | Path | None = None,
+                      *, supply_psi: float = 10.0) -> ControllerModels:
+    """Controller models from saved identification files (defaults: the paper's).
+
+    Parameters
+    ----------
+    force_model : str or pathlib.Path, optional
+        Saved force model (``identify force --save``); default the paper's eq. 4.
+    flow_in, flow_out : str or pathlib.Path, optional
+        Saved inlet and outlet maps (``identify flow --save``); default eqs. 7 and 6.
+    volume_model : str or pathlib.Path, optional
+        Saved volume fit (``identify volume --save``); default the paper's bounds.
+    supply_psi : float
+        Supply gauge pressure the controller assumes [psi].
+
+    Returns
+    -------
+    pneuhaptic.models.controller.ControllerModels
+    """
+    from ..models.flow import AllocationParams, FlowMap
+    from ..models.force import PAPER_EQ4, ForceModel
+    from ..models.volume import VolumeFit
+
+    force = ForceModel.load(force_model) if force_model else PAPER_EQ4
+    alloc = AllocationParams(supply_psig=supply_psi)
+    if flow_in:
+        alloc = dataclasses.replace(alloc, inlet=FlowMap.load(flow_in, valve="in"))
+    if flow_out:
+        alloc = dataclasses.replace(alloc, outlet=FlowMap.load(flow_out, valve="out"))
+    if volume_model:
+        return ControllerModels.from_identified(force, VolumeFit.load(volume_model), alloc)
+    return ControllerModels(force=force, allocation=alloc)
+
+
+def workspace_outside(models: ControllerModels, curves: Sequence[str]) -> dict[str, list[dict]]:
+    """Where each curve leaves the workspace of the controller's force model.
+
+    Parameters
+    ----------
+    models : pneuhaptic.models.controller.ControllerModels
+        The controller's models (force model and supply pressure).
+    curves : sequence of str
+        Curve names.
+
+    Returns
+    -------
+    dict
+        Curve -> ranges ``{"from_mm", "to_mm", "side"}`` (empty where inside throughout).
+    """
+    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    return {c: ws.outside_ranges(get_curve(c)) for c in curves}
 
 
 @dataclass
-class CaseResult:
-    """Tracking statistics and the log of one case."""
+class EvaluationRun:
+    """What :func:`run` returns.
 
-    curve: str
-    rate_mm_s: float
-    mean_n: float
-    std_n: float
-    n_samples: int
-    frame: pd.DataFrame
-    metadata: dict
-
-    def stats(self) -> dict:
-        """The Table 1 cell as JSON (with fault events when faults were injected)."""
-        out = {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples}
-        if "events" in self.metadata:
-            out["events"] = self.metadata["events"]
-        return out
-
-
-def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
-    """Mean and std of |F - F_des| [N] inside the workspace, and the sample count."""
-    z = frame["z_mm"].to_numpy()
-    fd = frame["force_des_N"].to_numpy()
-    inside = workspace.contains(z, fd) & (z > 0.05)
-    err = np.abs(frame["force_N"].to_numpy() - fd)[inside]
-    if err.size == 0:
-        return float("nan"), float("nan"), 0
-    return float(err.mean()), float(err.std()), int(err.size)
-
-
-def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
-             gains: dict | None = None) -> CaseResult:
-    """Simulate one case with the paper's gains for its curve and rate (or ``gains``)."""
-    beta0, mu = paper_gains(case.curve.name, case.rate_mm_s)
-    kw = {"beta0_m3_s": beta0, "mu_n": mu}
-    kw.update(gains or {})
-    ctrl = ForceController(case.curve, law=case.law, models=models, **kw)
-    profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
-                                   cycles=case.cycles, hold_s=case.hold_s)
-    result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
-                      seed=case.seed, setup=BenchSetup(faults=tuple(case.faults)),
-                      metadata={"experiment": "evaluate", "curve": case.curve.name,
-                                "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
-                                "hold_s": case.hold_s})
-    frame = result.to_frame()
-    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
-    mean, std, n = tracking_stats(frame, ws)
-    return CaseResult(case.curve.name, case.rate_mm_s, mean, std, n, frame, result.metadata)
-
-
-def _run_star(args):
-    return run_case(*args)
-
-
-def evaluate(curves: Sequence[str] = ("C1", "C2", "C3", "C4"),
-             rates_mm_s: Sequence[float] = (2, 4, 8, 20), *, law: str = "smc",
-             params: TwinParams | None = None, models: ControllerModels | None = None,
-             cycles: int = 3, hold_s: float = 1.0, jobs: int = 1, seed: int = 0,
-             progress=None, on_result=None, faults=(), gains: dict | None = None
-             ) -> list[CaseResult]:
-    """Run every curve at every rate; ``jobs`` processes in parallel.
-
-    ``on_result(case_result)`` is called as each case finishes (e.g. to write its log at
-    once, so an interrupted evaluation keeps the cases it completed).
+    Attributes
+    ----------
+    results : list of CaseResult
+        One per curve and rate.
+    table1 : dict
+        :func:`table1` of ``results``.
+    workspace : pneuhaptic.models.workspace.Workspace
+        Band of the controller's force model.
+    log_paths : list of pathlib.Path
+        Logs written (empty without ``out``).
     """
-    params = TwinParams() if params is None else params
+
+    results: list[CaseResult]
+    table1: dict
+    workspace: Workspace
+    log_paths: list[Path] = field(default_factory=list)
+
+
+def run(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S, *,
+        quick: bool = False, law: Law = "smc", params: TwinParams | None = None,
+        models: ControllerModels | None = None, cycles: int | None = None, hold_s: float = 1.0,
+        jobs: int = 1, faults: Sequence[Any] = (), gains: dict | None = None,
+        out: str | Path | None = None, log_prefix: str = "evaluate",
+        progress: Progress | None = None) -> EvaluationRun:
+    """The closed-loop evaluation (Table 1): :func:`evaluate`, with its logs written.
+
+    Parameters
+    ----------
+    curves : sequence of str
+        Curve names.
+    rates_mm_s : sequence of float
+        Compression rates [mm/s].
+    quick : bool
+        One compression cycle instead of three (unless ``cycles`` is given).
+    law : str
+        ``"smc"`` or ``"pd"``.
+    params : pneuhaptic.sim.params.TwinParams, optional
+        Twin parameters (default: the calibrated bench).
+    models : pneuhaptic.models.controller.ControllerModels, optional
+        Controller models (default: the paper's).
+    cycles : int, optional
+        Compression cycles (default 1 if ``quick`` else 3).
+    hold_s : float
+        Holds [s].
+    jobs : int
+        Parallel processes.
+    faults : sequence of pneuhaptic.sim.faults.Fault
+        Faults injected into every run.
+    gains : dict, optional
+        Controller keyword arguments overriding the paper's gains.
+    out : str or pathlib.Path, optional
+        Folder; each run's log goes to ``out/logs/<log_prefix>_<curve>_<rate>mms.parquet``
+        as it finishes.
+    log_prefix : str
+        Start of the log names.
+    progress : callable, optional
+        ``progress(iterable, total)``, a progress bar.
+
+    Returns
+    -------
+    EvaluationRun
+    """
     models = ControllerModels() if models is None else models
-    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
-                            faults=tuple(faults))
-             for c in curves for r in rates_mm_s]
-    work = [(c, params, models, gains) for c in cases]
-    if jobs > 1 and len(cases) > 1:
-        from ..sim.simulate import warm_up
+    cycles = (1 if quick else 3) if cycles is None else cycles
+    written: list[Path] = []
 
-        warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
-        with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
-            it = pool.map(_run_star, work)
-            results = _collect(progress(it, total=len(work)) if progress else it, on_result)
-    else:
-        it = (run_case(*w) for w in work)
-        results = _collect(progress(it, total=len(work)) if progress else it, on_result)
-    return results
+    def save(r: CaseResult) -> None:
+        if out is not None:
+            path = Path(out) / "logs" / f"{log_prefix}_{r.curve}_{r.rate_mm_s:g}mms.parquet"
+            write_log(r.frame, path, metadata=r.metadata)
+            written.append(path)
 
-
-def _collect(it, on_result) -> list[CaseResult]:
-    out = []
-    for r in it:
-        if on_result is not None:
-            on_result(r)
-        out.append(r)
-    return out
+    results = evaluate(curves, rates_mm_s, law=law, params=params, models=models, cycles=cycles,
+                       hold_s=hold_s, jobs=jobs, progress=progress, on_result=save, faults=faults,
+                       gains=gains)
+    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    return EvaluationRun(results, table1(results), ws, written)
 
 
-def table1(results: Sequence[CaseResult]) -> dict:
-    """``{"C1": {"2": {"mean_N", "std_N", "n_samples"}, ...}, ...}``."""
-    out: dict = {}
-    for r in results:
-        out.setdefault(r.curve, {})[_rate_key(r.rate_mm_s)] = r.stats()
-    return out
-
-
-def _rate_key(rate: float) -> str:
-    return str(int(rate)) if float(rate).is_integer() else str(rate)
-
-
-__all__ = ["EvaluationCase", "CaseResult", "evaluate", "run_case", "table1",
-           "PAPER_TABLE1", "tracking_stats"]
+__all__ = ["CURVES", "CaseResult", "EvaluationCase", "EvaluationRun", "PAPER_TABLE1", "RATES_MM_S",
+           "TIME_RESPONSE_RUNS", "controller_models", "evaluate", "run", "run_case", "table1",
+           "time_response_runs", "tracking_stats", "workspace_outside"]

@@ -1,163 +1,255 @@
-"""Figures of the paper regenerated from logs and fitted models (matplotlib, no display)."""
+"""Figures of the paper as files: a :class:`~matplotlib.figure.Figure` per figure (no pyplot
+state, no display), drawn by :mod:`pneuhaptic.report.plots` and written by :func:`save_figure`
+as PNG and, beside it, SVG.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import pandas as pd
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..experiments.evaluate import CaseResult, time_response_runs
+from ..models.workspace import Workspace
+from ..terrain.curves import TerrainCurve
+from . import plots
 
-from ..errors import PneuhapticError  # noqa: E402
+DPI = 110
 
 
-def _save(fig, path: str | Path) -> Path:
-    """Write the figure as PNG and, beside it, SVG (dense data layers rasterised in it)."""
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as PNG (or the suffix's format) and, beside a PNG, SVG.
+
+    Dense data layers drawn with ``rasterized=True`` stay bitmaps in the SVG.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (laid out with ``tight_layout`` before writing).
+    path : str or pathlib.Path
+        File to write; parent folders are created.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=DPI)
     if path.suffix.lower() == ".png":
-        fig.savefig(path.with_suffix(".svg"), dpi=110)
-    plt.close(fig)
+        fig.savefig(path.with_suffix(".svg"), dpi=DPI)
     return path
 
 
-def force_figure(frame, model, path, *, title: str = "Fig. 5: force model F(z, P)") -> Path:
-    """Fig. 5: measured force against compression at each pressure level, and the fit."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    levels = np.unique(np.round(frame["pressure_psi"].to_numpy()))
-    cmap = plt.get_cmap("viridis")
-    z = np.linspace(0, float(frame["z_mm"].max()), 100)
-    step = max(1, len(frame) // 20000)
-    for k, lvl in enumerate(levels):
-        sel = np.abs(frame["pressure_psi"].to_numpy() - lvl) < 0.5
-        color = cmap(k / max(1, len(levels) - 1))
-        sub = frame.loc[sel].iloc[::step]
-        ax.plot(sub["z_mm"], sub["force_N"], ".", ms=1.2, color=color, alpha=0.5, rasterized=True)
-        ax.plot(z, model.predict(z, np.full_like(z, lvl)), "-", color=color, lw=1.4,
-                label=f"{lvl:.0f} psi")
-    ax.set_xlabel("compression z [mm]")
-    ax.set_ylabel("force F [N]")
-    ax.set_title(f"{title}  (R$^2$ = {model.r2_:.3f})")
-    ax.legend(fontsize=7, ncol=2, title="pressure", title_fontsize=7)
-    ax.grid(alpha=0.3)
-    return _save(fig, path)
+def force_figure(frame: pd.DataFrame, model: Any, path: str | Path, *,
+                 title: str = "Fig. 5: force model F(z, P)") -> Path:
+    """Fig. 5 as a file (see :func:`pneuhaptic.report.plots.plot_force`).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Force-test log (``z_mm`` [mm], ``pressure_psi`` [psi gauge], ``force_N`` [N]).
+    model : pneuhaptic.ident.force.PolynomialForceModel
+        Fitted force model.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    fig = Figure(figsize=(6.4, 4.4))
+    plots.plot_force(fig.subplots(), frame, model, title=title)
+    return save_figure(fig, path)
 
 
-def flow_figure(model, path, *, paper_map=None, title: str | None = None) -> Path:
-    """Figs. 6-7: duty against effective Lohm, data and fitted power law."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    step = max(1, model.duty_.size // 20000)
-    ax.plot(model.lohm_[::step], model.duty_[::step], ".", ms=1.5, alpha=0.4, label="bench data",
-            rasterized=True)
-    lo = np.geomspace(model.lohm_.min(), model.lohm_.max(), 200)
-    ax.plot(lo, model.predict(lo), "r-", lw=1.6,
-            label=f"fit DC = {model.a_:.0f} L^-{model.b_:.3f} + {model.c_:.1f}")
-    if paper_map is not None:
-        ax.plot(lo, paper_map.duty_pct(lo), "k--", lw=1.2,
-                label=f"paper DC = {paper_map.a:.0f} L^-{paper_map.b} + {paper_map.c}")
-    ax.set_xscale("log")
-    ax.set_xlabel("effective flow resistance L [Lohm]")
-    ax.set_ylabel("duty cycle [%]")
-    fig_no = "Fig. 6: outlet" if model.valve == "out" else "Fig. 7: inlet"
-    ax.set_title(title or f"{fig_no} flow model (RMSE {model.rmse_pct_:.2f} %)")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
-    return _save(fig, path)
+def flow_figure(model: Any, path: str | Path, *, paper_map: Any = None,
+                title: str | None = None) -> Path:
+    """Fig. 6 (outlet) or Fig. 7 (inlet) as a file (see :func:`~pneuhaptic.report.plots.plot_flow`).
+
+    Parameters
+    ----------
+    model : pneuhaptic.ident.flow.PowerFlowModel
+        Fitted flow map.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    paper_map : pneuhaptic.models.flow.FlowMap, optional
+        The paper's map, drawn dashed.
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    fig = Figure(figsize=(6.4, 4.2))
+    plots.plot_flow(fig.subplots(), model, paper_map=paper_map, title=title)
+    return save_figure(fig, path)
 
 
-def bandwidth_figure(fits: dict[str, object], path, *, title: str = "Fig. 8: closed-loop "
-                     "pressure response") -> Path:
-    """Fig. 8: measured gain points and fitted eq. 8 per PWM frequency, bandwidth marked."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for k, (label, fit) in enumerate(fits.items()):
-        color = f"C{k}"
-        f = np.array([p.freq_hz for p in fit.points_])
-        g = np.array([p.gain_db for p in fit.points_])
-        ax.semilogx(f, g, "o", color=color, ms=4)
-        ff = np.geomspace(f.min(), f.max() * 1.5, 200)
-        ax.semilogx(ff, fit.predict(ff), "-", color=color,
-                    label=f"{label}: zeta={fit.zeta_:.2f}, wn={fit.wn_rad_s_:.1f} rad/s, "
-                          f"BW={fit.bandwidth_hz_:.1f} Hz")
-        ax.axvline(fit.bandwidth_hz_, color=color, ls=":", lw=1)
-    ax.axhline(-3, color="k", lw=0.8, ls="--")
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("gain [dB]")
-    ax.set_title(title)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3, which="both")
-    return _save(fig, path)
+def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
+                     title: str = "Fig. 8: closed-loop pressure response") -> Path:
+    """Fig. 8 as a file (see :func:`~pneuhaptic.report.plots.plot_bandwidth`).
+
+    Parameters
+    ----------
+    fits : mapping of str to pneuhaptic.ident.sweep.SecondOrderFit
+        Legend label -> fitted second-order model.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    fig = Figure(figsize=(6.4, 4.2))
+    plots.plot_bandwidth(fig.subplots(), fits, title=title)
+    return save_figure(fig, path)
 
 
-def workspace_figure(workspace, curves, path, *, title: str = "Fig. 11: haptic workspace and "
-                     "the desired curves") -> Path:
-    """Fig. 11: the workspace band (light green) and the desired curves."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    ax.fill_between(workspace.z_mm, workspace.force_min_n, workspace.force_max_n,
-                    color="#b7e4b0", label=f"workspace (0-{workspace.supply_psi:g} psi)")
-    z = workspace.z_mm
-    for k, (name, c) in enumerate(curves.items()):
-        ax.plot(z, c.force_at(z), color=f"C{k}", lw=1.6, label=name)
-    ax.set_ylim(0, max(320.0, float(workspace.force_max_n.max()) * 1.1))
-    ax.set_xlabel("compression z [mm]")
-    ax.set_ylabel("force [N]")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    return _save(fig, path)
+def workspace_figure(workspace: Workspace, curves: Mapping[str, TerrainCurve], path: str | Path, *,
+                     title: str = "Fig. 11: haptic workspace and the desired curves") -> Path:
+    """Fig. 11 as a file (see :func:`~pneuhaptic.report.plots.plot_workspace`).
+
+    Parameters
+    ----------
+    workspace : pneuhaptic.models.workspace.Workspace
+        Force band [N] over compression [mm].
+    curves : mapping of str to pneuhaptic.terrain.curves.TerrainCurve
+        Legend label -> desired curve.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    fig = Figure(figsize=(6.4, 4.2))
+    plots.plot_workspace(fig.subplots(), workspace, curves, title=title)
+    return save_figure(fig, path)
 
 
-def tracking_grid_figure(workspace, results, path, *, title: str = "Fig. 12: force tracking "
-                         "on the four curves") -> Path:
-    """Fig. 12: for each curve (rows) and rate (columns), workspace, F_des and measured F."""
+def tracking_grid_figure(workspace: Workspace, results: Sequence[CaseResult], path: str | Path, *,
+                         title: str = "Fig. 12: force tracking on the four curves") -> Path:
+    """Fig. 12 as a file: one :func:`~pneuhaptic.report.plots.plot_tracking` panel per curve
+    (rows) and rate (columns).
+
+    Parameters
+    ----------
+    workspace : pneuhaptic.models.workspace.Workspace
+        Force band [N] over compression [mm] of the controller's force model.
+    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+        The evaluation runs.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    title : str, optional
+        Figure title (the colour legend is appended).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     curves = sorted({r.curve for r in results})
     rates = sorted({r.rate_mm_s for r in results})
-    fig, axes = plt.subplots(len(curves), len(rates), figsize=(2.6 * len(rates), 2.2 * len(curves)),
-                             squeeze=False, sharex=True, sharey=True)
+    fig = Figure(figsize=(2.6 * len(rates), 2.2 * len(curves)))
+    axes = fig.subplots(len(curves), len(rates), squeeze=False, sharex=True, sharey=True)
     by = {(r.curve, r.rate_mm_s): r for r in results}
     for i, c in enumerate(curves):
         for j, rate in enumerate(rates):
-            ax = axes[i][j]
-            ax.fill_between(workspace.z_mm, workspace.force_min_n, workspace.force_max_n,
-                            color="#b7e4b0")
-            r = by.get((c, rate))
-            if r is not None:
-                from ..terrain.curves import get_curve
-
-                f = r.frame
-                zz = np.linspace(0, 20, 200)
-                ax.plot(f["z_mm"], f["force_N"], color="#ff8c1a", lw=0.6, rasterized=True)
-                try:
-                    ax.plot(zz, get_curve(c).force_at(zz), "k-", lw=1.0)
-                except PneuhapticError:  # a user's curve known only by its log
-                    ax.plot(f["z_mm"], f["force_des_N"], "k.", ms=0.5)
-                ax.set_title(f"{c}, {rate:g} mm/s: {r.mean_n:.1f} N", fontsize=8)
-            ax.set_ylim(0, 320)
-            ax.grid(alpha=0.3)
-            if i == len(curves) - 1:
-                ax.set_xlabel("z [mm]", fontsize=8)
-            if j == 0:
-                ax.set_ylabel("F [N]", fontsize=8)
-            ax.tick_params(labelsize=7)
+            plots.plot_tracking(axes[i][j], workspace, by.get((c, rate)), curve=c, rate_mm_s=rate,
+                                xlabel=i == len(curves) - 1, ylabel=j == 0)
     fig.suptitle(title + " (green: workspace, black: desired, orange: measured)", fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def time_response_figure(result, path, *, title: str) -> Path:
-    """Figs. 13-14: Q_des, F_des and F against time."""
-    f = result.frame
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.6), sharex=True)
-    a1.plot(f["time_s"], f["q_des_lpm"], color="C0", lw=0.8, rasterized=True)
-    a1.set_ylabel("Q_des [L/min]")
-    a1.grid(alpha=0.3)
-    a2.plot(f["time_s"], f["force_des_N"], "k-", lw=1.0, label="F_des")
-    a2.plot(f["time_s"], f["force_N"], color="#ff8c1a", lw=0.7, label="F measured", rasterized=True)
-    a2.set_ylabel("force [N]")
-    a2.set_xlabel("time [s]")
-    a2.legend(fontsize=8)
-    a2.grid(alpha=0.3)
-    a1.set_title(title)
-    return _save(fig, path)
+def time_response_figure(result: CaseResult, path: str | Path, *, title: str) -> Path:
+    """Fig. 13 or 14 as a file (see :func:`~pneuhaptic.report.plots.plot_time_response`).
+
+    Parameters
+    ----------
+    result : pneuhaptic.experiments.evaluate.CaseResult
+        The run to plot.
+    path : str or pathlib.Path
+        PNG to write (SVG beside it).
+    title : str
+        Title of the upper panel.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    fig = Figure(figsize=(6.4, 4.6))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
+    plots.plot_time_response(a1, a2, result, title=title)
+    return save_figure(fig, path)
+
+
+def time_response_figures(results: Sequence[CaseResult], folder: str | Path) -> dict[str, tuple[Path, str]]:
+    """Figs. 13 and 14 for the runs :func:`~pneuhaptic.experiments.evaluate.time_response_runs`
+    picks (C3 at 2 and 20 mm/s), those present in ``results``.
+
+    Parameters
+    ----------
+    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+        The sliding-mode evaluation runs.
+    folder : str or pathlib.Path
+        Folder for ``fig13_c3_2mms.png`` and ``fig14_c3_20mms.png`` (SVG beside).
+
+    Returns
+    -------
+    dict
+        ``{"13": (path, caption), "14": (path, caption)}`` for the figures written.
+    """
+    made: dict[str, tuple[Path, str]] = {}
+    for no, r in time_response_runs(results):
+        name = f"fig{no}_{r.curve.lower()}_{r.rate_mm_s:g}mms.png"
+        path = time_response_figure(r, Path(folder) / name,
+                                    title=f"Fig. {no}: {r.curve} at {r.rate_mm_s:g} mm/s")
+        made[str(no)] = (path, f"Fig. {no}: desired flow, desired and measured force against "
+                               f"time for {r.curve} at {r.rate_mm_s:g} mm/s.")
+    return made
+
+
+def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult],
+                       folder: str | Path) -> dict[str, tuple[Path, str]]:
+    """Fig. 12 and, where their runs were evaluated, Figs. 13 and 14.
+
+    Parameters
+    ----------
+    workspace : pneuhaptic.models.workspace.Workspace
+        Band of the controller's force model.
+    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+        Sliding-mode evaluation runs.
+    folder : str or pathlib.Path
+        Folder for the PNG and SVG files.
+
+    Returns
+    -------
+    dict
+        Figure number -> (path, caption).
+    """
+    made = {"12": (tracking_grid_figure(workspace, results, Path(folder) / "fig12_tracking.png"),
+                   "Fig. 12: sliding-mode tracking of C1-C4 at 2, 4, 8 and 20 mm/s.")}
+    made.update(time_response_figures(results, folder))
+    return made
+
+
+__all__ = ["bandwidth_figure", "evaluation_figures", "flow_figure", "force_figure", "save_figure",
+           "time_response_figure", "time_response_figures", "tracking_grid_figure", "workspace_figure"]

@@ -9,10 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..experiments.cases import CURVES
+from ..experiments.reproduce import ReproduceResult
 from ..io.logs import read_log
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
+from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from . import figures as F
+from .tables import summary_rows
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
@@ -30,36 +34,28 @@ def _png_b64(path: Path) -> str:
     return base64.b64encode(path.read_bytes()).decode()
 
 
-def _make_figures(out: Path, ident: dict, ws, results: dict) -> dict[str, tuple[Path, str]]:
+def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
+    out, ident, ws = result.out, result.ident, result.workspace
     figs = out / "figures"
-    logs = out / "logs"
     made: dict[str, tuple[Path, str]] = {}
-    force_frame = read_log(logs / "bench_force.csv", required=["z_mm", "pressure_psi", "force_N"])
-    made["5"] = (F.force_figure(force_frame, ident["force"], figs / "fig05_force.png"),
+    force_frame = read_log(ident.paths["force"], required=["z_mm", "pressure_psi", "force_N"])
+    made["5"] = (F.force_figure(force_frame, ident.force, figs / "fig05_force.png"),
                  "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi.")
-    made["6"] = (F.flow_figure(ident["flows"]["out"], figs / "fig06_outlet_flow.png",
+    made["6"] = (F.flow_figure(ident.flows["out"], figs / "fig06_outlet_flow.png",
                                paper_map=PAPER_OUTLET_MAP),
                  "Fig. 6: outlet flow model, duty against effective Lohm (dashed: the paper's eq. 6).")
-    made["7"] = (F.flow_figure(ident["flows"]["in"], figs / "fig07_inlet_flow.png",
+    made["7"] = (F.flow_figure(ident.flows["in"], figs / "fig07_inlet_flow.png",
                                paper_map=PAPER_INLET_MAP),
                  "Fig. 7: inlet flow model (dashed: the paper's eq. 7).")
-    made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident["sweeps"].items()},
+    made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
                                     figs / "fig08_bandwidth.png"),
                  "Fig. 8: closed-loop pressure response at 10, 25 and 40 Hz PWM with the fitted "
                  "second-order model (eq. 8); dotted lines mark the -3 dB bandwidth.")
-    curves = {c: get_curve(c) for c in ("C1", "C2", "C3", "C4")}
+    curves = {c: get_curve(c) for c in CURVES}
     made["11"] = (F.workspace_figure(ws, curves, figs / "fig11_workspace.png"),
                   "Fig. 11: haptic workspace of the identified force model (green) and the curves "
                   "C1-C4.")
-    made["12"] = (F.tracking_grid_figure(ws, results["smc"], figs / "fig12_tracking.png"),
-                  "Fig. 12: sliding-mode tracking of C1-C4 at 2, 4, 8 and 20 mm/s.")
-    for no, rate in ((13, 2.0), (14, 20.0)):
-        r = next((r for r in results["smc"] if r.curve == "C3" and r.rate_mm_s == rate), None)
-        if r is not None:
-            made[str(no)] = (F.time_response_figure(r, figs / f"fig{no}_c3_{rate:g}mms.png",
-                                                    title=f"Fig. {no}: C3 at {rate:g} mm/s"),
-                             f"Fig. {no}: desired flow, desired and measured force against time "
-                             f"for C3 at {rate:g} mm/s.")
+    made.update(F.evaluation_figures(ws, result.results["smc"], figs))
     return made
 
 
@@ -70,44 +66,21 @@ def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
     return f"<td>{fmt.format(ours)}</td><td>{fmt.format(paper)}</td><td>{rel:+.1f} %</td>"
 
 
-def summary_rows(doc: dict) -> list[tuple[str, float, float | None]]:
-    """(quantity, twin, paper) rows of the side-by-side summary."""
-    rows = []
-    fm, pf = doc["force_model"], doc["paper"]["force_model"]
-    for k, v in fm["coefficients"].items():
-        rows.append((f"eq. 4 coefficient {k}", v, pf["coefficients"].get(k)))
-    rows.append(("eq. 4 R^2", fm["r2"], pf["r2"]))
-    for valve, eq in (("out", 6), ("in", 7)):
-        m, p = doc["flow_models"][valve], doc["paper"]["flow_models"][valve]
-        for k in ("a", "b", "c"):
-            rows.append((f"eq. {eq} ({valve}let) {k}", m[k], p[k]))
-        rows.append((f"eq. {eq} duty RMSE [%]", m["rmse_pct"], None))
-    for hz, b in doc["bandwidth"].items():
-        p = doc["paper"]["bandwidth"].get(hz, {})
-        rows.append((f"{hz} Hz PWM: zeta", b["zeta"], p.get("zeta")))
-        rows.append((f"{hz} Hz PWM: omega_n [rad/s]", b["wn_rad_s"], p.get("wn_rad_s")))
-        rows.append((f"{hz} Hz PWM: bandwidth [Hz]", b["bandwidth_hz"], p.get("bandwidth_hz")))
-    return rows
+def write_report(result: ReproduceResult) -> Path:
+    """Write the figures (``figures/``, PNG and SVG) and ``report.html`` into the run's folder.
 
+    Parameters
+    ----------
+    result : pneuhaptic.experiments.reproduce.ReproduceResult
+        What :func:`pneuhaptic.experiments.reproduce.run` returned.
 
-def format_summary(doc: dict) -> str:
-    """The side-by-side summary as terminal text."""
-    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}"]
-    for name, ours, paper in summary_rows(doc):
-        diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
-        ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
-        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}")
-    lines.append("")
-    lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
-    from .tables import format_table1
-
-    lines.append(format_table1(doc["table1"]))
-    return "\n".join(lines)
-
-
-def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
-    """Write figures and ``report.html`` into ``out``."""
-    made = _make_figures(out, ident, ws, results)
+    Returns
+    -------
+    pathlib.Path
+        The report (``result.out / "report.html"``).
+    """
+    out, doc = result.out, result.doc
+    made = _make_figures(result)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>pneuhaptic reproduction"
              f"</title><style>{CSS}</style></head><body>",
              "<h1>Smart Shoe bladder: the paper reproduced on the digital twin</h1>",
@@ -138,7 +111,7 @@ def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
                      "<th class='l'>run</th><th class='l'>fault</th><th>start [s]</th><th>end [s]</th>"
                      "<th>detected [s]</th><th>safe state [s]</th><th>recovered [s]</th></tr>")
         for c, r, e in events:
-            def cell(v):
+            def cell(v: float | None) -> str:
                 return "-" if v is None else f"{v:.3f}"
             parts.append(f"<tr><td class='l'>{c}, {r} mm/s</td><td class='l'>{html.escape(e['kind'])}</td>"
                          f"<td>{cell(e['start_s'])}</td><td>{cell(e.get('end_s'))}</td>"
@@ -152,8 +125,6 @@ def write_report(out: Path, doc: dict, ident: dict, ws, results: dict) -> Path:
             text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
             parts.append(f"<li>{c}: {html.escape(text or 'inside throughout')}</li>")
         parts.append("</ul>")
-    from ..sim.params import TwinParams
-
     toml = TwinParams.from_dict(doc["params"]).to_toml()
     parts.append(f"<h2>Twin parameters</h2><pre>{html.escape(toml)}</pre>")
     parts.append("</body></html>")

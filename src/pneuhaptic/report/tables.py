@@ -1,4 +1,4 @@
-"""Text tables of the results (Table 1 side by side with the paper's)."""
+"""Tables of the results: the identified values beside the paper's, Table 1 side by side."""
 
 from __future__ import annotations
 
@@ -36,3 +36,60 @@ def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = No
             cells.append(f"{ot} {pt}")
         lines.append(f"{r:>11} | " + " | ".join(cells))
     return "\n".join(lines)
+
+
+def summary_rows(doc: dict[str, Any]) -> list[tuple[str, float, float | None]]:
+    """Rows of the side-by-side summary: identified eqs. 4, 6, 7 and 8 against the paper.
+
+    Parameters
+    ----------
+    doc : dict
+        The results.json document (:class:`~pneuhaptic.experiments.reproduce.ReproduceResult`).
+
+    Returns
+    -------
+    list of (str, float, float or None)
+        ``(quantity with its unit, twin value, paper value or None)``.
+    """
+    rows: list[tuple[str, float, float | None]] = []
+    fm, pf = doc["force_model"], doc["paper"]["force_model"]
+    for k, v in fm["coefficients"].items():
+        rows.append((f"eq. 4 coefficient {k}", v, pf["coefficients"].get(k)))
+    rows.append(("eq. 4 R^2", fm["r2"], pf["r2"]))
+    for valve, eq in (("out", 6), ("in", 7)):
+        m, p = doc["flow_models"][valve], doc["paper"]["flow_models"][valve]
+        for k in ("a", "b", "c"):
+            rows.append((f"eq. {eq} ({valve}let) {k}", m[k], p[k]))
+        rows.append((f"eq. {eq} duty RMSE [%]", m["rmse_pct"], None))
+    for hz, b in doc["bandwidth"].items():
+        p = doc["paper"]["bandwidth"].get(hz, {})
+        rows.append((f"{hz} Hz PWM: zeta", b["zeta"], p.get("zeta")))
+        rows.append((f"{hz} Hz PWM: omega_n [rad/s]", b["wn_rad_s"], p.get("wn_rad_s")))
+        rows.append((f"{hz} Hz PWM: bandwidth [Hz]", b["bandwidth_hz"], p.get("bandwidth_hz")))
+    return rows
+
+
+def format_summary(doc: dict[str, Any]) -> str:
+    """The side-by-side summary and Table 1 as terminal text.
+
+    Parameters
+    ----------
+    doc : dict
+        The results.json document.
+
+    Returns
+    -------
+    str
+    """
+    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}"]
+    for name, ours, paper in summary_rows(doc):
+        diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
+        ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
+        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}")
+    lines.append("")
+    lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
+    lines.append(format_table1(doc["table1"]))
+    return "\n".join(lines)
+
+
+__all__ = ["format_summary", "format_table1", "summary_rows"]

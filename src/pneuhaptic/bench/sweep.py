@@ -1,0 +1,191 @@
+"""Closed-loop pressure sweep (eq. 8, Fig. 8): a stepped sine tracked by the pressure controller."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..control.pressure import PressureController, tune_crossover
+from ..errors import ParameterError, PneuhapticWarning
+from ..ident.flow import PowerFlowModel
+from ..models.flow import AllocationParams
+from ..sim.params import TwinParams
+from ..sim.profiles import Profile
+from ..sim.simulate import BenchSetup, simulate
+from .flow import inlet_flow_test, outlet_flow_test
+from .log import BenchLog, log_frame
+
+
+def stepped_sine(frequencies_hz: Sequence[float], *, offset_psi: float, amplitude_psi: float,
+                 sample_hz: float, cycles: int = 6, min_duration_s: float = 1.0,
+                 lead_in_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Reference samples [psi] and the frequency of each sample [Hz] (0 in the lead-in).
+
+    Each frequency plays for ``max(cycles / f, min_duration_s)`` rounded to whole cycles;
+    segments start at zero phase so the reference is continuous.
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        Frequencies played in order [Hz].
+    offset_psi, amplitude_psi : float
+        Offset and amplitude of the reference [psi gauge].
+    sample_hz : float
+        Sample rate [Hz].
+    cycles : int
+        Minimum cycles per frequency.
+    min_duration_s : float
+        Minimum duration per frequency [s].
+    lead_in_s : float
+        Constant reference at the offset before the first frequency [s].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(reference [psi], frequency per sample [Hz])``, each of shape (n,).
+    """
+    refs = [np.full(int(round(lead_in_s * sample_hz)), offset_psi)]
+    freqs = [np.zeros(refs[0].size)]
+    for f in frequencies_hz:
+        n_cyc = max(cycles, int(np.ceil(min_duration_s * f)))
+        n = int(round(n_cyc / f * sample_hz))
+        t = np.arange(n) / sample_hz
+        refs.append(offset_psi + amplitude_psi * np.sin(2 * np.pi * f * t))
+        freqs.append(np.full(n, f))
+    return np.concatenate(refs), np.concatenate(freqs)
+
+
+def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationParams:
+    """Flow maps identified on the twin at its PWM frequency (the full flow tests).
+
+    The maps' dead band and curvature depend on the PWM frequency (the valves' switching
+    times are fixed), so a controller at another frequency needs maps measured there.
+
+    Parameters
+    ----------
+    params : pneuhaptic.sim.params.TwinParams
+        Twin parameters (their PWM frequency [Hz]).
+    seed : int
+        Sensor noise seed of the flow tests.
+
+    Returns
+    -------
+    pneuhaptic.models.flow.AllocationParams
+    """
+    env = params.environment
+    with warnings.catch_warnings():  # the outlet test saturates the meter by design
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
+            outlet_flow_test(params, seed=seed).frame)
+        inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
+                             supply_psig=env.supply_psig).fit(
+            inlet_flow_test(params, seed=seed).frame)
+    return AllocationParams(inlet=inl.map_, outlet=out.map_, atmosphere_psia=env.atmosphere_psia,
+                            supply_psig=env.supply_psig, exhaust_psig=env.exhaust_psig)
+
+
+def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
+               amplitude_psi: float = 1.0, f_start_hz: float = 0.5, f_ratio: float = 1.25,
+               f_max_hz: float = 40.0, stop_gain_db: float = -10.0,
+               crossover_rad_s: float | None = None,
+               allocation: AllocationParams | None = None, seed: int = 0,
+               quick: bool = False) -> BenchLog:
+    """Closed-loop pressure frequency sweep of the uncompressed bladder.
+
+    Frequencies rise geometrically by ``f_ratio`` from ``f_start_hz``; the sweep stops
+    after the first frequency whose gain is below ``stop_gain_db`` (or at ``f_max_hz``).
+    The pressure controller is tuned by :func:`~pneuhaptic.control.pressure.tune_crossover`
+    for the PWM frequency unless ``crossover_rad_s`` is given. It allocates flow with
+    ``allocation`` (identified flow maps); by default the maps are identified first on the
+    twin at the same PWM frequency (:func:`identified_allocation`), as on a real bench.
+
+    Parameters
+    ----------
+    params : pneuhaptic.sim.params.TwinParams, optional
+        Twin parameters (default: the calibrated bench).
+    offset_psi, amplitude_psi : float
+        Offset and amplitude of the reference [psi gauge]; it must stay within 0 psi ..
+        supply.
+    f_start_hz : float
+        First frequency [Hz].
+    f_ratio : float
+        Ratio of successive frequencies (quick: at least 1.6).
+    f_max_hz : float
+        Highest frequency [Hz].
+    stop_gain_db : float
+        Gain [dB] below which the sweep stops.
+    crossover_rad_s : float, optional
+        Pressure loop crossover [rad/s] (default: tuned for the PWM frequency).
+    allocation : pneuhaptic.models.flow.AllocationParams, optional
+        Flow maps the controller allocates with (default: identified first).
+    seed : int
+        Sensor noise seed.
+    quick : bool
+        Shortened protocol (4 cycles per frequency instead of 6).
+
+    Returns
+    -------
+    BenchLog
+        With ``pressure_des_psi`` and ``sweep_freq_hz`` columns.
+    """
+    params = TwinParams() if params is None else params
+    if amplitude_psi <= 0 or offset_psi - amplitude_psi < 0:
+        raise ParameterError(
+            f"sweep: offset {offset_psi} psi and amplitude {amplitude_psi} psi must keep the "
+            "reference above 0 psi")
+    if offset_psi + amplitude_psi >= params.environment.supply_psig:
+        raise ParameterError(
+            f"sweep: offset + amplitude = {offset_psi + amplitude_psi} psi must stay below the "
+            f"supply ({params.environment.supply_psig} psi)")
+    fs = params.sensors.sample_rate_hz
+    if quick:
+        f_ratio = max(f_ratio, 1.6)
+    freqs = [f_start_hz]
+    while freqs[-1] * f_ratio <= f_max_hz:
+        freqs.append(freqs[-1] * f_ratio)
+    w_c = crossover_rad_s or tune_crossover(params.pwm_hz, params.inlet.pull_in_delay_s)
+    alloc = allocation or identified_allocation(params, seed=seed)
+    cycles = 4 if quick else 6
+    ref, fcol = stepped_sine(freqs, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
+                             sample_hz=fs, cycles=cycles)
+    ctrl = PressureController(ref, w_c, volume_m3=params.bladder.volume_uncompressed_m3,
+                              allocation=alloc)
+    r = simulate(Profile.hold(ref.size / fs), ctrl.build(fs), params=params,
+                 setup=BenchSetup(initial_psig=offset_psi), seed=seed)
+    frame = log_frame(r)
+    frame["pressure_des_psi"] = ref
+    frame["sweep_freq_hz"] = fcol
+    frame = _truncate_sweep(frame, stop_gain_db)
+    meta = {"procedure": "sweep", "pwm_hz": params.pwm_hz, "offset_psi": offset_psi,
+            "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
+            "inlet_map": dataclasses.asdict(alloc.inlet),
+            "outlet_map": dataclasses.asdict(alloc.outlet),
+            "frequencies_hz": sorted(set(frame["sweep_freq_hz"]) - {0.0}),
+            "params": params.to_dict()}
+    return BenchLog(frame, meta)
+
+
+def _truncate_sweep(frame: pd.DataFrame, stop_gain_db: float) -> pd.DataFrame:
+    """Keep the sweep up to the first frequency whose gain is below ``stop_gain_db``."""
+    f = frame["sweep_freq_hz"].to_numpy()
+    t = frame["time_s"].to_numpy()
+    ref = frame["pressure_des_psi"].to_numpy()
+    out = frame["pressure_psi"].to_numpy()
+    end = len(frame)
+    for freq in np.unique(f[f > 0]):
+        idx = np.flatnonzero(f == freq)
+        half = idx[idx.size // 3:]  # skip the transient
+        basis = np.exp(-2j * np.pi * freq * t[half])
+        g = abs(np.dot(out[half] - out[half].mean(), basis)) / abs(
+            np.dot(ref[half] - ref[half].mean(), basis))
+        if 20 * np.log10(max(g, 1e-12)) < stop_gain_db:
+            end = idx[-1] + 1
+            break
+    return frame.iloc[:end].reset_index(drop=True)
+
+
+__all__ = ["identified_allocation", "stepped_sine", "sweep_test"]

@@ -1,0 +1,37 @@
+"""``pneuhaptic faults``: the faults the twin can inject."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``faults`` command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level subparsers.
+    """
+    p = sub.add_parser("faults", help="list the faults the twin can inject (for evaluate --fault)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the fault kinds, their syntax and what they promise.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (none used).
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..sim.faults import describe
+
+    print(describe())
+    return 0

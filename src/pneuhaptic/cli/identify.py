@@ -1,0 +1,214 @@
+"""``pneuhaptic identify force|flow|bandwidth|volume``: fit models to bench logs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..errors import PneuhapticError
+from .common import add_log_args, emit_json, positive, read_logs, source
+
+
+def add_parser(sub: Any) -> Any:
+    """Add the ``identify`` command group (its subcommands are added by :func:`add_models`).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level subparsers.
+
+    Returns
+    -------
+    argparse._SubParsersAction
+        The group's subparsers.
+    """
+    return sub.add_parser("identify", help="fit models to bench logs").add_subparsers(
+        dest="model", required=True)
+
+
+def add_models(ident: Any) -> None:
+    """Add ``identify force``, ``flow``, ``bandwidth`` and ``volume``.
+
+    Parameters
+    ----------
+    ident : argparse._SubParsersAction
+        The group's subparsers (:func:`add_parser`).
+    """
+    p = ident.add_parser("force", help="force polynomial F(z, P) (eq. 4)")
+    add_log_args(p)
+    p.add_argument("--z-order", type=int, default=3, help="polynomial order in z (default 3)")
+    p.add_argument("--p-order", type=int, default=1, help="polynomial order in P (default 1)")
+    p.add_argument("--plot", metavar="PNG", help="write Fig. 5")
+    p.add_argument("--save", metavar="MODEL.json", help="save the fitted model")
+    p.set_defaults(func=run_force)
+
+    p = ident.add_parser("flow", help="duty-cycle flow map DC = a L^-b + c (eqs. 6-7)")
+    add_log_args(p)
+    p.add_argument("--valve", choices=["in", "out"], required=True)
+    p.add_argument("--supply-psi", type=positive("--supply-psi"), default=10.0,
+                   help="supply gauge pressure [psi] if the log has no supply_psi column")
+    p.add_argument("--pwm-hz", type=positive("--pwm-hz"), help="PWM frequency of the test [Hz] "
+                   "(recorded with the model)")
+    p.add_argument("--temperature-f", type=float, default=70.0, help="gas temperature [degF] for f_T")
+    p.add_argument("--flow-floor-lpm", type=float, default=0.4,
+                   help="meter noise floor [L/min] (default 0.4)")
+    p.add_argument("--flow-full-scale-lpm", type=positive("--flow-full-scale-lpm"), default=20.0,
+                   help="meter full scale [L/min] (default 20, Omron D6F-20A6)")
+    p.add_argument("--plot", metavar="PNG", help="write Fig. 6 (out) or Fig. 7 (in)")
+    p.add_argument("--save", metavar="MODEL.json", help="save the fitted map")
+    p.set_defaults(func=run_flow)
+
+    p = ident.add_parser("bandwidth", help="closed-loop bandwidth, eq. 8 fit (Fig. 8)")
+    add_log_args(p, many=False)
+    p.add_argument("--method", choices=["auto", "stepped", "chirp"], default="auto",
+                   help="stepped sine or chirp estimate (default: detect)")
+    p.add_argument("--plot", metavar="PNG", help="write Fig. 8")
+    p.add_argument("--save", metavar="FIT.json", help="save the fit")
+    p.set_defaults(func=run_bandwidth)
+
+    p = ident.add_parser("volume", help="V(z), V0, V_min, V_max and A(z) from a sealed compression")
+    add_log_args(p, many=False)
+    p.add_argument("--force-model", metavar="FORCE.json",
+                   help="force model whose dF/dP gives the contact area (default: eq. 4)")
+    p.add_argument("--polytropic-exponent", type=float, default=1.4,
+                   help="n of the compression (1.4 adiabatic, 1.0 isothermal)")
+    p.add_argument("--save", metavar="MODEL.json", help="save the fit")
+    p.set_defaults(func=run_volume)
+
+
+def run_force(args: argparse.Namespace) -> int:
+    """Fit eq. 4 to force-test logs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..ident.force import PolynomialForceModel
+
+    frame = read_logs(args, ["z_mm", "pressure_psi", "force_N"])
+    model = PolynomialForceModel(args.z_order, args.p_order).fit(
+        frame["z_mm"], frame["pressure_psi"], frame["force_N"], source=source(args))
+    if args.save:
+        model.save(args.save)
+    if args.plot:
+        from ..report.figures import force_figure
+
+        force_figure(frame, model, args.plot)
+    if args.json:
+        emit_json(model.to_json_dict())
+    else:
+        print("F = " + " + ".join(f"{v:.5g}*{k}" for k, v in model.coef_.items()))
+        print(f"R^2 = {model.r2_:.4f}, RMSE = {model.rmse_n_:.3g} N, n = {model.n_samples_}, "
+              f"bounds f_u/f_l = fit x (1 +- {model.bound_fraction_:.3f})")
+    return 0
+
+
+def run_flow(args: argparse.Namespace) -> int:
+    """Fit eq. 6 (outlet) or eq. 7 (inlet) to flow-test logs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..ident.flow import PowerFlowModel
+    from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
+
+    model = PowerFlowModel(args.valve, atmosphere_psia=args.p_atm_psia,
+                           supply_psig=args.supply_psi, temperature_f=args.temperature_f,
+                           flow_floor_lpm=args.flow_floor_lpm,
+                           flow_full_scale_lpm=args.flow_full_scale_lpm, pwm_hz=args.pwm_hz)
+    frame = read_logs(args, model.required_columns())
+    model.fit(frame, source=source(args))
+    if args.save:
+        model.save(args.save)
+    if args.plot:
+        from ..report.figures import flow_figure
+
+        flow_figure(model, args.plot,
+                    paper_map=PAPER_OUTLET_MAP if args.valve == "out" else PAPER_INLET_MAP)
+    if args.json:
+        emit_json(model.to_json_dict())
+    else:
+        print(f"DC_{args.valve} = {model.a_:.5g} * L^(-{model.b_:.4f}) + {model.c_:.3f}  [%]")
+        print(f"RMSE = {model.rmse_pct_:.3f} % duty, n = {model.n_samples_} "
+              f"(excluded: {model.to_json_dict()['excluded']})")
+    return 0
+
+
+def run_bandwidth(args: argparse.Namespace) -> int:
+    """Fit eq. 8 to one pressure sweep log.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..ident.sweep import SecondOrderFit
+
+    frame = read_logs(args, ["time_s", "pressure_des_psi", "pressure_psi"])
+    if frame["source"].nunique() > 1:
+        raise PneuhapticError("identify bandwidth: give one sweep log (each is one experiment)")
+    fit = SecondOrderFit().fit(frame["time_s"], frame["pressure_des_psi"], frame["pressure_psi"],
+                               method=args.method)
+    if args.plot:
+        from ..report.figures import bandwidth_figure
+
+        bandwidth_figure({Path(args.logs[0]).stem: fit}, args.plot)
+    if args.save:
+        fit.save(args.save)
+    if args.json:
+        emit_json(fit.to_json_dict())
+    else:
+        print(f"zeta = {fit.zeta_:.3f}, wn = {fit.wn_rad_s_:.2f} rad/s, bandwidth = "
+              f"{fit.bandwidth_hz_:.2f} Hz ({len(fit.points_)} frequencies, {fit.method_})")
+    return 0
+
+
+def run_volume(args: argparse.Namespace) -> int:
+    """Fit the volume and contact-area bounds to a sealed compression log.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..ident.volume import VolumeModel
+    from ..models.force import ForceModel
+
+    frame = read_logs(args, ["z_mm", "pressure_psi"])
+    fm = ForceModel.load(args.force_model) if args.force_model else None
+    model = VolumeModel(polytropic_exponent=args.polytropic_exponent,
+                        atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
+        frame["z_mm"], frame["pressure_psi"], source=source(args))
+    if args.save:
+        model.save(args.save)
+    if args.json:
+        emit_json(model.to_json_dict())
+    else:
+        d = model.to_json_dict()
+        print(f"V0 = {d['V0_mL']:.2f} mL, V_min = {d['V_min_mL']:.2f} mL, "
+              f"V_max = {d['V_max_mL']:.2f} mL, A_b,u = {d['A_max_mm2']:.0f} mm^2")
+    return 0

@@ -1,0 +1,70 @@
+"""``pneuhaptic reproduce``: the whole paper on the twin, then the report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from typing import Any
+
+from .common import emit_json, load_params
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``reproduce`` command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level subparsers.
+    """
+    p = sub.add_parser("reproduce", help="the whole paper on the twin: bench, identify, evaluate, report",
+                       description="Runs the paper's bench procedures on the twin (or on --params), "
+                                   "identifies eqs. 4, 6, 7, 8 and the volume from the logs it wrote, "
+                                   "evaluates C1-C4 at 2/4/8/20 mm/s with the sliding-mode and PD "
+                                   "controllers built from those models, and writes report.html, "
+                                   "results.json, logs/ and figures/ into --out. Reuses up-to-date "
+                                   "logs unless --force.")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results)")
+    p.add_argument("--quick", action="store_true", help="shortened protocols (about 20 s)")
+    p.add_argument("--params", metavar="TOML", help="twin parameters (default: the calibrated bench)")
+    p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: all cores)")
+    p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
+                   help="inject a fault into every sliding-mode evaluation run (repeatable)")
+    p.add_argument("--json", action="store_true", help="print results.json on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Reproduce the paper, write the report and print the summary.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..experiments import reproduce
+    from ..report.html import write_report
+    from ..report.tables import format_summary
+    from ..sim.faults import Fault
+
+    t0 = time.perf_counter()
+    faults = tuple(Fault.parse(f) for f in args.fault)
+    result = reproduce.run(args.out, quick=args.quick, params=load_params(args.params),
+                           jobs=args.jobs or (os.cpu_count() or 1), force=args.force,
+                           show=not args.no_progress, faults=faults)
+    report = write_report(result)
+    if args.json:
+        emit_json(result.doc)
+    else:
+        print(format_summary(result.doc))
+        print(f"\nreport: {report}  (results.json, logs/, figures/ beside it;"
+              f" {time.perf_counter() - t0:.1f} s)")
+    return 0

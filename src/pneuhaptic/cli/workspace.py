@@ -1,0 +1,68 @@
+"""``pneuhaptic workspace``: the force band at 0 psi .. supply (Fig. 11)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .common import emit_json, outside_text, positive
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``workspace`` command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level subparsers.
+    """
+    p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)")
+    p.add_argument("--model", metavar="FORCE.json", help="force model (default: the paper's eq. 4)")
+    p.add_argument("--supply-psi", type=positive("--supply-psi"), default=10.0,
+                   help="supply gauge pressure [psi] (default 10)")
+    p.add_argument("--points", type=int, default=41, help="grid points over 0-20 mm (>= 41)")
+    p.add_argument("--curve", metavar="C1,C3,...", help="report where these curves leave the band")
+    p.add_argument("--plot", metavar="PNG", help="write Fig. 11")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the workspace band and where the curves leave it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..models.force import ForceModel
+    from ..models.workspace import Workspace
+    from ..terrain.curves import get_curve
+
+    model = ForceModel.load(args.model) if args.model else None
+    ws = Workspace.from_model(model, supply_psi=args.supply_psi, n_points=args.points)
+    out = ws.to_json_dict()
+    if args.curve:
+        out["outside"] = {c: ws.outside_ranges(get_curve(c)) for c in args.curve.split(",")}
+    if args.plot:
+        from ..report.figures import workspace_figure
+
+        names = args.curve.split(",") if args.curve else ["C1", "C2", "C3", "C4"]
+        workspace_figure(ws, {n: get_curve(n) for n in names}, args.plot)
+    if args.json:
+        emit_json(out)
+    else:
+        print(f"workspace of {'the paper eq. 4' if model is None else args.model} at 0-"
+              f"{args.supply_psi:g} psi")
+        step = max(1, len(ws.z_mm) // 10)
+        rows = zip(ws.z_mm[::step], ws.force_min_n[::step], ws.force_max_n[::step], strict=True)
+        for z, lo, hi in rows:
+            print(f"  z = {z:5.1f} mm: {lo:6.1f} .. {hi:6.1f} N")
+        for c, ranges in out.get("outside", {}).items():
+            print(f"  {c} outside: {outside_text(ranges) or 'none'}")
+    return 0

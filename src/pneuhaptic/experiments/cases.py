@@ -1,0 +1,268 @@
+"""The paper's closed-loop evaluation (Table 1, Figs. 12-14) on the twin.
+
+Protocol (the paper does not spell it out; this is our reading of Sec. VI and Figs. 13-14):
+start at atmospheric pressure and z = 0, hold 1 s, compress 20 mm at the rate, hold 1 s,
+release at the rate, three cycles, then hold 1 s. The metric is the mean and standard
+deviation of |F - F_des| (measured force) over the samples whose (z, F_des) lie inside the
+workspace of the controller's force model, as in the paper; the number of those samples
+is reported with them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+
+from ..control.smc import ForceController, paper_gains
+from ..models.controller import ControllerModels
+from ..models.workspace import Workspace
+from ..sim.params import TwinParams
+from ..sim.profiles import Profile
+from ..sim.simulate import BenchSetup, simulate
+from ..terrain.curves import TerrainCurve, get_curve
+
+CURVES = ("C1", "C2", "C3", "C4")
+Law = Literal["smc", "pd"]
+#: ``progress(iterable, total=n)`` wrapping an iterable (a progress bar).
+Progress = Callable[..., Iterable[Any]]
+
+
+@dataclass(frozen=True)
+class EvaluationCase:
+    """One curve at one rate.
+
+    Attributes
+    ----------
+    curve : pneuhaptic.terrain.curves.TerrainCurve
+        Desired force-compression curve.
+    rate_mm_s : float
+        Compression and release rate [mm/s].
+    law : str
+        ``"smc"`` (sliding mode) or ``"pd"``.
+    cycles : int
+        Compression cycles.
+    hold_s : float
+        Holds before, at the bottom of and after each compression [s].
+    depth_mm : float
+        Compression depth [mm].
+    seed : int
+        Sensor noise seed.
+    faults : tuple of pneuhaptic.sim.faults.Fault
+        Faults injected into the twin.
+    """
+
+    curve: TerrainCurve
+    rate_mm_s: float
+    law: Law = "smc"
+    cycles: int = 3
+    hold_s: float = 1.0
+    depth_mm: float = 20.0
+    seed: int = 0
+    faults: tuple = ()
+
+
+@dataclass
+class CaseResult:
+    """Tracking statistics and the log of one case.
+
+    Attributes
+    ----------
+    curve : str
+        Curve name.
+    rate_mm_s : float
+        Compression rate [mm/s].
+    mean_n, std_n : float
+        Mean and standard deviation of |F - F_des| inside the workspace [N].
+    n_samples : int
+        Samples counted.
+    frame : pandas.DataFrame
+        The run's log (time_s, z_mm, force_N, force_des_N, q_des_lpm, ...).
+    metadata : dict
+        The run's metadata (controller, parameters, fault events).
+    """
+
+    curve: str
+    rate_mm_s: float
+    mean_n: float
+    std_n: float
+    n_samples: int
+    frame: pd.DataFrame
+    metadata: dict
+
+    def stats(self) -> dict:
+        """The Table 1 cell as JSON (with fault events when faults were injected)."""
+        out = {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples}
+        if "events" in self.metadata:
+            out["events"] = self.metadata["events"]
+        return out
+
+
+def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
+    """Mean and std of |F - F_des| [N] inside the workspace, and the sample count.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run log with ``z_mm`` [mm], ``force_N`` and ``force_des_N`` [N].
+    workspace : pneuhaptic.models.workspace.Workspace
+        The controller force model's band; samples outside it (or at z <= 0.05 mm) are
+        not counted.
+
+    Returns
+    -------
+    tuple
+        ``(mean [N], std [N], n_samples)``; NaNs and 0 when no sample counts.
+    """
+    z = frame["z_mm"].to_numpy()
+    fd = frame["force_des_N"].to_numpy()
+    inside = workspace.contains(z, fd) & (z > 0.05)
+    err = np.abs(frame["force_N"].to_numpy() - fd)[inside]
+    if err.size == 0:
+        return float("nan"), float("nan"), 0
+    return float(err.mean()), float(err.std()), int(err.size)
+
+
+def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
+             gains: dict | None = None) -> CaseResult:
+    """Simulate one case with the paper's gains for its curve and rate (or ``gains``).
+
+    Parameters
+    ----------
+    case : EvaluationCase
+        Curve, rate and protocol.
+    params : pneuhaptic.sim.params.TwinParams
+        Twin parameters.
+    models : pneuhaptic.models.controller.ControllerModels
+        Models the controller is built from.
+    gains : dict, optional
+        Controller keyword arguments overriding the paper's ``beta0_m3_s`` [m^3/s] and
+        ``mu_n`` [N] (e.g. ``safe_state``).
+
+    Returns
+    -------
+    CaseResult
+    """
+    beta0, mu = paper_gains(case.curve.name, case.rate_mm_s)
+    kw: dict[str, Any] = {"beta0_m3_s": beta0, "mu_n": mu}
+    kw.update(gains or {})
+    ctrl = ForceController(case.curve, law=case.law, models=models, **kw)
+    profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
+                                   cycles=case.cycles, hold_s=case.hold_s)
+    result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
+                      seed=case.seed, setup=BenchSetup(faults=tuple(case.faults)),
+                      metadata={"experiment": "evaluate", "curve": case.curve.name,
+                                "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
+                                "hold_s": case.hold_s})
+    frame = result.to_frame()
+    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
+    mean, std, n = tracking_stats(frame, ws)
+    return CaseResult(case.curve.name, case.rate_mm_s, mean, std, n, frame, result.metadata)
+
+
+def _run_star(args: tuple) -> CaseResult:
+    return run_case(*args)
+
+
+def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4, 8, 20), *,
+             law: Law = "smc", params: TwinParams | None = None,
+             models: ControllerModels | None = None, cycles: int = 3, hold_s: float = 1.0,
+             jobs: int = 1, seed: int = 0, progress: Progress | None = None,
+             on_result: Callable[[CaseResult], object] | None = None, faults: Sequence[Any] = (),
+             gains: dict | None = None) -> list[CaseResult]:
+    """Run every curve at every rate; ``jobs`` processes in parallel.
+
+    Parameters
+    ----------
+    curves : sequence of str
+        Curve names: C1-C4, library names or CSV files (z_mm, force_N).
+    rates_mm_s : sequence of float
+        Compression rates [mm/s].
+    law : str
+        ``"smc"`` or ``"pd"``.
+    params : pneuhaptic.sim.params.TwinParams, optional
+        Twin parameters (default: the calibrated bench).
+    models : pneuhaptic.models.controller.ControllerModels, optional
+        Controller models (default: the paper's).
+    cycles : int
+        Compression cycles per run.
+    hold_s : float
+        Holds [s].
+    jobs : int
+        Parallel processes.
+    seed : int
+        Sensor noise seed.
+    progress : callable, optional
+        ``progress(iterable, total)`` wrapping the finished cases (a progress bar).
+    on_result : callable, optional
+        Called with each :class:`CaseResult` as it finishes (e.g. to write its log at
+        once, so an interrupted evaluation keeps the cases it completed).
+    faults : sequence of pneuhaptic.sim.faults.Fault
+        Faults injected into every run.
+    gains : dict, optional
+        Controller keyword arguments overriding the paper's gains.
+
+    Returns
+    -------
+    list of CaseResult
+        In the order curve-major, rate-minor.
+    """
+    params = TwinParams() if params is None else params
+    models = ControllerModels() if models is None else models
+    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
+                            faults=tuple(faults))
+             for c in curves for r in rates_mm_s]
+    work = [(c, params, models, gains) for c in cases]
+    if jobs > 1 and len(cases) > 1:
+        from ..sim.simulate import warm_up
+
+        warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
+        with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
+            it = pool.map(_run_star, work)
+            results = _collect(progress(it, total=len(work)) if progress else it, on_result)
+    else:
+        it = (run_case(*w) for w in work)
+        results = _collect(progress(it, total=len(work)) if progress else it, on_result)
+    return results
+
+
+def _collect(it: Iterable[CaseResult],
+             on_result: Callable[[CaseResult], object] | None) -> list[CaseResult]:
+    out = []
+    for r in it:
+        if on_result is not None:
+            on_result(r)
+        out.append(r)
+    return out
+
+
+def table1(results: Sequence[CaseResult]) -> dict:
+    """Table 1 as JSON: ``{"C1": {"2": {"mean_N", "std_N", "n_samples"}, ...}, ...}``.
+
+    Parameters
+    ----------
+    results : sequence of CaseResult
+        Evaluation runs.
+
+    Returns
+    -------
+    dict
+        Curve -> rate key (``"2"``, ``"20"``, ``"2.5"``) -> :meth:`CaseResult.stats`.
+    """
+    out: dict = {}
+    for r in results:
+        out.setdefault(r.curve, {})[_rate_key(r.rate_mm_s)] = r.stats()
+    return out
+
+
+def _rate_key(rate: float) -> str:
+    return str(int(rate)) if float(rate).is_integer() else str(rate)
+
+
+__all__ = ["CURVES", "CaseResult", "EvaluationCase", "Law", "Progress", "evaluate", "run_case", "table1",
+           "tracking_stats"]
