@@ -81,8 +81,10 @@ class PolynomialForceModel(Estimator):
 
     Parameters
     ----------
-    z_order, p_order : int
-        Orders of the basis (default: the paper's 3 and 1).
+    z_order : int
+        Highest total degree of a term (>= 1; the paper's 3).
+    p_order : int
+        Highest power of P in a term (>= 0; the paper's 1).
 
     Attributes
     ----------
@@ -92,9 +94,18 @@ class PolynomialForceModel(Estimator):
         Coefficients [N / (mm^i psi^j)].
     terms_ : list of (int, int)
         Exponent pairs of the basis.
-    r2_, rmse_n_, n_samples_, ci95_, bound_fraction_, residual_p95_n_ : see ForceModel
+    r2_ : float
+        R^2 on the fitting data [-].
+    rmse_n_, residual_p95_n_ : float
+        RMS and 95th percentile of the absolute residual [N].
+    n_samples_ : int
+        Samples in contact (z > 0) the fit used.
+    ci95_ : dict of str to (float, float)
+        95 % interval per coefficient (OLS; optimistic on correlated samples).
+    bound_fraction_ : float
+        delta of the controller's bounds f_u, f_l = (1 +- delta) F_hat [-].
     z_range_mm_, p_range_psi_ : tuple of float
-        Range of the data used [mm], [psi].
+        Range of the data used [mm], [psi gauge].
     """
 
     def __init__(self, z_order: int = 3, p_order: int = 1) -> None:
@@ -276,5 +287,9 @@ class PolynomialForceModel(Estimator):
         ----------
         path : str or Path
             Model JSON file.
+
+        Returns
+        -------
+        ForceModel
         """
         return ForceModel.load(path)
