@@ -40,7 +40,7 @@ from .layouts import LOG, METER_PORTS, SETUP, TRUTH, P, Y, pack_plant
 from .params import TwinParams
 from .profiles import Profile
 from .sensors import sample_sensors, seed_rng
-from .tick import record, scratch, tick
+from .tick import RATES, SEG_INTEGRATOR, SEG_SENSORS, record, scratch, tick
 from .valves import initial_valves
 
 PythonController = Callable[[float, np.ndarray, np.ndarray], None]
@@ -224,7 +224,7 @@ class TwinBackend:
             Sample time [s].
         meas : ndarray, shape (MEAS.size,)
         """
-        seg_s = self.work[5]
+        seg_s = self.work[SEG_SENSORS]
         sample_sensors(t_s, self.y, self.prm, self.setup, self.kt, self.kz, seg_s, self.rng,
                        self._meas, self._truth)
         meas[:] = self._meas
@@ -251,7 +251,7 @@ class TwinBackend:
         """
         m_in0, m_out0 = self.y[Y.MASS_IN_KG], self.y[Y.MASS_OUT_KG]
         advance(self._t, t_end_s, self.y, self.vs, self.pwm, self._drive, self.prm, self.setup,
-                self.kt, self.kz, self.work[4], self.work[6])
+                self.kt, self.kz, self.work[SEG_INTEGRATOR], self.work[RATES])
         if self.k < self.n_ticks:
             record(self.log, self.k, self._t, self._meas, self._truth, self._out, m_in0, m_out0,
                    self.y, self.sample_period_s)

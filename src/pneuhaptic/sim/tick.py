@@ -23,6 +23,8 @@ from .layouts import N_VALVES, C, L, M, P, T, Y
 from .sensors import sample_sensors
 
 _N_MEAS, _N_TRUTH, _N_CMD, _N_DRIVE = int(M.SIZE), int(T.SIZE), int(C.SIZE), int(D.SIZE)
+MEAS_, TRUTH_, CMD_, DRIVE_, SEG_INTEGRATOR, SEG_SENSORS, RATES = range(7)
+"""Positions of the working arrays in the :func:`scratch` tuple."""
 NO_ROW = -1
 """``row`` value of :func:`tick` that records nothing."""
 
