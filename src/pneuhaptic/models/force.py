@@ -134,7 +134,9 @@ class ForceModel:
         object.__setattr__(self, "coefficients", {k: float(v) for k, v in self.coefficients.items()})
 
     def __repr__(self) -> str:
-        terms = " + ".join(f"{v:.4g}*{k}" for k, v in self.coefficients.items())
+        terms = " ".join(f"{'-' if v < 0 else '+'} {abs(v):.4g}*{k}"
+                         for k, v in self.coefficients.items())
+        terms = terms[2:] if terms.startswith("+") else "-" + terms[2:]
         return f"ForceModel(F = {terms}; delta={self.bound_fraction:.3g}, R2={self.r2:.4g})"
 
     @classmethod
