@@ -9,7 +9,17 @@ from hypothesis import strategies as st
 
 from pneuhaptic.control.allocation import allocate, flow_for_duty_lpm, pack_allocation
 from pneuhaptic.control.force_step import S
-from pneuhaptic.control.signals import CMD, MEAS
+from pneuhaptic.control.signals import (
+    CMD,
+    MEAS,
+    ST_INFLOW_LIMIT,
+    ST_INVALID,
+    ST_OVERPRESSURE,
+    ST_SAFE,
+    ST_STALE,
+    C,
+    M,
+)
 from pneuhaptic.control.smc import ForceController, force_tracking_step
 from pneuhaptic.errors import ParameterError
 from pneuhaptic.models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP, AllocationParams
@@ -54,8 +64,7 @@ def test_allocation_guards_the_inlet_at_the_supply_pressure():
 
 def _step(ctrl, z_m, f_n, pg_pa, state=None):
     state = ctrl.state0.copy() if state is None else state
-    meas = np.zeros(MEAS.size)
-    meas[:3] = (z_m, f_n, pg_pa)
+    meas = MEAS.pack(z_m=z_m, force_n=f_n, pressure_pa=pg_pa)
     out = np.zeros(CMD.size)
     force_tracking_step.py_func(0.0, meas, ctrl.params, state, out)
     return out, state
@@ -66,24 +75,46 @@ def test_dead_zone_leaves_the_valves_shut_and_saturation_holds():
     ctrl = ForceController(curve, deadzone_n=1.0).build(1000)
     f_des = float(curve.force_at(5.0))
     out, _ = _step(ctrl, 5e-3, f_des + 0.8, 5 * PA_PER_PSI)
-    assert out[0] == 0.0 and out[1] == 0.0 and out[2] == 0.0
+    assert out[C.DUTY_IN] == 0.0 and out[C.DUTY_OUT] == 0.0 and out[C.Q_DES_M3S] == 0.0
     out, _ = _step(ctrl, 5e-3, f_des - 80.0, 5 * PA_PER_PSI)  # far below: inflate
-    assert out[0] > 0.0 and out[1] == 0.0 and out[2] > 0
+    assert out[C.DUTY_IN] > 0.0 and out[C.DUTY_OUT] == 0.0 and out[C.Q_DES_M3S] > 0
     out, _ = _step(ctrl, 5e-3, f_des + 80.0, 5 * PA_PER_PSI)  # far above: vent
-    assert out[1] > 0.0 and out[0] == 0.0 and out[2] < 0
+    assert out[C.DUTY_OUT] > 0.0 and out[C.DUTY_IN] == 0.0 and out[C.Q_DES_M3S] < 0
     big = np.zeros(2)
-    allocate(out[2] * 1e3, 5 * PA_PER_PSI + P_ATM, AP, 0, big)  # any demand saturates at 100 %
-    assert big[1] == 1.0
+    allocate(out[C.Q_DES_M3S] * 1e3, 5 * PA_PER_PSI + P_ATM, AP, 0, big)  # any demand saturates at 100 %
+    assert big[C.DUTY_OUT] == 1.0
 
 
 def test_pressure_limits_and_invalid_samples_go_safe():
     ctrl = ForceController(get_curve("C1")).build(1000)
     out, _ = _step(ctrl, 5e-3, 10.0, 12.5 * PA_PER_PSI)  # above the 12 psi hard limit
-    assert out[0] == 0.0 and out[1] == 1.0 and int(out[4]) & 4
+    assert out[C.DUTY_IN] == 0.0 and out[C.DUTY_OUT] == 1.0 and int(out[C.STATUS]) & ST_OVERPRESSURE
     out, _ = _step(ctrl, 5e-3, 10.0, 10.0 * PA_PER_PSI)  # at the supply: no more inflow
-    assert out[0] == 0.0 and int(out[4]) & 8
+    assert out[C.DUTY_IN] == 0.0 and int(out[C.STATUS]) & ST_INFLOW_LIMIT
     out, state = _step(ctrl, 5e-3, float("nan"), 5 * PA_PER_PSI)
-    assert out[0] == 0.0 and out[1] == 1.0 and int(out[4]) & 2 and state[S.INITIALISED] == 0.0
+    assert out[C.DUTY_IN] == 0.0 and out[C.DUTY_OUT] == 1.0 and int(out[C.STATUS]) & ST_INVALID
+    assert state[S.INITIALISED] == 0.0
+
+
+def test_the_step_composes_validity_filters_law_and_allocation():
+    # first sample in contact: the filters start at the reading, z-dot = 0 and F_des' = 0,
+    # so rho = 0 and the law is Q = -beta0 tanh(e / mu); the allocation turns Q into duties
+    curve = get_curve("C1")
+    ctrl = ForceController(curve, beta0_m3_s=1e-5, mu_n=5.0).build(1000)
+    f_des = float(curve.force_at(5.0))
+    out, state = _step(ctrl, 5e-3, f_des + 30.0, 5 * PA_PER_PSI)
+    assert state[S.INITIALISED] == 1.0 and state[S.F_DES_N] == pytest.approx(f_des)
+    assert out[C.FORCE_DES_N] == pytest.approx(f_des)
+    assert out[C.Q_DES_M3S] == pytest.approx(-1e-5 * math.tanh(30.0 / 5.0), rel=1e-9)
+    duties = np.zeros(CMD.size)
+    allocate(out[C.Q_DES_M3S], P_ATM + 5 * PA_PER_PSI, AP, 0, duties)
+    assert out[C.DUTY_IN] == 0.0 and out[C.DUTY_OUT] == duties[C.DUTY_OUT] > 0.0
+    assert out[C.STATUS] == 0.0
+    # a stale reading: safe state, and the filters restart with the next fresh sample
+    meas = MEAS.pack(z_m=5e-3, force_n=f_des, pressure_pa=5 * PA_PER_PSI, age_s=0.02)
+    force_tracking_step.py_func(0.0, meas, ctrl.params, state, out)
+    assert state[S.INITIALISED] == 0.0 and out[C.DUTY_OUT] == 1.0
+    assert int(out[C.STATUS]) == ST_STALE | ST_SAFE and meas[M.AGE_S] == 0.02
 
 
 def test_error_reaches_and_stays_in_the_boundary_layer():
@@ -117,7 +148,7 @@ def test_sound_and_paper_rho_differ_on_a_steep_knee():
         state = ctrl.state0.copy()
         for k in range(200):  # 20 mm/s for 0.2 s of samples to settle the velocity filter
             out, state = _step(ctrl, z - (200 - k) * 2e-5, f_des + 3.0, 3 * PA_PER_PSI, state)
-        results[name] = out[2]
+        results[name] = out[C.Q_DES_M3S]
     assert results["sound"] < 0  # vents
     assert results["paper"] > 0  # inflates: wrong sign
     assert math.isfinite(results["paper"])
