@@ -75,14 +75,34 @@ RHO_SOUND = 0.0
 RHO_PAPER = 1.0
 
 _HEAD_FIELDS = [
-    ("dt_s", 1), ("beta0_m3_s", 1), ("mu_n", 1), ("deadzone_n", 1), ("alpha_force", 1),
-    ("alpha_velocity", 1), ("n_poly", 1), ("v_min_m3", 1), ("v_max_m3", 1),
-    ("area_max_m2", 1), ("bound_fraction", 1), ("dfdp_floor_n_psi", 1), ("p_atm_pa", 1),
-    ("rho_form", 1), ("p_max_inflow_pa", 1), ("p_hard_pa", 1), ("kp_m3_s_n", 1),
-    ("kd_m3_n", 1), ("law", 1), ("bandwidth_rad_s", 1), ("stale_s", 1), ("safe_state", 1),
-    ("plaus_tol_n", 1), ("plaus_fraction", 1), ("plaus_samples", 1), ("force_rate_n_s", 1),
-    ("coef", COEF.size), ("alloc", ALLOC.size)]
-
+    ("dt_s", 1),               # sample period [s]
+    ("beta0_m3_s", 1),         # SMC gain beta0 [m^3/s]
+    ("mu_n", 1),               # SMC boundary layer mu [N]
+    ("deadzone_n", 1),         # dead-zone half-width [N]
+    ("alpha_force", 1),        # force (and error-rate) filter factor [-]
+    ("alpha_velocity", 1),     # compression-rate filter factor [-]
+    ("n_poly", 1),             # polytropic exponent [-]
+    ("v_min_m3", 1),           # volume bounds [m^3]
+    ("v_max_m3", 1),
+    ("area_max_m2", 1),        # contact-area bound A_b,u [m^2]
+    ("bound_fraction", 1),     # force-model uncertainty delta [-]
+    ("dfdp_floor_n_psi", 1),   # floor of dF/dP [N/psi]
+    ("p_atm_pa", 1),           # atmosphere [Pa]
+    ("rho_form", 1),           # RHO_SOUND or RHO_PAPER
+    ("p_max_inflow_pa", 1),    # no inflow at or above [Pa gauge]
+    ("p_hard_pa", 1),          # outlets open above [Pa gauge]
+    ("kp_m3_s_n", 1),          # PD gains [m^3/s per N], [m^3 per N]
+    ("kd_m3_n", 1),
+    ("law", 1),                # LAW_SMC or LAW_PD
+    ("bandwidth_rad_s", 1),    # balance-condition bandwidth lambda [rad/s], 0: off
+    ("stale_s", 1),            # staleness timeout [s]
+    ("safe_state", 1),         # SAFE_VENT or SAFE_HOLD
+    ("plaus_tol_n", 1),        # plausibility tolerance [N] and fraction [-]
+    ("plaus_fraction", 1),
+    ("plaus_samples", 1),      # plausibility persistence [samples]
+    ("force_rate_n_s", 1),     # desired-force rate limit [N/s]
+    ("coef", COEF.size),       # eq. 4 coefficients (force_model.COEF)
+    ("alloc", ALLOC.size)]     # allocation (allocation.ALLOC)
 
 def force_params_layout(n_curve: int) -> Layout:
     """Layout of the :class:`ForceController` parameter array for a table of ``n_curve`` points.
