@@ -50,3 +50,9 @@ def reproduced(tmp_path_factory) -> tuple[Path, dict, str]:
         code = main(["reproduce", "--quick", "--out", str(out), "--json", "--jobs", "2"])
     assert code == 0, stderr.getvalue()
     return out, json.loads(stdout.getvalue()), stderr.getvalue()
+
+
+@pytest.fixture(scope="session")
+def quick_report(reproduced) -> Path:
+    """``report.html`` of the shared quick reproduction."""
+    return reproduced[0] / "report.html"

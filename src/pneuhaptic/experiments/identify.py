@@ -180,7 +180,7 @@ class IdentifiedModels:
         Parameters
         ----------
         out : str or pathlib.Path
-            Output folder.
+            Output folder (created).
 
         Returns
         -------
@@ -188,6 +188,7 @@ class IdentifiedModels:
             File stem -> path written.
         """
         written = {}
+        Path(out).mkdir(parents=True, exist_ok=True)
         for stem, attr in MODEL_FILES:
             model: Any = self
             for part in attr.split("."):

@@ -27,6 +27,7 @@ th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}th{background:#f
 td.l,th.l{text-align:left}figure{margin:1em 0}figcaption{font-size:.9em;color:#444}
 img{max-width:100%;border:1px solid #eee}.bad{color:#b00}.ok{color:#070}
 pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.8em;max-height:24em}
+.wide{overflow-x:auto;max-width:100%}
 """
 
 
@@ -81,8 +82,9 @@ def write_report(result: ReproduceResult) -> Path:
     """
     out, doc = result.out, result.doc
     made = _make_figures(result)
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>pneuhaptic reproduction"
-             f"</title><style>{CSS}</style></head><body>",
+    parts = ["<!doctype html><html><head><meta charset='utf-8'>"
+             "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+             f"<title>pneuhaptic reproduction</title><style>{CSS}</style></head><body>",
              "<h1>Smart Shoe bladder: the paper reproduced on the digital twin</h1>",
              f"<p>{html.escape(doc['software'])}. Bench procedures run on the twin, models "
              "identified from the logs they wrote, and the closed-loop evaluation run with "
@@ -129,7 +131,9 @@ def write_report(result: ReproduceResult) -> Path:
     parts.append(f"<h2>Twin parameters</h2><pre>{html.escape(toml)}</pre>")
     parts.append("</body></html>")
     path = out / "report.html"
-    path.write_text("\n".join(parts))
+    page = "\n".join(parts)  # wide tables scroll inside their box, not the page (phones)
+    path.write_text(page.replace("<table>", "<div class='wide'><table>").replace(
+        "</table>", "</table></div>"))
     return path
 
 
