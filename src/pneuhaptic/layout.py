@@ -61,7 +61,7 @@ class Layout:
         if "SIZE" in members:
             raise ValueError(f"Layout {name}: 'size' is reserved")
         members["SIZE"] = k
-        self.enum: type[IntEnum] = IntEnum(name, members)  # type: ignore[misc]
+        self.enum: Any = IntEnum(name, members)  # type: ignore[misc]
 
     def __repr__(self) -> str:
         return f"Layout({self.name!r}, {len(self.fields)} fields, size {self.size})"
