@@ -3,7 +3,7 @@
 Protocol (the paper does not spell it out; this is our reading of Sec. VI and Figs. 13-14):
 start at atmospheric pressure and z = 0, hold 1 s, compress 20 mm at the rate, hold 1 s,
 release at the rate, three cycles, then hold 1 s. The metric is the mean and standard
-deviation of |F - F_des| (measured force) over the samples whose (z, F_des) lie inside the
+deviation of ``|F - F_des|`` (measured force) over the samples whose (z, F_des) lie inside the
 workspace of the controller's force model, as in the paper; the number of those samples
 is reported with them.
 """
@@ -78,7 +78,7 @@ class CaseResult:
     rate_mm_s : float
         Compression rate [mm/s].
     mean_n, std_n : float
-        Mean and standard deviation of |F - F_des| inside the workspace [N].
+        Mean and standard deviation of ``|F - F_des|`` inside the workspace [N].
     n_samples : int
         Samples counted.
     frame : pandas.DataFrame
@@ -104,7 +104,7 @@ class CaseResult:
 
 
 def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
-    """Mean and std of |F - F_des| [N] inside the workspace, and the sample count.
+    """Mean and std of ``|F - F_des|`` [N] inside the workspace, and the sample count.
 
     Parameters
     ----------

@@ -3,8 +3,8 @@
 Stages (each writes its outputs before the next starts, so an interrupted run keeps what
 it finished and a rerun resumes):
 
-1. bench and 2. identify: :mod:`pneuhaptic.experiments.identify` (``logs/bench_*.csv``,
-   the models' JSON files);
+1. bench: the paper's procedures (``logs/bench_*.csv``, :mod:`pneuhaptic.experiments.identify`);
+2. identify: eqs. 4, 6, 7, 8 and the volume from those logs (the models' JSON files);
 3. evaluate: the workspace of the identified force model and C1-C4 at 2, 4, 8, 20 mm/s with
    the sliding-mode controller built from the identified models, and the PD baseline
    (``logs/evaluate_*.parquet``);
