@@ -175,8 +175,8 @@ def test_reproduce_quick_end_to_end(reproduced):
     fm = doc["force_model"]["coefficients"]
     assert fm["zP"] == pytest.approx(3.028, rel=0.1)
     assert doc["bandwidth"]["10"]["bandwidth_hz"] < doc["bandwidth"]["40"]["bandwidth_hz"]
-    assert set(doc["timing_s"]) >= {"bench", "identify", "evaluate", "total"}
-    assert json.loads((out / "results.json").read_text())["table1"] == doc["table1"]
+    assert set(doc["timing_s"]) == {"bench", "identify", "evaluate", "report", "total"}
+    assert json.loads((out / "results.json").read_text()) == doc
     html = (out / "report.html").read_text()
     for fig in ("5", "6", "7", "8", "11", "12", "13", "14"):
         assert f"alt='Fig. {fig}'" in html and f"Fig. {fig}:" in html

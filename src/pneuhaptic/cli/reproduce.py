@@ -55,16 +55,17 @@ def run(args: argparse.Namespace) -> int:
     from ..report.tables import format_summary
     from ..sim.faults import Fault
 
-    t0 = time.perf_counter()
     faults = tuple(Fault.parse(f) for f in args.fault)
     result = reproduce.run(args.out, quick=args.quick, params=load_params(args.params),
                            jobs=args.jobs or (os.cpu_count() or 1), force=args.force,
                            show=not args.no_progress, faults=faults)
+    t0 = time.perf_counter()
     report = write_report(result)
+    result.record_timing("report", time.perf_counter() - t0)
     if args.json:
         emit_json(result.doc)
     else:
         print(format_summary(result.doc))
         print(f"\nreport: {report}  (results.json, logs/, figures/ beside it;"
-              f" {time.perf_counter() - t0:.1f} s)")
+              f" {result.doc['timing_s']['total']:.1f} s)")
     return 0

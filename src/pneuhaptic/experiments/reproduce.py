@@ -89,6 +89,22 @@ class ReproduceResult:
         path.write_text(json.dumps(self.doc, indent=2, default=json_default))
         return path
 
+    def record_timing(self, stage: str, seconds: float) -> None:
+        """Add a later stage's wall time (e.g. the report) to ``timing_s`` and its total,
+        and rewrite ``results.json``.
+
+        Parameters
+        ----------
+        stage : str
+            Stage name (a key of ``doc["timing_s"]``).
+        seconds : float
+            Its wall time [s].
+        """
+        timing = self.doc["timing_s"]
+        timing[stage] = seconds
+        timing["total"] += seconds
+        self.write_json()
+
 
 def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams | None = None,
         jobs: int = 1, force: bool = False, show: bool = True,
