@@ -54,7 +54,10 @@ def _volume():
 def _sweep():
     f = np.geomspace(0.5, 40.0, 15)
     g = gain_db(0.8, 50.0, 2 * np.pi * f)
-    return ([ResponsePoint(fi, gi, 0.0, 1.0) for fi, gi in zip(f, g, strict=True)],), SecondOrderFit()
+    s = 2j * np.pi * f
+    ph = np.degrees(np.angle(50.0**2 / (s**2 + 2 * 0.8 * 50.0 * s + 50.0**2)))
+    return ([ResponsePoint(fi, gi, pi, 1.0) for fi, gi, pi in zip(f, g, ph, strict=True)],), \
+        SecondOrderFit(n_resamples=0)
 
 
 CASES = {"force": (_force, ForceModel), "flow": (_flow, FlowMap), "volume": (_volume, VolumeFit),

@@ -1,15 +1,37 @@
-"""Frequency response estimation from a sweep's reference and output (see
-:mod:`pneuhaptic.ident.sweep` for the methods): stepped-sine segments and their sine fits,
-and the Welch estimate of a chirp."""
+"""Frequency response estimation from a sweep's reference and output.
+
+* **stepped sine**: constant-frequency segments of the reference and their sine fits
+  (:func:`find_segments`, :func:`stepped_sine_response`).
+* **chirp** (:func:`chirp_response`): the ratio of the whole record's transforms,
+  ``H = sum(Y R*) / sum(|R|^2)`` over the DFT bins of log-spaced bands (H1 estimate
+  averaged in frequency rather than over time segments, so it is right for a
+  non-stationary chirp whose every frequency is visited once), with the magnitude-squared
+  coherence of each band ``|sum(Y R*)|^2 / (sum |R|^2 sum |Y|^2)``. When a model of the
+  response is given, the bins are divided by it before averaging and the band's average is
+  multiplied back by its value at the band's centre, so the curvature of the response
+  (and a delay's phase slope) within a band neither biases the estimate nor lowers the
+  coherence. Bands with too little reference power, fewer than ``min_bins`` bins, above
+  ``max_freq_hz`` (half the PWM frequency: above it the sample-and-hold folds the
+  reference) or with coherence below ``min_coherence`` are dropped.
+
+:func:`to_frd` returns points as a python-control ``FrequencyResponseData``.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
+import control
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
 from ..models.second_order import ResponsePoint
 
-__all__ = ["chirp_response", "find_segments", "stepped_sine_response"]
+__all__ = ["CHIRP_MIN_COHERENCE", "chirp_response", "find_segments", "point_response",
+           "stepped_sine_response", "to_frd"]
+
+CHIRP_MIN_COHERENCE = 0.6
+"""Default coherence threshold of a chirp band [-]."""
 
 
 def _sine_fit(t: np.ndarray, y: np.ndarray, freq: float) -> tuple[complex, float]:
@@ -106,9 +128,17 @@ def stepped_sine_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray,
     return points
 
 
+def _detrend(x: np.ndarray) -> np.ndarray:
+    n = np.arange(x.size, dtype=float)
+    a, b = np.polyfit(n, x, 1)
+    return x - (a * n + b)
+
+
 def chirp_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray, *,
-                   min_coherence: float = 0.8) -> list[ResponsePoint]:
-    """Welch estimate of the response of a broadband (chirp) test.
+                   min_coherence: float = CHIRP_MIN_COHERENCE, max_freq_hz: float | None = None,
+                   bands_per_decade: int = 12, min_bins: int = 4,
+                   model: Callable[[np.ndarray], np.ndarray] | None = None) -> list[ResponsePoint]:
+    """Band-averaged whole-record response of a chirp (or any broadband) test.
 
     Parameters
     ----------
@@ -117,23 +147,107 @@ def chirp_response(t: np.ndarray, ref: np.ndarray, out: np.ndarray, *,
     ref, out : ndarray, shape (n,)
         Reference and output (one unit for both).
     min_coherence : float
-        Bins with a lower magnitude-squared coherence are dropped [-].
+        Bands with a lower magnitude-squared coherence are dropped [-].
+    max_freq_hz : float, optional
+        Highest band edge [Hz] (half the PWM frequency for a PWM-driven loop); default
+        the Nyquist frequency.
+    bands_per_decade : int
+        Log-spaced bands per decade of frequency.
+    min_bins : int
+        Fewest DFT bins in a band (narrower low bands are merged upwards).
+    model : callable, optional
+        ``model(freq_hz) -> complex response``: a previous fit that the bins are divided
+        by before averaging (see the module doc).
 
     Returns
     -------
     list of ResponsePoint
-        One per kept frequency bin.
+        One per kept band, at the band's reference-power-weighted mean frequency; its
+        ``coherence`` is the band's magnitude-squared coherence.
     """
-    fs = 1.0 / np.median(np.diff(t))
-    nper = int(min(len(t) // 8, 4 * fs))
-    nper = max(nper, 64)
-    r = ref - ref.mean()
-    y = out - out.mean()
-    f, p_rr = signal.welch(r, fs, nperseg=nper)
-    _, p_ry = signal.csd(r, y, fs, nperseg=nper)
-    _, coh = signal.coherence(r, y, fs, nperseg=nper)
-    h = p_ry / np.where(p_rr > 0, p_rr, np.inf)
-    keep = (f > 0) & (coh >= min_coherence) & (p_rr > 1e-6 * p_rr.max())
-    return [ResponsePoint(float(fi), float(20 * np.log10(abs(hi))),
-                          float(np.degrees(np.angle(hi))), float(ci))
-            for fi, hi, ci in zip(f[keep], h[keep], coh[keep], strict=True)]
+    t = np.asarray(t, float)
+    dt = float(np.median(np.diff(t)))
+    fs = 1.0 / dt
+    r = _detrend(np.asarray(ref, float))
+    y = _detrend(np.asarray(out, float))
+    rf, yf = np.fft.rfft(r), np.fft.rfft(y)
+    f = np.fft.rfftfreq(r.size, dt)
+    prr = np.abs(rf) ** 2
+    top = min(fs / 2, max_freq_hz if max_freq_hz is not None else fs / 2)
+    live = (f > 0) & (f <= top) & (prr > 1e-6 * prr[1:].max())
+    if not live.any():
+        return []
+    f_lo, f_hi = f[live].min(), f[live].max()
+    n_edges = max(2, int(np.ceil(np.log10(f_hi / f_lo) * bands_per_decade)) + 1)
+    edges = np.geomspace(f_lo, f_hi * (1 + 1e-9), n_edges)
+    corr = np.ones_like(rf)
+    if model is not None:
+        g = np.asarray(model(f[live]), complex)
+        corr[live] = np.where(np.abs(g) > 0, g, 1.0)
+    points = []
+    start = edges[0]
+    for stop in edges[1:]:
+        k = np.flatnonzero(live & (f >= start) & (f < stop))
+        if k.size < min_bins and stop < edges[-1]:
+            continue  # merge with the next band
+        start = stop
+        if k.size < min_bins:
+            continue
+        w = prr[k]
+        yc = yf[k] / corr[k]
+        syr = np.sum(yc * np.conj(rf[k]))
+        srr, syy = np.sum(w), np.sum(np.abs(yc) ** 2)
+        if srr <= 0 or syy <= 0:
+            continue
+        fc = float(np.sum(f[k] * w) / srr)
+        h = syr / srr
+        if model is not None:
+            h = h * complex(np.asarray(model(np.array([fc])), complex)[0])
+        coh = float(abs(syr) ** 2 / (srr * syy))
+        if coh < min_coherence or h == 0:
+            continue
+        points.append(ResponsePoint(fc, float(20 * np.log10(abs(h))), float(np.degrees(np.angle(h))),
+                                    min(coh, 1.0)))
+    return points
+
+
+def point_response(points: Sequence[ResponsePoint]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frequencies, complex responses and coherences of response points.
+
+    Parameters
+    ----------
+    points : sequence of ResponsePoint
+        Measured points.
+
+    Returns
+    -------
+    freq_hz : ndarray, shape (m,)
+        Frequencies [Hz].
+    response : ndarray of complex, shape (m,)
+        ``10^(gain_db / 20) exp(j phase)``.
+    coherence : ndarray, shape (m,)
+        Coherence of each point [-].
+    """
+    f = np.array([p.freq_hz for p in points], float)
+    h = np.array([10 ** (p.gain_db / 20) * np.exp(1j * np.radians(p.phase_deg)) for p in points],
+                 complex)
+    c = np.array([p.coherence for p in points], float)
+    return f, h, c
+
+
+def to_frd(points: Sequence[ResponsePoint]) -> control.FrequencyResponseData:
+    """Response points as a python-control ``FrequencyResponseData`` (sorted by frequency).
+
+    Parameters
+    ----------
+    points : sequence of ResponsePoint
+        Measured points (at least one).
+
+    Returns
+    -------
+    control.FrequencyResponseData
+        Frequencies in rad/s, as python-control expects.
+    """
+    f, h, _ = point_response(points)
+    order = np.argsort(f)
+    return control.FrequencyResponseData(h[order], 2 * np.pi * f[order])

@@ -1,24 +1,30 @@
 """Closed-loop bandwidth from a frequency sweep: frequency response and the eq. 8 fit.
 
 Frequency response estimation from ``pressure_des_psi`` (input) and ``pressure_psi``
-(output):
+(output), see :mod:`pneuhaptic.ident.response`:
 
-* **stepped sine**: segments of constant frequency are found from the reference itself
-  (its zero crossings; at least three periods that agree within 1 % form one segment). In
-  each segment, after discarding the first third as the transient, both signals are fitted
-  by least squares with ``A sin + B cos + C`` at the segment's frequency (refined to the
-  reference's own peak), which removes offsets; the ratio of the complex amplitudes is the
-  response, and the share of the output's variance the sinusoid explains is reported as
-  the coherence.
-* **chirp** (no constant-frequency segments): Welch cross-spectral estimate
-  ``H = P_ur / P_rr`` with the magnitude-squared coherence, on 50 % overlapping segments;
-  bins with coherence below 0.8 are dropped.
+* **stepped sine**: constant-frequency segments found from the reference itself, each
+  fitted with ``A sin + B cos + C`` after its first third; the share of the output's
+  variance the sinusoid explains is the coherence.
+* **chirp**: the ratio of the whole record's transforms averaged into log-spaced bands,
+  with the coherence of each band. The estimate is made twice: the second pass divides
+  the bins by the first fit before averaging (no curvature or delay bias within a band).
 
-Eq. 8, ``G(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)``, is fitted to the gain in dB by
-nonlinear least squares (``scipy.optimize.least_squares``), as the paper fits the magnitude
-plot (Fig. 8): PWM sample-and-hold adds dead time whose phase a second-order model cannot
-carry. The bandwidth is the -3 dB frequency of the fitted transfer function by
-``control.bandwidth``.
+Only points below half the PWM frequency (``pwm_hz``; above it the sample-and-hold folds
+the reference) and with coherence at or above ``min_coherence`` (0.6 by default) are
+kept. Eq. 8 is then fitted (:mod:`pneuhaptic.ident.frf_fit`): by default to the complex
+response with the DC gain K and the delay tau fitted, the known PWM sample-and-hold
+modelled when ``pwm_hz`` is given, and the points weighted by their coherence; or, with
+``fit="magnitude"``, as the paper fits Fig. 8 (gain in dB, K = 1, no delay). The result
+is a python-control transfer function ``K G(s)`` (the delay separate, or as a Pade
+approximant) and the measured points as ``control.FrequencyResponseData``; the bandwidth
+is ``control.bandwidth`` of the transfer function.
+
+Uncertainty: the frequencies (points) are resampled with replacement and eq. 8 refitted
+(:mod:`pneuhaptic.ident.bootstrap`), giving 95 % intervals of zeta, wn, the bandwidth, K and
+tau (``ci95_``). Guards (:mod:`pneuhaptic.ident.guards`): a parameter on its bound, a
+rank-deficient Jacobian, a natural frequency beyond three times the highest measured
+frequency or a negative delay (below -2 ms) refuse the fit unless ``allow_degenerate``.
 """
 
 from __future__ import annotations
@@ -28,12 +34,21 @@ from typing import Any, Literal, get_args
 
 import control
 import numpy as np
-from scipy import optimize
 
 from ..errors import IdentificationError, NotFittedError, ParameterError
-from ..models.second_order import ResponsePoint, SecondOrderModel, gain_db, second_order
+from ..models.second_order import ResponsePoint, SecondOrderModel, second_order
 from .base import Estimator
-from .response import chirp_response, find_segments, stepped_sine_response
+from .bootstrap import DEFAULT_RESAMPLES
+from .frf_fit import FitKind, check_kind, fit_response, model_response, response_guards, response_intervals
+from .guards import resolve
+from .response import (
+    CHIRP_MIN_COHERENCE,
+    chirp_response,
+    find_segments,
+    point_response,
+    stepped_sine_response,
+    to_frd,
+)
 
 __all__ = ["MIN_FREQUENCIES", "ResponsePoint", "SecondOrderFit", "SecondOrderModel", "SweepMethod",
            "chirp_response", "find_segments", "second_order", "stepped_sine_response"]
@@ -61,7 +76,20 @@ class SecondOrderFit(Estimator):
         How the response is estimated (see the module doc); "auto" uses the stepped sine
         when the reference has at least ``MIN_FREQUENCIES`` constant-frequency segments.
     min_coherence : float
-        Chirp bins below this coherence are dropped [-].
+        Points (chirp bands, stepped-sine segments) below this coherence are dropped [-].
+    fit : {"complex", "magnitude"}
+        Complex fit with gain and delay (default) or the paper's dB-magnitude fit.
+    pwm_hz : float, optional
+        PWM frequency of the loop [Hz]: points at or above ``pwm_hz / 2`` are dropped and
+        (with ``model_hold``) its sample-and-hold is part of the fitted response.
+    model_hold : bool
+        Model the PWM sample-and-hold ``(1 - exp(-s T)) / (s T)`` in the complex fit.
+    n_resamples : int
+        Bootstrap resamples for ``ci95_`` (0: no intervals).
+    allow_degenerate : bool
+        Keep a degenerate fit with a warning (``degenerate_``) instead of refusing it.
+    seed : int
+        Seed of the bootstrap.
 
     Attributes
     ----------
@@ -73,63 +101,92 @@ class SecondOrderFit(Estimator):
         Natural frequency [rad/s].
     bandwidth_hz_ : float
         -3 dB frequency of the fit [Hz].
+    gain_ : float
+        DC gain K [-].
+    delay_s_ : float
+        Delay tau [s].
     points_ : tuple of ResponsePoint
         Measured response points.
     method_ : str
         ``"stepped-sine"``, ``"chirp"`` or ``"points"`` (:meth:`fit_points`).
     rmse_db_ : float
         RMS gain error at the points [dB].
+    ci95_ : dict of str to (float, float)
+        95 % bootstrap intervals.
+    degenerate_ : tuple of str
+        Reasons the fit is degenerate (empty when it is not).
     """
 
-    def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = 0.8) -> None:
+    def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = CHIRP_MIN_COHERENCE,
+                 fit: FitKind = "complex", pwm_hz: float | None = None, model_hold: bool = True,
+                 n_resamples: int = DEFAULT_RESAMPLES, allow_degenerate: bool = False,
+                 seed: int = 0) -> None:
         _check_method(method)
+        check_kind(fit)
+        if pwm_hz is not None and not pwm_hz > 0:
+            raise IdentificationError(f"pwm_hz={pwm_hz!r}: expected a PWM frequency > 0 Hz")
         self.method = method
         self.min_coherence = min_coherence
+        self.fit_kind: FitKind = fit
+        self.pwm_hz = pwm_hz
+        self.model_hold = model_hold
+        self.n_resamples = n_resamples
+        self.allow_degenerate = allow_degenerate
+        self.seed = seed
 
     def __repr__(self) -> str:
         state = repr(self.model_) if hasattr(self, "_model") else "not fitted"
-        return f"SecondOrderFit(method={self.method!r}, min_coherence={self.min_coherence:g}): {state}"
+        return (f"SecondOrderFit(method={self.method!r}, min_coherence={self.min_coherence:g}, "
+                f"fit={self.fit_kind!r}, pwm_hz={self.pwm_hz}): {state}")
 
-    def fit_points(self, points: list[ResponsePoint]) -> SecondOrderFit:
+    @property
+    def _hold(self) -> float | None:
+        return self.pwm_hz if (self.model_hold and self.fit_kind == "complex") else None
+
+    def fit_points(self, points: list[ResponsePoint], *, source: str = "points") -> SecondOrderFit:
         """Fit eq. 8 to measured response points (``method_`` is ``"points"``).
 
         Parameters
         ----------
         points : list of ResponsePoint
             At least ``MIN_FREQUENCIES`` measured points.
+        source : str
+            Name of the data in error messages.
 
         Returns
         -------
         SecondOrderFit
             self, fitted.
         """
-        return self._fit_points(points, "points", "points")
+        return self._fit_points(points, "points", source)
+
+    def _select(self, points: list[ResponsePoint]) -> list[ResponsePoint]:
+        top = np.inf if self.pwm_hz is None else self.pwm_hz / 2
+        return [p for p in points if p.freq_hz < top and p.coherence >= self.min_coherence
+                and np.isfinite(p.gain_db)]
 
     def _fit_points(self, points: list[ResponsePoint], method: str, source: str) -> SecondOrderFit:
+        points = self._select(points)
         if len(points) < MIN_FREQUENCIES:
             raise IdentificationError(
-                f"{source}: the sweep has {len(points)} usable frequencies; at least {MIN_FREQUENCIES} "
-                "are needed to fit eq. 8. Record more frequencies, up to where the gain falls "
-                "below -10 dB")
-        f = np.array([p.freq_hz for p in points])
-        g = np.array([p.gain_db for p in points])
-        w = 2 * np.pi * f
-        # start: wn where the gain first falls to -3 dB, zeta 0.7
-        below = np.flatnonzero(g < -3.0)
-        wn0 = w[below[0]] if below.size else w[-1]
-
-        def resid(x: np.ndarray) -> np.ndarray:
-            return gain_db(x[0], x[1], w) - g
-
-        if not np.all(np.isfinite(g)):
+                f"{source}: the sweep has {len(points)} usable frequencies (below "
+                f"{'pwm_hz/2' if self.pwm_hz else 'Nyquist'}, coherence >= {self.min_coherence:g}); "
+                f"at least {MIN_FREQUENCIES} are needed to fit eq. 8. Record more frequencies, up to "
+                "where the gain falls below -10 dB")
+        f, h, coh = point_response(points)
+        if not np.all(np.isfinite(h)) or np.any(h == 0):
             raise IdentificationError(f"{source}: the measured gain is not finite (no output motion?)")
-        wn0 = float(min(max(wn0, 0.2), 9e3))
-        res = optimize.least_squares(resid, x0=[0.7, wn0], bounds=([0.05, 0.1], [10.0, 1e4]))
-        zeta, wn = float(res.x[0]), float(res.x[1])
+        r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold)
+        degenerate = resolve(response_guards(r, f), source=source, what="eq. 8 fit",
+                             allow_degenerate=self.allow_degenerate, stacklevel=4)
+        ci = response_intervals(f, h, coh, r, kind=self.fit_kind, hold_hz=self._hold,
+                                n_resamples=self.n_resamples, seed=self.seed)
         try:
+            bw = float(control.bandwidth(second_order(r.zeta, r.wn_rad_s)) / (2 * np.pi))
             self._model = SecondOrderModel(
-                zeta, wn, float(control.bandwidth(second_order(zeta, wn)) / (2 * np.pi)),
-                tuple(points), method, float(np.sqrt(np.mean(res.fun**2))))
+                r.zeta, r.wn_rad_s, bw, tuple(points), method, r.rmse_db, gain=r.gain,
+                delay_s=r.delay_s, fit=self.fit_kind, hold_hz=float(self._hold or 0.0), ci95=ci,
+                degenerate=degenerate)
         except ParameterError as exc:
             raise IdentificationError(f"{source}: the fitted eq. 8 is not usable ({exc})") from None
         return self
@@ -168,8 +225,22 @@ class SecondOrderFit(Estimator):
         segments = find_segments(t, ref) if method in ("auto", "stepped") else []
         if method == "stepped" or (method == "auto" and len(segments) >= MIN_FREQUENCIES):
             return self._fit_points(stepped_sine_response(t, ref, out, segments), "stepped-sine", source)
-        return self._fit_points(chirp_response(t, ref, out, min_coherence=self.min_coherence), "chirp",
-                                source)
+        top = None if self.pwm_hz is None else self.pwm_hz / 2
+        first = chirp_response(t, ref, out, min_coherence=0.0, max_freq_hz=top)
+        sel = self._select(first)
+        if len(sel) >= MIN_FREQUENCIES:
+            f, h, coh = point_response(sel)
+            r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold)
+            hold = self._hold
+
+            def prior(ff: np.ndarray) -> np.ndarray:
+                return model_response(ff, r.gain, r.zeta, r.wn_rad_s, r.delay_s, hold)
+            first = chirp_response(t, ref, out, min_coherence=0.0, max_freq_hz=top, model=prior)
+        return self._fit_points(first, "chirp", source)
+
+    def frd(self) -> control.FrequencyResponseData:
+        """The measured points as a python-control ``FrequencyResponseData``."""
+        return to_frd(self.points_)
 
     @property
     def model_(self) -> SecondOrderModel:
@@ -194,6 +265,26 @@ class SecondOrderFit(Estimator):
         return self.model_.bandwidth_hz
 
     @property
+    def gain_(self) -> float:
+        """DC gain K [-]."""
+        return self.model_.gain
+
+    @property
+    def delay_s_(self) -> float:
+        """Delay tau [s]."""
+        return self.model_.delay_s
+
+    @property
+    def ci95_(self) -> dict[str, tuple[float, float]]:
+        """95 % bootstrap intervals (zeta, wn_rad_s, bandwidth_hz; gain, delay_s)."""
+        return self.model_.ci95
+
+    @property
+    def degenerate_(self) -> tuple[str, ...]:
+        """Why the fit is degenerate (empty when it is not)."""
+        return self.model_.degenerate
+
+    @property
     def points_(self) -> tuple[ResponsePoint, ...]:
         """Measured response points the fit used."""
         return self.model_.points
@@ -208,9 +299,19 @@ class SecondOrderFit(Estimator):
         """RMS gain error of the fit at the measured points [dB]."""
         return self.model_.rmse_db
 
-    def transfer_function(self) -> control.TransferFunction:
-        """The fitted eq. 8 as a python-control transfer function."""
-        return self.model_.transfer_function()
+    def transfer_function(self, pade_order: int | None = None) -> control.TransferFunction:
+        """The fitted ``K G(s)`` (delay as a Pade approximant with ``pade_order``).
+
+        Parameters
+        ----------
+        pade_order : int, optional
+            Order of the delay's Pade approximant; default: the delay is left out.
+
+        Returns
+        -------
+        control.TransferFunction
+        """
+        return self.model_.transfer_function(pade_order)
 
     def predict(self, freq_hz: Any) -> np.ndarray:
         """Gain of the fit [dB] at ``freq_hz``.

@@ -1,0 +1,332 @@
+"""Fitting eq. 8 to a measured frequency response.
+
+Two fits (``kind``):
+
+* ``"complex"`` (default): the complex response
+  ``H(s) = K wn^2 exp(-s tau) / (s^2 + 2 zeta wn s + wn^2) * Z(s)`` with the DC gain ``K``
+  and the delay ``tau`` fitted. ``Z(s) = (1 - exp(-s T)) / (s T)`` is the known PWM
+  sample-and-hold of period ``T = 1 / hold_hz`` when one is given (its magnitude droop
+  and half-period delay are then not attributed to zeta, wn or tau), else 1. The residual
+  of each point is the relative complex error ``H_model / H - 1`` weighted by
+  ``sqrt(gamma^2 / (1 - gamma^2))`` of its coherence ``gamma^2`` (the inverse of the
+  estimate's relative standard error), so a low-coherence point counts less.
+* ``"magnitude"``: the paper's fit of the gain in dB with the DC gain fixed at 1 and no
+  delay (Fig. 8).
+
+Both use ``scipy.optimize.least_squares`` within bounds (:data:`BOUNDS`), started from
+the best points of a coarse grid. The bandwidth of eq. 8 (relative to its DC gain) does
+not depend on ``K`` or ``tau``: :func:`bandwidth_rad_s` is its closed form, which agrees
+with ``control.bandwidth``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+import numpy as np
+from scipy import optimize
+
+from ..errors import IdentificationError
+from ..models.second_order import gain_db
+from .bootstrap import bootstrap, percentile_intervals
+from .guards import at_bounds, rank_deficient
+
+__all__ = ["BOUNDS", "FitKind", "ResponseFit", "bandwidth_rad_s", "fit_response", "model_response",
+           "response_guards", "response_intervals"]
+
+FitKind = Literal["complex", "magnitude"]
+"""The eq. 8 fit: complex response with gain and delay, or the paper's dB magnitude."""
+
+BOUNDS: dict[str, tuple[float, float]] = {
+    "gain": (0.1, 10.0), "zeta": (0.02, 10.0), "wn_rad_s": (0.1, 1e4), "delay_s": (-0.05, 0.25)}
+"""Bounds of the complex fit's parameters (DC gain [-], damping [-], wn [rad/s], delay [s]).
+The delay may go slightly negative so that a true delay of 0 is not on a bound."""
+
+HINTS: dict[str, str] = {
+    "gain": "record down to a frequency well below the bandwidth (the DC gain)",
+    "zeta": "record frequencies around and above the resonance, up to where the gain falls "
+            "below -10 dB",
+    "wn_rad_s": "record frequencies up to where the gain falls below -10 dB",
+    "delay_s": "record the phase at frequencies where the delay shows (above the bandwidth, "
+               "below half the PWM frequency)",
+}
+"""What data pins each parameter (quoted by the degenerate-fit guards)."""
+
+
+def check_kind(kind: str) -> None:
+    """Refuse an unknown fit kind, naming it.
+
+    Parameters
+    ----------
+    kind : str
+        ``"complex"`` or ``"magnitude"``.
+    """
+    if kind not in get_args(FitKind):
+        raise IdentificationError(f"fit={kind!r}: expected one of {list(get_args(FitKind))}")
+
+
+def bandwidth_rad_s(zeta: float | np.ndarray, wn_rad_s: float | np.ndarray) -> np.ndarray:
+    """-3 dB frequency of eq. 8 [rad/s] (closed form; equals ``control.bandwidth``).
+
+    Parameters
+    ----------
+    zeta : float or ndarray
+        Damping ratio [-].
+    wn_rad_s : float or ndarray
+        Natural frequency [rad/s].
+
+    Returns
+    -------
+    ndarray
+    """
+    z2 = np.asarray(zeta, float) ** 2
+    return np.asarray(wn_rad_s, float) * np.sqrt(1 - 2 * z2 + np.sqrt(4 * z2**2 - 4 * z2 + 2))
+
+
+def model_response(freq_hz: np.ndarray, gain: float, zeta: float, wn_rad_s: float, delay_s: float,
+                   hold_hz: float | None = None) -> np.ndarray:
+    """Complex response of eq. 8 with gain, delay and (optionally) the PWM hold.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (m,)
+        Frequencies [Hz].
+    gain : float
+        DC gain K [-].
+    zeta : float
+        Damping ratio [-].
+    wn_rad_s : float
+        Natural frequency [rad/s].
+    delay_s : float
+        Pure delay [s].
+    hold_hz : float, optional
+        Rate of a zero-order hold in the path [Hz] (None: no hold).
+
+    Returns
+    -------
+    ndarray of complex, shape (m,)
+    """
+    s = 2j * np.pi * np.asarray(freq_hz, float)
+    h = gain * wn_rad_s**2 / (s**2 + 2 * zeta * wn_rad_s * s + wn_rad_s**2) * np.exp(-s * delay_s)
+    if hold_hz:
+        period = 1.0 / hold_hz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where(s == 0, 1.0, (1 - np.exp(-s * period)) / (s * period))
+        h = h * z
+    return np.asarray(h)
+
+
+@dataclass(frozen=True)
+class ResponseFit:
+    """Result of :func:`fit_response`.
+
+    Attributes
+    ----------
+    gain : float
+        DC gain K [-] (1 for the magnitude fit).
+    zeta : float
+        Damping ratio [-].
+    wn_rad_s : float
+        Natural frequency [rad/s].
+    delay_s : float
+        Delay [s] (0 for the magnitude fit).
+    rmse_db : float
+        RMS gain error at the points [dB].
+    names : tuple of str
+        Names of the fitted parameters (the optimiser's coordinates).
+    x : ndarray, shape (p,)
+        Solution in the optimiser's coordinates.
+    lower, upper : ndarray, shape (p,)
+        Their bounds.
+    jac : ndarray, shape (m, p)
+        Jacobian of the residuals at the solution.
+    """
+
+    gain: float
+    zeta: float
+    wn_rad_s: float
+    delay_s: float
+    rmse_db: float
+    names: tuple[str, ...]
+    x: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    jac: np.ndarray
+
+
+def _weights(coh: np.ndarray) -> np.ndarray:
+    c = np.clip(np.asarray(coh, float), 0.05, 0.999)
+    w = np.sqrt(c / (1 - c))
+    return w / w.mean()
+
+
+def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarray, *,
+                 kind: FitKind = "complex", hold_hz: float | None = None,
+                 start: tuple[float, float, float, float] | None = None) -> ResponseFit:
+    """Fit eq. 8 to measured points (see the module doc).
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (m,)
+        Frequencies [Hz] (> 0).
+    response : ndarray of complex, shape (m,)
+        Measured output / reference.
+    coherence : ndarray, shape (m,)
+        Coherence of each point, 0-1 [-].
+    kind : {"complex", "magnitude"}
+        The fit.
+    hold_hz : float, optional
+        Known zero-order hold in the path [Hz] (complex fit only).
+    start : tuple of float, optional
+        ``(gain, zeta, wn_rad_s, delay_s)`` to start from instead of the grid (for the
+        bootstrap's refits).
+
+    Returns
+    -------
+    ResponseFit
+    """
+    check_kind(kind)
+    f = np.asarray(freq_hz, float)
+    h = np.asarray(response, complex)
+    w = 2 * np.pi * f
+    if kind == "magnitude":
+        g = 20 * np.log10(np.abs(h))
+        below = np.flatnonzero(g < -3.0)
+        wn0 = float(min(max(w[below[0]] if below.size else w[-1], 0.2), 9e3))
+        x0 = [0.7, wn0] if start is None else [start[1], start[2]]
+        lo, hi = np.array([0.05, 0.1]), np.array([10.0, 1e4])
+        res = optimize.least_squares(lambda x: gain_db(x[0], x[1], w) - g, x0=np.clip(x0, lo, hi),
+                                     bounds=(lo, hi))
+        return ResponseFit(1.0, float(res.x[0]), float(res.x[1]), 0.0,
+                           float(np.sqrt(np.mean(res.fun**2))), ("zeta", "wn_rad_s"), res.x, lo, hi,
+                           res.jac)
+    wt = _weights(coherence)
+    names = ("gain", "zeta", "wn_rad_s", "delay_s")
+    lo = np.array([np.log(BOUNDS["gain"][0]), BOUNDS["zeta"][0], np.log(BOUNDS["wn_rad_s"][0]),
+                   BOUNDS["delay_s"][0]])
+    hi = np.array([np.log(BOUNDS["gain"][1]), BOUNDS["zeta"][1], np.log(BOUNDS["wn_rad_s"][1]),
+                   BOUNDS["delay_s"][1]])
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        e = model_response(f, np.exp(x[0]), x[1], np.exp(x[2]), x[3], hold_hz) / h - 1.0
+        return np.concatenate([wt * e.real, wt * e.imag])
+
+    if start is not None:
+        starts = [np.clip([np.log(start[0]), start[1], np.log(start[2]), start[3]], lo, hi)]
+    else:
+        starts = _grid_starts(f, h, wt, hold_hz, lo, hi)
+    best = None
+    for x0 in starts:
+        res = optimize.least_squares(resid, x0, bounds=(lo, hi), x_scale=[0.1, 0.1, 0.1, 0.005])
+        if best is None or res.cost < best.cost:
+            best = res
+    assert best is not None
+    x = best.x
+    gain, zeta, wn, tau = float(np.exp(x[0])), float(x[1]), float(np.exp(x[2])), float(x[3])
+    gm = 20 * np.log10(np.abs(model_response(f, gain, zeta, wn, tau, hold_hz)))
+    rmse = float(np.sqrt(np.mean((gm - 20 * np.log10(np.abs(h))) ** 2)))
+    return ResponseFit(gain, zeta, wn, tau, rmse, names, x, lo, hi, best.jac)
+
+
+def _grid_starts(f: np.ndarray, h: np.ndarray, wt: np.ndarray, hold_hz: float | None,
+                 lo: np.ndarray, hi: np.ndarray, n_best: int = 3) -> list[np.ndarray]:
+    k0 = float(np.clip(np.abs(h[np.argmin(f)]), np.exp(lo[0]) * 1.01, np.exp(hi[0]) * 0.99))
+    zetas = np.array([0.2, 0.4, 0.7, 1.0, 1.6, 3.0])
+    wns = 2 * np.pi * np.geomspace(max(f.min(), 0.05), 3 * f.max(), 14)
+    taus = np.array([0.0, 0.005, 0.01, 0.02, 0.04, 0.08])
+    cand = []
+    for zeta in zetas:
+        for wn in wns:
+            for tau in taus:
+                e = model_response(f, k0, zeta, wn, tau, hold_hz) / h - 1.0
+                cand.append((float(np.sum(wt**2 * np.abs(e) ** 2)), zeta, wn, tau))
+    cand.sort(key=lambda c: c[0])
+    return [np.clip([np.log(k0), z, np.log(wn), tau], lo, hi) for _, z, wn, tau in cand[:n_best]]
+
+
+def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
+    """Why an eq. 8 fit is degenerate (see :mod:`pneuhaptic.ident.guards`).
+
+    A parameter on its bound, a rank-deficient Jacobian, a natural frequency beyond three
+    times the highest measured frequency, or a delay below -2 ms.
+
+    Parameters
+    ----------
+    r : ResponseFit
+        The fit.
+    freq_hz : ndarray, shape (m,)
+        The measured frequencies [Hz].
+
+    Returns
+    -------
+    list of str
+        Empty when the fit is not degenerate.
+    """
+    reasons = at_bounds(r.names, r.x, list(r.lower), list(r.upper), HINTS)
+    reasons += rank_deficient(r.names, r.jac, HINTS)
+    if r.wn_rad_s > 3 * 2 * np.pi * float(np.max(freq_hz)):
+        reasons.append(f"wn_rad_s = {r.wn_rad_s:.4g} rad/s lies beyond three times the highest "
+                       f"measured frequency ({float(np.max(freq_hz)):.3g} Hz); {HINTS['wn_rad_s']}")
+    if r.delay_s < -0.002:
+        reasons.append(f"delay_s = {1e3 * r.delay_s:.3g} ms is negative (non-causal); {HINTS['delay_s']}")
+    return reasons
+
+
+def response_intervals(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarray, r: ResponseFit,
+                       *, kind: FitKind, hold_hz: float | None, n_resamples: int, seed: int = 0
+                       ) -> dict[str, tuple[float, float]]:
+    """95 % intervals of an eq. 8 fit by resampling its frequencies.
+
+    Each resample draws the measured points with replacement and refits eq. 8 from the
+    full fit's values (:mod:`pneuhaptic.ident.bootstrap`); the percentile intervals are
+    widened by ``sqrt(m / (m - 1))`` for ``m`` points.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (m,)
+        Frequencies [Hz].
+    response : ndarray of complex, shape (m,)
+        Measured responses.
+    coherence : ndarray, shape (m,)
+        Their coherence [-].
+    r : ResponseFit
+        The fit on all points.
+    kind : {"complex", "magnitude"}
+        The fit.
+    hold_hz : float, optional
+        Modelled sample-and-hold [Hz].
+    n_resamples : int
+        Resamples (0: no intervals).
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    dict of str to (float, float)
+        ``zeta``, ``wn_rad_s``, ``bandwidth_hz`` and (complex fit) ``gain``, ``delay_s``;
+        empty without resamples.
+    """
+    m = freq_hz.size
+    if n_resamples <= 0 or m < 4:
+        return {}
+    start = (r.gain, r.zeta, r.wn_rad_s, r.delay_s)
+
+    def values(b: ResponseFit) -> np.ndarray:
+        return np.array([b.zeta, b.wn_rad_s, float(bandwidth_rad_s(b.zeta, b.wn_rad_s)) / (2 * np.pi),
+                         b.gain, b.delay_s])
+
+    def refit(counts: np.ndarray) -> np.ndarray | None:
+        k = np.repeat(np.arange(m), counts.astype(int))
+        if np.unique(k).size < 3:
+            return None
+        return values(fit_response(freq_hz[k], response[k], coherence[k], kind=kind, hold_hz=hold_hz,
+                                   start=start))
+
+    names = ["zeta", "wn_rad_s", "bandwidth_hz"] + (["gain", "delay_s"] if kind == "complex" else [])
+    samples = bootstrap(m, refit, n_resamples=n_resamples, seed=seed)
+    if samples.size == 0:
+        return {}
+    p = len(names)
+    return percentile_intervals(names, samples[:, :p], center=values(r)[:p],
+                                inflation=float(np.sqrt(m / (m - 1))))
