@@ -274,11 +274,10 @@ class TwinBackend:
                  out: np.ndarray) -> None:
             controller(t, meas, out)
 
-        py_tick = tick.py_func
         empty = np.zeros(0)
-        for k in range(self.k, self.n_ticks):
-            py_tick(k, self.prm, self.setup, self.aprm, self.kt, self.kz, self.y, self.vs,
-                    self.pwm, step, empty, empty, self.rng, self.work, self.log, k)
+        tick.py_func(self.k, self.n_ticks - self.k, self.prm, self.setup, self.aprm, self.kt,
+                     self.kz, self.y, self.vs, self.pwm, step, empty, empty, self.rng, self.work,
+                     self.log, self.k)
         self.k = self.n_ticks
         return self.log
 

@@ -1,6 +1,7 @@
 """Compiled loops per controller kernel, produced here so that no controller builds its own.
 
-Every loop is a ``for`` over :func:`pneuhaptic.sim.tick.tick`. numba caches a function on
+Every loop runs :func:`pneuhaptic.sim.tick.tick`: the single loop a chunk of ticks at once, the
+batch loop one tick at a time per bladder. numba caches a function on
 disk only if every function it calls is a module-level global, so a loop that takes the
 controller kernel as an argument cannot be cached, and compiling the twin costs seconds
 per process. For each kernel that is importable by ``kernel.py_func.__module__`` and
@@ -65,10 +66,8 @@ def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n
     rng : ndarray of uint64, shape (1,)
     log : ndarray, shape (n_ticks, LOG.size)
     """
-    work = scratch()
-    for k in range(k0, k0 + n_ticks):
-        tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log,
-             k - k0)
+    tick(k0, n_ticks, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, scratch(),
+         log, 0)
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -107,7 +106,7 @@ def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks,
         row = np.zeros((1, _N_LOG))
         for k in range(n_ticks):
             rec = k % decimate == 0
-            tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
+            tick(k, 1, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
                  row, LOG_ROW if rec else NO_ROW)
             if rec:
                 force_out[b, k // decimate] = row[LOG_ROW, L.FORCE_N]

@@ -120,16 +120,34 @@ def simulate_python(profile: Profile,
                     name: str = "python") -> SimulationResult:
     """Run the twin with a controller written in plain Python.
 
-    The plant, sensors and logging are the same compiled pieces as :func:`simulate`; only
-    the controller call is interpreted, once per sample. Slower, but any Python code can
-    be tried before it is written as a kernel.
+    The same tick as :func:`simulate` (:func:`pneuhaptic.sim.tick.tick`, run through its
+    ``py_func`` by :meth:`~pneuhaptic.sim.backend.TwinBackend.run`): plant, sensors,
+    actuator layer and logging stay compiled; only the controller call is interpreted,
+    once per sample. Slower, but any Python code can be tried before it is written as a
+    kernel.
 
     Parameters
     ----------
+    profile : Profile
+        Compression z(t) imposed by the AFS robot.
     controller : callable
-        ``controller(t, meas, out)``: read ``meas`` (compression [m], force [N], gauge
-        pressure [Pa], flow [SLPM]) and fill ``out`` (inlet duty 0-1, outlet duty 0-1,
-        desired flow [m^3/s], desired force [N], status).
+        ``controller(t, meas, out)``: read ``meas`` (layout MEAS: compression [m], force
+        [N], gauge pressure [Pa], flow [SLPM], age [s]) and fill ``out`` (layout CMD: inlet
+        duty 0-1, outlet duty 0-1, desired flow [m^3/s], desired force [N], status).
+    params : TwinParams, optional
+        Twin parameters (defaults: the calibrated bench).
+    setup : BenchSetup, optional
+        Regulator, flow meter, initial pressure and faults.
+    duration_s : float, optional
+        Simulated time [s]; defaults to the profile's duration.
+    seed : int
+        Seed of the sensor noise.
+    name : str
+        Controller name recorded in the metadata.
+
+    Returns
+    -------
+    SimulationResult
     """
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
@@ -143,9 +161,10 @@ def simulate_python(profile: Profile,
 class BatchResult:
     """Traces of a batch run.
 
-    Attributes
+    Parameters
     ----------
     time_s : ndarray, shape (n_samples,)
+        Sample times [s].
     force_N : ndarray, shape (n_bladders, n_samples)
         Measured force [N].
     pressure_psi : ndarray, shape (n_bladders, n_samples)
@@ -164,7 +183,29 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     """Run many bladders in parallel (one thread per core), one controller each.
 
     All controllers must share one kernel (their parameter arrays may differ but must
-    have one length). Use for design studies and Monte Carlo.
+    have one length). Use for design studies and Monte Carlo. Every bladder runs the same
+    tick as :func:`simulate` (:func:`pneuhaptic.sim.tick.tick`).
+
+    Parameters
+    ----------
+    profile : Profile
+        Compression z(t), shared by all bladders.
+    controllers : list of CompiledController
+        One per bladder, all with the same kernel.
+    params_list : list of TwinParams
+        One per bladder, all with the same sample rate.
+    setup : BenchSetup, optional
+        Shared plumbing and faults.
+    duration_s : float, optional
+        Simulated time [s]; defaults to the profile's duration.
+    seed : int
+        Bladder ``i`` uses noise seed ``seed + i``.
+    decimate : int
+        Record every ``decimate``-th sample.
+
+    Returns
+    -------
+    BatchResult
     """
     if len(controllers) != len(params_list) or not params_list:
         raise ParameterError("simulate_batch: expected one controller per parameter set (and at least one)")
@@ -196,7 +237,15 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
 
 
 def warm_up(*controllers: CompiledController) -> None:
-    """Compile the loop for these controllers now (before forking worker processes, which
-    then inherit the compiled code instead of compiling it once each)."""
+    """Compile (or load from the disk cache) the loop for these controllers now.
+
+    Call before forking worker processes: they then inherit the compiled code instead of
+    compiling it once each.
+
+    Parameters
+    ----------
+    *controllers : CompiledController
+        Controllers whose kernels get their loops.
+    """
     for c in controllers:
         simulate(Profile.hold(0.002), c, params=TwinParams())

@@ -1,10 +1,11 @@
 """The one control tick of the twin, used by every loop (single, batch, Python prototype).
 
-``tick`` = sample the sensors -> call the controller kernel -> the actuator layer
+Each tick: sample the sensors -> call the controller kernel -> the actuator layer
 (:func:`pneuhaptic.control.actuator.actuate`) -> integrate to the next tick -> record the
-log row. :mod:`pneuhaptic.sim.loops` compiles loops around it per controller kernel, and
+log row. :mod:`pneuhaptic.sim.loops` compiles it per controller kernel (the single loop
+runs a chunk of ticks per call, the batch loop one tick at a time per bladder), and
 :func:`pneuhaptic.sim.simulate.simulate_python` calls its ``py_func`` with a Python
-controller (the pieces it calls stay compiled).
+controller (the pieces it calls stay compiled). No other copy of the tick body exists.
 
 The working arrays of a run are one tuple made by :func:`scratch`, so every loop allocates
 them the same way.
@@ -91,14 +92,22 @@ def scratch():
 
 
 @njit(cache=True, inline="always")
-def tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log, row):
-    """One control period ``k``: sense, control, actuate, integrate, record.
+def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log,
+         row0):
+    """Control periods ``k0 .. k0 + n - 1``, each: sense, control, actuate, integrate, record.
+
+    The one tick of the twin; ``n`` runs that many in a row (the single loop runs a whole
+    chunk, the batch loop one at a time). The loop over ticks lives here rather than in the
+    callers because inlining a one-tick function into their loops costs about 20 % of the
+    single-run speed (numba reference-counts each array argument per inlined call).
 
     Parameters
     ----------
-    k : int
-        Tick index; the tick runs from ``k * dt`` to ``(k + 1) * dt`` with ``dt =
+    k0 : int
+        First tick; tick ``k`` runs from ``k * dt`` to ``(k + 1) * dt`` with ``dt =
         prm[P.CTRL_DT]`` [s].
+    n : int
+        Number of ticks.
     prm : ndarray, shape (PLANT.size,)
         Plant parameters.
     setup : ndarray
@@ -108,10 +117,10 @@ def tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, wo
     kt, kz : ndarray, shape (n_knots,)
         Profile knot times [s] and compressions [m].
     y, vs, pwm : ndarray
-        Plant, valve and PWM state (updated).
+        Plant, valve and PWM state (updated, so consecutive calls continue a run).
     ctrl : callable
         ``ctrl(t, meas, cparams, cstate, out)``: a compiled kernel, or in the Python path
-        any Python callable.
+        (``tick.py_func``) any Python callable.
     cparams, cstate : ndarray
         The controller's parameters and state (updated).
     rng : ndarray of uint64, shape (1,)
@@ -120,20 +129,21 @@ def tick(k, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, wo
         :func:`scratch`.
     log : ndarray, shape (n_rows, LOG.size)
         The log.
-    row : int
-        Row of ``log`` to write, or :data:`NO_ROW`.
+    row0 : int
+        Row of ``log`` for tick ``k0`` (tick ``k`` goes to ``row0 + k - k0``), or
+        :data:`NO_ROW` to record nothing.
     """
     meas, truth, out, drive, seg, seg_s, rates = work
     dt = prm[P.CTRL_DT]
-    t = k * dt
-    sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
-    for j in range(_N_CMD):
-        out[j] = 0.0
-    ctrl(t, meas, cparams, cstate, out)
-    actuate(out, aprm, drive)
-    m_in0 = y[Y.MASS_IN_KG]
-    m_out0 = y[Y.MASS_OUT_KG]
-    advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)
-    if row >= 0:
-        record(log, row, t, meas, truth, out, m_in0, m_out0, y, dt)
-
+    for k in range(k0, k0 + n):
+        t = k * dt
+        sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
+        for j in range(_N_CMD):
+            out[j] = 0.0
+        ctrl(t, meas, cparams, cstate, out)
+        actuate(out, aprm, drive)
+        m_in0 = y[Y.MASS_IN_KG]
+        m_out0 = y[Y.MASS_OUT_KG]
+        advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)
+        if row0 >= 0:
+            record(log, row0 + k - k0, t, meas, truth, out, m_in0, m_out0, y, dt)
