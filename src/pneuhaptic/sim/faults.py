@@ -162,8 +162,24 @@ DETECTED_BY = {
 }
 
 
-def events(time_s: np.ndarray, status: np.ndarray, faults) -> list[dict]:
-    """Fault, detection, safe-state and recovery events with their times [s]."""
+def events(time_s: np.ndarray, status: np.ndarray, faults: Sequence[Fault]) -> list[dict]:
+    """Fault, detection, safe-state and recovery events with their times [s].
+
+    Parameters
+    ----------
+    time_s : ndarray, shape (n_samples,)
+        Sample times [s].
+    status : ndarray, shape (n_samples,)
+        The log's status channel (bit field of the ``ST_*`` flags).
+    faults : sequence of Fault
+        The injected faults.
+
+    Returns
+    -------
+    list of dict
+        One per fault: its description plus ``detected_s``, ``latency_s``,
+        ``safe_state_s`` and ``recovered_s`` where they apply (None if never).
+    """
     out = []
     st = status.astype(np.int64)
     for f in faults:

@@ -28,7 +28,7 @@ from ..errors import ParameterError
 class Profile:
     """Piecewise-linear compression profile.
 
-    Attributes
+    Parameters
     ----------
     t_s : ndarray, shape (n,)
         Strictly increasing knot times starting at 0 [s].
@@ -67,14 +67,23 @@ class Profile:
         """Time of the last knot [s]."""
         return float(self.t_s[-1])
 
-    def z_mm_at(self, t_s):
-        """Compression [mm] at time(s) ``t_s`` [s] (held before 0 and after the end)."""
+    def z_mm_at(self, t_s: float | np.ndarray) -> np.ndarray:
+        """Compression [mm] at time(s) ``t_s`` (held before 0 and after the end).
+
+        Parameters
+        ----------
+        t_s : float or ndarray
+            Time(s) [s].
+        """
         return np.interp(t_s, self.t_s, self.z_m) * 1e3
 
     def then(self, other: Profile) -> Profile:
         """This profile followed by ``other``, shifted to start where this one ends.
 
-        ``other`` is read relative to this profile's final compression.
+        Parameters
+        ----------
+        other : Profile
+            Read relative to this profile's final compression.
         """
         t = np.concatenate([self.t_s, other.t_s[1:] + self.duration_s])
         z = np.concatenate([self.z_m, other.z_m[1:] - other.z_m[0] + self.z_m[-1]])
@@ -83,14 +92,32 @@ class Profile:
     # -- constructors ---------------------------------------------------------------------
     @classmethod
     def hold(cls, duration_s: float, z_mm: float = 0.0) -> Profile:
-        """Hold ``z_mm`` [mm] for ``duration_s`` [s]."""
+        """Hold a compression.
+
+        Parameters
+        ----------
+        duration_s : float
+            Duration [s], > 0.
+        z_mm : float
+            Compression [mm].
+        """
         if not duration_s > 0:
             raise ParameterError(f"Profile.hold: duration_s={duration_s!r}: expected > 0")
         return cls(np.array([0.0, duration_s]), np.full(2, z_mm * 1e-3))
 
     @classmethod
     def ramp(cls, distance_mm: float, *, rate_mm_s: float, start_mm: float = 0.0) -> Profile:
-        """Move ``distance_mm`` [mm] (negative releases) at ``rate_mm_s`` [mm/s] > 0."""
+        """Move at a constant rate.
+
+        Parameters
+        ----------
+        distance_mm : float
+            Distance [mm], non-zero (negative releases).
+        rate_mm_s : float
+            Speed [mm/s], > 0.
+        start_mm : float
+            Starting compression [mm].
+        """
         if not rate_mm_s > 0:
             raise ParameterError(f"Profile.ramp: rate_mm_s={rate_mm_s!r}: expected > 0 mm/s")
         if distance_mm == 0:
@@ -101,8 +128,19 @@ class Profile:
     @classmethod
     def triangle(cls, depth_mm: float, *, rate_mm_s: float, cycles: int = 1,
                  hold_s: float = 0.0) -> Profile:
-        """Compress to ``depth_mm`` and release at ``rate_mm_s``, ``cycles`` times, with
-        optional holds of ``hold_s`` [s] before, at the bottom and after each cycle."""
+        """Compress and release at a constant rate, ``cycles`` times.
+
+        Parameters
+        ----------
+        depth_mm : float
+            Depth [mm].
+        rate_mm_s : float
+            Speed [mm/s], > 0.
+        cycles : int
+            Number of cycles, >= 1.
+        hold_s : float
+            Holds before, at the bottom and after each cycle [s] (0: none).
+        """
         if cycles < 1:
             raise ParameterError(f"Profile.triangle: cycles={cycles!r}: expected >= 1")
         cycle = cls.ramp(depth_mm, rate_mm_s=rate_mm_s)
@@ -119,13 +157,39 @@ class Profile:
     @classmethod
     def afs_protocol(cls, *, rate_mm_s: float, depth_mm: float = 20.0, cycles: int = 3,
                      hold_s: float = 1.0) -> Profile:
-        """The evaluation protocol: hold, compress, hold, release, ``cycles`` times, hold."""
+        """The evaluation protocol: hold, compress, hold, release, ``cycles`` times, hold.
+
+        Parameters
+        ----------
+        rate_mm_s : float
+            Speed [mm/s].
+        depth_mm : float
+            Depth [mm].
+        cycles : int
+            Number of cycles.
+        hold_s : float
+            Hold durations [s].
+        """
         return cls.triangle(depth_mm, rate_mm_s=rate_mm_s, cycles=cycles, hold_s=hold_s)
 
     @classmethod
     def sinusoid(cls, *, amplitude_mm: float, frequency_hz: float, duration_s: float,
                  offset_mm: float = 0.0, sample_hz: float = 1000.0) -> Profile:
-        """``offset + amplitude sin(2 pi f t)`` [mm] sampled at ``sample_hz`` knots."""
+        """``offset + amplitude sin(2 pi f t)`` sampled at ``sample_hz`` knots.
+
+        Parameters
+        ----------
+        amplitude_mm : float
+            Amplitude [mm].
+        frequency_hz : float
+            Frequency [Hz], > 0.
+        duration_s : float
+            Duration [s], > 0.
+        offset_mm : float
+            Mean compression [mm].
+        sample_hz : float
+            Knot rate [Hz], > 0.
+        """
         if not (frequency_hz > 0 and duration_s > 0 and sample_hz > 0):
             raise ParameterError("Profile.sinusoid: frequency_hz, duration_s and sample_hz must be > 0")
         n = max(2, int(round(duration_s * sample_hz)) + 1)
@@ -134,8 +198,16 @@ class Profile:
         return cls(t, z * 1e-3)
 
     @classmethod
-    def from_array(cls, t_s, z_mm) -> Profile:
-        """A user's own profile: times [s] (starting at 0) and compressions [mm]."""
+    def from_array(cls, t_s: np.ndarray | list[float], z_mm: np.ndarray | list[float]) -> Profile:
+        """A user's own profile.
+
+        Parameters
+        ----------
+        t_s : array_like, shape (n,)
+            Knot times [s], strictly increasing from 0.
+        z_mm : array_like, shape (n,)
+            Compressions [mm].
+        """
         return cls(np.asarray(t_s, dtype=float), np.asarray(z_mm, dtype=float) * 1e-3)
 
 
