@@ -76,7 +76,7 @@ def bootstrap(n_blocks: int, refit: Callable[[np.ndarray], np.ndarray | None], *
     for _ in range(n_resamples):
         counts = np.zeros(n_blocks)
         for g in groups:
-            np.add.at(counts, rng.choice(g, size=g.size, replace=True), 1.0)
+            counts[g] += np.bincount(rng.integers(0, g.size, size=g.size), minlength=g.size)
         v = refit(counts)
         if v is not None and np.all(np.isfinite(v)):
             out.append(np.asarray(v, float))

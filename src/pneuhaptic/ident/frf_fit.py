@@ -67,7 +67,7 @@ def check_kind(kind: str) -> None:
 
 
 def bandwidth_rad_s(zeta: float | np.ndarray, wn_rad_s: float | np.ndarray) -> np.ndarray:
-    """-3 dB frequency of eq. 8 [rad/s] (closed form; equals ``control.bandwidth``).
+    """-3 dB frequency of eq. 8 [rad/s] (closed form of ``control.bandwidth``'s -3 dB drop).
 
     Parameters
     ----------
@@ -80,8 +80,8 @@ def bandwidth_rad_s(zeta: float | np.ndarray, wn_rad_s: float | np.ndarray) -> n
     -------
     ndarray
     """
-    z2 = np.asarray(zeta, float) ** 2
-    return np.asarray(wn_rad_s, float) * np.sqrt(1 - 2 * z2 + np.sqrt(4 * z2**2 - 4 * z2 + 2))
+    a = 1 - 2 * np.asarray(zeta, float) ** 2
+    return np.asarray(wn_rad_s, float) * np.sqrt(a + np.sqrt(a**2 - 1 + 10**0.3))
 
 
 def model_response(freq_hz: np.ndarray, gain: float, zeta: float, wn_rad_s: float, delay_s: float,
@@ -139,8 +139,11 @@ class ResponseFit:
         Solution in the optimiser's coordinates.
     lower, upper : ndarray, shape (p,)
         Their bounds.
-    jac : ndarray, shape (m, p)
-        Jacobian of the residuals at the solution.
+    jac : ndarray, shape (q, p)
+        Jacobian of the residuals at the solution (``q = 2 m`` for the complex fit: real
+        parts, then imaginary parts; ``q = m`` for the magnitude fit).
+    fun : ndarray, shape (q,)
+        Residuals at the solution.
     """
 
     gain: float
@@ -153,6 +156,7 @@ class ResponseFit:
     lower: np.ndarray
     upper: np.ndarray
     jac: np.ndarray
+    fun: np.ndarray
 
 
 def _weights(coh: np.ndarray) -> np.ndarray:
@@ -200,7 +204,7 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
                                      bounds=(lo, hi))
         return ResponseFit(1.0, float(res.x[0]), float(res.x[1]), 0.0,
                            float(np.sqrt(np.mean(res.fun**2))), ("zeta", "wn_rad_s"), res.x, lo, hi,
-                           res.jac)
+                           res.jac, res.fun)
     wt = _weights(coherence)
     names = ("gain", "zeta", "wn_rad_s", "delay_s")
     lo = np.array([np.log(BOUNDS["gain"][0]), BOUNDS["zeta"][0], np.log(BOUNDS["wn_rad_s"][0]),
@@ -226,23 +230,23 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
     gain, zeta, wn, tau = float(np.exp(x[0])), float(x[1]), float(np.exp(x[2])), float(x[3])
     gm = 20 * np.log10(np.abs(model_response(f, gain, zeta, wn, tau, hold_hz)))
     rmse = float(np.sqrt(np.mean((gm - 20 * np.log10(np.abs(h))) ** 2)))
-    return ResponseFit(gain, zeta, wn, tau, rmse, names, x, lo, hi, best.jac)
+    return ResponseFit(gain, zeta, wn, tau, rmse, names, x, lo, hi, best.jac, best.fun)
 
 
 def _grid_starts(f: np.ndarray, h: np.ndarray, wt: np.ndarray, hold_hz: float | None,
                  lo: np.ndarray, hi: np.ndarray, n_best: int = 3) -> list[np.ndarray]:
     k0 = float(np.clip(np.abs(h[np.argmin(f)]), np.exp(lo[0]) * 1.01, np.exp(hi[0]) * 0.99))
-    zetas = np.array([0.2, 0.4, 0.7, 1.0, 1.6, 3.0])
-    wns = 2 * np.pi * np.geomspace(max(f.min(), 0.05), 3 * f.max(), 14)
-    taus = np.array([0.0, 0.005, 0.01, 0.02, 0.04, 0.08])
-    cand = []
-    for zeta in zetas:
-        for wn in wns:
-            for tau in taus:
-                e = model_response(f, k0, zeta, wn, tau, hold_hz) / h - 1.0
-                cand.append((float(np.sum(wt**2 * np.abs(e) ** 2)), zeta, wn, tau))
-    cand.sort(key=lambda c: c[0])
-    return [np.clip([np.log(k0), z, np.log(wn), tau], lo, hi) for _, z, wn, tau in cand[:n_best]]
+    zeta, wn, tau = np.meshgrid(np.array([0.2, 0.4, 0.7, 1.0, 1.6, 3.0]),
+                                2 * np.pi * np.geomspace(max(f.min(), 0.05), 3 * f.max(), 14),
+                                np.array([0.0, 0.005, 0.01, 0.02, 0.04, 0.08]), indexing="ij")
+    zeta, wn, tau = zeta.ravel()[:, None], wn.ravel()[:, None], tau.ravel()[:, None]
+    s = 2j * np.pi * f[None, :]
+    hm = k0 * wn**2 / (s**2 + 2 * zeta * wn * s + wn**2) * np.exp(-s * tau)
+    if hold_hz:
+        hm = hm * (1 - np.exp(-s / hold_hz)) / (s / hold_hz)
+    cost = np.sum(wt[None, :] ** 2 * np.abs(hm / h[None, :] - 1.0) ** 2, axis=1)
+    best = np.argsort(cost)[:n_best]
+    return [np.clip([np.log(k0), zeta[i, 0], np.log(wn[i, 0]), tau[i, 0]], lo, hi) for i in best]
 
 
 def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
@@ -273,29 +277,34 @@ def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
     return reasons
 
 
-def response_intervals(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarray, r: ResponseFit,
-                       *, kind: FitKind, hold_hz: float | None, n_resamples: int, seed: int = 0
-                       ) -> dict[str, tuple[float, float]]:
+def _values(kind: FitKind, x: np.ndarray) -> np.ndarray:
+    """(zeta, wn, bandwidth [Hz], gain, delay) from the optimiser's coordinates."""
+    if kind == "magnitude":
+        zeta, wn, gain, tau = x[0], x[1], 1.0, 0.0
+    else:
+        gain, zeta, wn, tau = np.exp(x[0]), x[1], np.exp(x[2]), x[3]
+    return np.array([zeta, wn, float(bandwidth_rad_s(zeta, wn)) / (2 * np.pi), gain, tau])
+
+
+def response_intervals(freq_hz: np.ndarray, r: ResponseFit, *, kind: FitKind, n_resamples: int,
+                       seed: int = 0) -> dict[str, tuple[float, float]]:
     """95 % intervals of an eq. 8 fit by resampling its frequencies.
 
-    Each resample draws the measured points with replacement and refits eq. 8 from the
-    full fit's values (:mod:`pneuhaptic.ident.bootstrap`); the percentile intervals are
-    widened by ``sqrt(m / (m - 1))`` for ``m`` points.
+    Each resample draws the measured points with replacement; its fit is the one-step
+    (linearised) bootstrap of Davidson and MacKinnon: one Gauss-Newton step from the full
+    fit with the full fit's Jacobian and residuals, the rows of each point counted as often
+    as it is drawn. The percentile intervals are widened by ``sqrt(m / (m - p))`` for
+    ``m`` points and ``p`` parameters (the HC1 small-sample correction: a fit's residuals
+    are smaller than its errors).
 
     Parameters
     ----------
     freq_hz : ndarray, shape (m,)
-        Frequencies [Hz].
-    response : ndarray of complex, shape (m,)
-        Measured responses.
-    coherence : ndarray, shape (m,)
-        Their coherence [-].
+        Frequencies [Hz] of the points fitted.
     r : ResponseFit
         The fit on all points.
     kind : {"complex", "magnitude"}
         The fit.
-    hold_hz : float, optional
-        Modelled sample-and-hold [Hz].
     n_resamples : int
         Resamples (0: no intervals).
     seed : int
@@ -307,26 +316,26 @@ def response_intervals(freq_hz: np.ndarray, response: np.ndarray, coherence: np.
         ``zeta``, ``wn_rad_s``, ``bandwidth_hz`` and (complex fit) ``gain``, ``delay_s``;
         empty without resamples.
     """
-    m = freq_hz.size
-    if n_resamples <= 0 or m < 4:
+    m = np.asarray(freq_hz).size
+    if n_resamples <= 0 or m < r.x.size + 2:
         return {}
-    start = (r.gain, r.zeta, r.wn_rad_s, r.delay_s)
-
-    def values(b: ResponseFit) -> np.ndarray:
-        return np.array([b.zeta, b.wn_rad_s, float(bandwidth_rad_s(b.zeta, b.wn_rad_s)) / (2 * np.pi),
-                         b.gain, b.delay_s])
+    rows = np.tile(np.arange(m), r.jac.shape[0] // m)
 
     def refit(counts: np.ndarray) -> np.ndarray | None:
-        k = np.repeat(np.arange(m), counts.astype(int))
-        if np.unique(k).size < 3:
+        if np.count_nonzero(counts) < 3:
             return None
-        return values(fit_response(freq_hz[k], response[k], coherence[k], kind=kind, hold_hz=hold_hz,
-                                   start=start))
+        c = counts[rows]
+        jw = r.jac * c[:, None]
+        try:
+            step = np.linalg.solve(r.jac.T @ jw, -(jw.T @ r.fun))
+        except np.linalg.LinAlgError:
+            return None
+        return _values(kind, np.clip(r.x + step, r.lower, r.upper))
 
     names = ["zeta", "wn_rad_s", "bandwidth_hz"] + (["gain", "delay_s"] if kind == "complex" else [])
     samples = bootstrap(m, refit, n_resamples=n_resamples, seed=seed)
     if samples.size == 0:
         return {}
     p = len(names)
-    return percentile_intervals(names, samples[:, :p], center=values(r)[:p],
-                                inflation=float(np.sqrt(m / (m - 1))))
+    return percentile_intervals(names, samples[:, :p], center=_values(kind, r.x)[:p],
+                                inflation=float(np.sqrt(m / (m - r.x.size))))

@@ -60,6 +60,27 @@ SweepMethod = Literal["auto", "stepped", "chirp"]
 """How the response is estimated: from constant-frequency segments, by Welch, or either."""
 
 
+def is_stepped(segments: list[tuple[int, int, float]]) -> bool:
+    """Whether constant-frequency segments come from a stepped sine rather than a chirp.
+
+    A slow chirp also holds its period within 1 % over a few cycles, but its successive
+    segments follow each other in frequency; a stepped sine jumps (by 5 % or more).
+
+    Parameters
+    ----------
+    segments : list of (int, int, float)
+        From :func:`find_segments`.
+
+    Returns
+    -------
+    bool
+    """
+    if len(segments) < MIN_FREQUENCIES:
+        return False
+    f = np.array([s[2] for s in segments])
+    return bool(np.median(np.abs(np.diff(np.log(f)))) >= np.log(1.05))
+
+
 def _check_method(method: str) -> None:
     if method not in get_args(SweepMethod):
         raise IdentificationError(f"method={method!r}: expected one of {list(get_args(SweepMethod))}")
@@ -165,7 +186,8 @@ class SecondOrderFit(Estimator):
         return [p for p in points if p.freq_hz < top and p.coherence >= self.min_coherence
                 and np.isfinite(p.gain_db)]
 
-    def _fit_points(self, points: list[ResponsePoint], method: str, source: str) -> SecondOrderFit:
+    def _fit_points(self, points: list[ResponsePoint], method: str, source: str,
+                    start: tuple[float, float, float, float] | None = None) -> SecondOrderFit:
         points = self._select(points)
         if len(points) < MIN_FREQUENCIES:
             raise IdentificationError(
@@ -176,11 +198,10 @@ class SecondOrderFit(Estimator):
         f, h, coh = point_response(points)
         if not np.all(np.isfinite(h)) or np.any(h == 0):
             raise IdentificationError(f"{source}: the measured gain is not finite (no output motion?)")
-        r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold)
+        r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold, start=start)
         degenerate = resolve(response_guards(r, f), source=source, what="eq. 8 fit",
                              allow_degenerate=self.allow_degenerate, stacklevel=4)
-        ci = response_intervals(f, h, coh, r, kind=self.fit_kind, hold_hz=self._hold,
-                                n_resamples=self.n_resamples, seed=self.seed)
+        ci = response_intervals(f, r, kind=self.fit_kind, n_resamples=self.n_resamples, seed=self.seed)
         try:
             bw = float(control.bandwidth(second_order(r.zeta, r.wn_rad_s)) / (2 * np.pi))
             self._model = SecondOrderModel(
@@ -223,20 +244,21 @@ class SecondOrderFit(Estimator):
                 f"{source}: {t.size} samples with a reference spanning {np.ptp(ref) if t.size else 0:.3g}; "
                 "record a sinusoidal pressure reference over several cycles per frequency")
         segments = find_segments(t, ref) if method in ("auto", "stepped") else []
-        if method == "stepped" or (method == "auto" and len(segments) >= MIN_FREQUENCIES):
+        if method == "stepped" or (method == "auto" and is_stepped(segments)):
             return self._fit_points(stepped_sine_response(t, ref, out, segments), "stepped-sine", source)
         top = None if self.pwm_hz is None else self.pwm_hz / 2
         first = chirp_response(t, ref, out, min_coherence=0.0, max_freq_hz=top)
         sel = self._select(first)
-        if len(sel) >= MIN_FREQUENCIES:
+        start = None
+        if len(sel) >= MIN_FREQUENCIES:  # second pass: bins divided by the first fit
             f, h, coh = point_response(sel)
             r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold)
-            hold = self._hold
+            hold, start = self._hold, (r.gain, r.zeta, r.wn_rad_s, r.delay_s)
 
             def prior(ff: np.ndarray) -> np.ndarray:
                 return model_response(ff, r.gain, r.zeta, r.wn_rad_s, r.delay_s, hold)
             first = chirp_response(t, ref, out, min_coherence=0.0, max_freq_hz=top, model=prior)
-        return self._fit_points(first, "chirp", source)
+        return self._fit_points(first, "chirp", source, start=start)
 
     def frd(self) -> control.FrequencyResponseData:
         """The measured points as a python-control ``FrequencyResponseData``."""
