@@ -137,8 +137,9 @@ def test_sound_and_paper_rho_differ_on_a_steep_knee():
     # turns negative and rho + beta0 changes sign: with e > 0 (too much force) the law
     # would inflate. The sound bound, with absolute values, always vents.
     curve = get_curve("C4")
-    # synthetic readings, not consistent with the force model: plausibility check off
-    kw = {"beta0_m3_s": 5e-5, "plausibility_tolerance_n": 1e4}
+    # synthetic readings (constant, not consistent with the force model): plausibility,
+    # frozen-reading and mass-balance checks off
+    kw = {"beta0_m3_s": 5e-5, "plausibility_tolerance_n": 1e4, "frozen_samples": 0, "pwm_hz": 0.0}
     sound = ForceController(curve, **kw).build(1000)
     paper = ForceController(curve, rho_form="paper", **kw).build(1000)
     z = 9.6e-3

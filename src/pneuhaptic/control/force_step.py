@@ -42,6 +42,8 @@ Parameter array: :func:`force_params_layout` (enum :data:`P`); state: :data:`FOR
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -49,8 +51,28 @@ from ..layout import Layout
 from ..units import PA_PER_PSI
 from .allocation import ALLOC, allocate
 from .curve_table import curve_layout, lookup
+from .detection import (
+    DETECT_PARAMS,
+    DETECT_STATE,
+    DS,
+    ST_LATCHED,
+    frozen_readings,
+    latch_update,
+    reset_latch,
+)
 from .filters import clip_symmetric, filtered_rate, in_dead_zone, lowpass, rate_limit
 from .force_model import COEF, force_model
+from .force_model import K as FK
+from .mass_balance import (
+    MB_PARAMS,
+    MB_STATE,
+    ST_MASS_BALANCE,
+    mass_balance_accumulate,
+    mass_balance_begin,
+    mass_balance_latch,
+    restart_mass_balance,
+)
+from .mass_balance import S as MS
 from .pd import pd_flow
 from .safeguards import (
     inflow_limit,
@@ -60,7 +82,7 @@ from .safeguards import (
     reading_valid,
     safe_state,
 )
-from .signals import ST_IMPLAUSIBLE, ST_INVALID, ST_STALE, C, M
+from .signals import ST_IMPLAUSIBLE, ST_INVALID, ST_OVERPRESSURE, ST_SAFE, ST_STALE, C, M
 from .smc_law import (
     balance_boundary_layer,
     partial_bounds,
@@ -102,14 +124,18 @@ _HEAD_FIELDS = [
     ("plaus_samples", 1),      # plausibility persistence [samples]
     ("force_rate_n_s", 1),     # desired-force rate limit [N/s]
     ("coef", COEF.size),       # eq. 4 coefficients (force_model.COEF)
-    ("alloc", ALLOC.size)]     # allocation (allocation.ALLOC)
+    ("alloc", ALLOC.size),     # allocation (allocation.ALLOC)
+    ("mb", MB_PARAMS.size),    # mass-balance check (mass_balance.MB_PARAMS)
+    ("detect", DETECT_PARAMS.size)]  # frozen readings and latch (detection.DETECT_PARAMS)
 
 def force_params_layout(n_curve: int) -> Layout:
     """Layout of the :class:`ForceController` parameter array for a table of ``n_curve`` points.
 
     Fields: settings (``dt_s`` [s], gains, filter factors, model bounds, pressures [Pa],
     option codes, safeguard settings), ``coef`` (:data:`.force_model.COEF`), ``alloc``
-    (:data:`.allocation.ALLOC`) and ``curve`` (:func:`.curve_table.curve_layout`), last.
+    (:data:`.allocation.ALLOC`), ``mb`` (:data:`.mass_balance.MB_PARAMS`), ``detect``
+    (:data:`.detection.DETECT_PARAMS`) and ``curve`` (:func:`.curve_table.curve_layout`),
+    last.
 
     Parameters
     ----------
@@ -128,10 +154,14 @@ P = force_params_layout(1).enum
 
 FORCE_STATE = Layout("FORCE_STATE", [
     ("f_filt_n", 1), ("z_prev_m", 1), ("z_dot_m_s", 1), ("initialised", 1), ("e_prev_n", 1),
-    ("e_dot_n_s", 1), ("plaus_bad", 1), ("plaus_good", 1), ("implausible", 1), ("f_des_n", 1)])
+    ("e_dot_n_s", 1), ("plaus_bad", 1), ("plaus_good", 1), ("implausible", 1), ("f_des_n", 1),
+    ("mb", MB_STATE.size), ("detect", DETECT_STATE.size)])
 """State of :func:`force_tracking_step`: filtered force [N], previous z [m], filtered z-dot
 [m/s], 1 once the filters are initialised, previous error [N], filtered error rate [N/s],
-plausibility counters [samples] and flag, rate-limited desired force [N]."""
+plausibility counters [samples] and flag, rate-limited desired force [N], the
+mass-balance check's state (:data:`.mass_balance.MB_STATE`) and the frozen-reading and
+latch state (:data:`.detection.DETECT_STATE`, whose ``latched`` field the host clears to
+reset a latched safe state: :func:`reset_force_latch`)."""
 S = FORCE_STATE.enum
 
 
@@ -155,24 +185,67 @@ def _sliding_mode(e, z, zdot, fdes_dot, p_abs, dfdz, dfdp, params):
     return sliding_mode_flow(e, gain, mu)
 
 
+def initial_force_state() -> np.ndarray:
+    """Initial state of :func:`force_tracking_step` (zeros; the mass-balance check restarts).
+
+    Returns
+    -------
+    ndarray, shape (FORCE_STATE.size,)
+    """
+    state = FORCE_STATE.zeros()
+    restart_mass_balance(state, FORCE_STATE.offset("mb"))
+    reset_latch(state, FORCE_STATE.offset("detect"))
+    return state
+
+
+def reset_force_latch(state: np.ndarray) -> None:
+    """The host's reset of a latched safe state (:data:`.detection.ST_LATCHED`).
+
+    Parameters
+    ----------
+    state : ndarray, shape (FORCE_STATE.size,)
+        The controller's state, updated in place.
+    """
+    reset_latch(state, FORCE_STATE.offset("detect"))
+
+
+@njit(cache=True, inline="always")
+def _monitor(t, new_period, z, pg, params, state, out):
+    """After the command: record the latched duties and the period's predicted change."""
+    if new_period:
+        mass_balance_latch(out[C.DUTY_IN], out[C.DUTY_OUT], state, S.MB)
+    mass_balance_accumulate(pg, params[P.P_ATM_PA], z, params[P.N_POLY], params[P.V_MIN_M3],
+                            params[P.V_MAX_M3], params[P.COEF + FK.C_ZP],
+                            params[P.COEF + FK.C_Z2P], params[P.DT_S], params, P.MB, params,
+                            P.ALLOC, state, S.MB)
+
+
+@njit(cache=True, inline="always")
+def _enter_safe(params, state, cause, latched, out):
+    """Safe state for ``cause`` (status bits); F_des follows the measured force."""
+    safe_state(params[P.SAFE_STATE], cause | (ST_LATCHED if latched else 0), out)
+    out[C.FORCE_DES_N] = state[S.F_DES_N]
+
+
 @njit(cache=True, inline="always")
 def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: np.ndarray,
                         out: np.ndarray) -> None:
     """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law and the safeguards.
 
-    Invalid, stale and implausible readings put the valves in the safe state until valid
-    samples return; above the hard pressure limit the outlets open.
+    Invalid, stale, implausible or frozen readings and a mass-balance fault put the valves
+    in the safe state until valid samples return (or, after repeated entries, until the
+    host resets the latch); above the hard pressure limit the outlets open.
 
     Parameters
     ----------
     t : float
-        Sample time [s] (unused: the law is time invariant).
+        Sample time [s] (the law is time invariant; the PWM phase and the latch use it).
     meas : ndarray, shape (MEAS.size,)
         Measurement vector (:data:`.signals.MEAS`).
     params : ndarray
         Parameter array (:func:`force_params_layout`).
     state : ndarray, shape (FORCE_STATE.size,)
-        State (:data:`FORCE_STATE`), updated in place.
+        State (:data:`FORCE_STATE`, initially :func:`initial_force_state`), updated in place.
     out : ndarray, shape (CMD.size,)
         Command vector (:data:`.signals.CMD`), filled.
     """
@@ -181,18 +254,47 @@ def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: n
     pg = meas[M.PRESSURE_PA]
     p_atm = params[P.P_ATM_PA]
     if not reading_valid(z, f, pg, p_atm):  # safe state; restart the filters when valid again
-        safe_state(params[P.SAFE_STATE], ST_INVALID, out)
+        latched = latch_update(t, True, params, P.DETECT, state, S.DETECT)
+        if math.isfinite(f):
+            state[S.F_DES_N] = f  # F_des follows the measured force in the safe state
+        _enter_safe(params, state, ST_INVALID, latched, out)
         state[S.INITIALISED] = 0.0
+        restart_mass_balance(state, S.MB)
         return
     f_table, slope = lookup(z, params, P.CURVE)
     out[C.FORCE_DES_N] = f_table  # logged even when a safeguard acts
     dt = params[P.DT_S]
     state[S.F_DES_N] = rate_limit(f_table, state[S.F_DES_N], params[P.FORCE_RATE_N_S], dt)
-    if pg > params[P.P_HARD_PA]:
+    stale = meas[M.AGE_S] > params[P.STALE_S]
+    new_period = False
+    frozen = False
+    if stale:  # the readings repeat: neither check can judge them
+        restart_mass_balance(state, S.MB)
+        state[S.DETECT + DS.F_SAME] = 0.0
+        state[S.DETECT + DS.P_SAME] = 0.0
+    else:
+        new_period = mass_balance_begin(t, pg, z, params, P.MB, state, S.MB)
+        frozen = frozen_readings(f, pg, params, P.DETECT, state, S.DETECT)
+    cause = ST_MASS_BALANCE if state[S.MB + MS.FLAG] == 1.0 else 0
+    if stale:
+        cause |= ST_STALE
+    if frozen or state[S.IMPLAUSIBLE] == 1.0:
+        cause |= ST_IMPLAUSIBLE
+    if pg > params[P.P_HARD_PA]:  # first, on any valid pressure reading
+        latched = latch_update(t, cause != 0, params, P.DETECT, state, S.DETECT)
         overpressure_vent(out)
+        if cause != 0 or latched:
+            out[C.STATUS] = (ST_OVERPRESSURE | ST_SAFE | cause
+                             | (ST_LATCHED if latched else 0))
+        if stale:
+            state[S.INITIALISED] = 0.0
+        else:
+            _monitor(t, new_period, z, pg, params, state, out)
         return
-    if meas[M.AGE_S] > params[P.STALE_S]:
-        safe_state(params[P.SAFE_STATE], ST_STALE, out)
+    if stale:
+        latched = latch_update(t, True, params, P.DETECT, state, S.DETECT)
+        state[S.F_DES_N] = f
+        _enter_safe(params, state, cause, latched, out)
         state[S.INITIALISED] = 0.0
         return
     if state[S.INITIALISED] == 0.0:
@@ -200,17 +302,14 @@ def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: n
         state[S.Z_PREV_M] = z
         state[S.Z_DOT_M_S] = 0.0
         state[S.INITIALISED] = 1.0
-        state[S.F_DES_N] = f_table
+        # first sample: the table; after a safe-state episode: the measured force, from
+        # which the rate limit takes F_des back to the table
+        state[S.F_DES_N] = f if state[S.DETECT + DS.N_ENTRIES] > 0.0 else f_table
     state[S.F_FILT_N] = lowpass(state[S.F_FILT_N], f, params[P.ALPHA_FORCE])
     state[S.Z_DOT_M_S] = filtered_rate(z, state[S.Z_PREV_M], state[S.Z_DOT_M_S],
                                        params[P.ALPHA_VELOCITY], dt)
     state[S.Z_PREV_M] = z
     zdot = state[S.Z_DOT_M_S]
-    f_des = state[S.F_DES_N]
-    fdes_dot = clip_symmetric(slope * zdot, params[P.FORCE_RATE_N_S])
-    e = state[S.F_FILT_N] - f_des
-    out[C.FORCE_DES_N] = f_des
-    p_abs = pg + p_atm
     z_mm = z * 1e3
     p_psi = pg / PA_PER_PSI
     f_hat, dfdz, dfdp = force_model(z_mm, p_psi, params, P.COEF)
@@ -221,9 +320,20 @@ def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: n
         state[S.PLAUS_BAD] = n_bad
         state[S.PLAUS_GOOD] = n_good
         state[S.IMPLAUSIBLE] = flag
-    if state[S.IMPLAUSIBLE] == 1.0:
-        safe_state(params[P.SAFE_STATE], ST_IMPLAUSIBLE, out)
+    cause &= ~ST_IMPLAUSIBLE
+    if frozen or state[S.IMPLAUSIBLE] == 1.0:
+        cause |= ST_IMPLAUSIBLE
+    latched = latch_update(t, cause != 0, params, P.DETECT, state, S.DETECT)
+    if cause != 0 or latched:
+        state[S.F_DES_N] = state[S.F_FILT_N]  # restart from the measured force
+        _enter_safe(params, state, cause, latched, out)
+        _monitor(t, new_period, z, pg, params, state, out)
         return
+    f_des = state[S.F_DES_N]
+    fdes_dot = clip_symmetric(slope * zdot, params[P.FORCE_RATE_N_S])
+    e = state[S.F_FILT_N] - f_des
+    out[C.FORCE_DES_N] = f_des
+    p_abs = pg + p_atm
     if in_dead_zone(e, params[P.DEADZONE_N]):
         q = 0.0
     elif params[P.LAW] == LAW_PD:
@@ -237,3 +347,4 @@ def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: n
     allocate(q, p_abs, params, P.ALLOC, out)
     out[C.Q_DES_M3S] = q
     out[C.STATUS] = status
+    _monitor(t, new_period, z, pg, params, state, out)

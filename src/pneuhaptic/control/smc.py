@@ -25,17 +25,19 @@ from ..units import PA_PER_PSI
 from .allocation import pack_allocation
 from .base import CompiledController
 from .curve_table import pack_curve
+from .detection import FROZEN_SAMPLES, pack_detection
 from .filters import lowpass_alpha
 from .force_model import pack_force_model
 from .force_step import (
-    FORCE_STATE,
     LAW_PD,
     LAW_SMC,
     RHO_PAPER,
     RHO_SOUND,
     force_params_layout,
     force_tracking_step,
+    initial_force_state,
 )
+from .mass_balance import pack_mass_balance
 from .safeguards import SAFE_HOLD, SAFE_VENT
 
 __all__ = ["ControlLaw", "ForceController", "RhoForm", "SafeStateMode", "force_tracking_step",
@@ -107,6 +109,18 @@ class ForceController:
         Time a disagreement (or, to clear it, an agreement) must persist [s].
     force_rate_limit_n_s : float
         Rate limit of the desired force [N/s].
+    pwm_hz : float
+        PWM frequency of the valves [Hz] (the flow maps' identification rate, 40 Hz in
+        the paper), used by the mass-balance check (:mod:`.mass_balance`); 0 turns that
+        check off.
+    frozen_samples : int
+        Equal force or pressure readings in a row taken as a stuck sensor [samples]
+        (:mod:`.detection`); 0 turns the check off.
+    latch_entries : int
+        Safe-state entries within ``latch_window_s`` that latch the safe state until the
+        host resets it (:func:`.force_step.reset_force_latch`) [-]; 0 never latches.
+    latch_window_s : float
+        Window of the latch [s].
     models : ControllerModels
         Identified force model, volume and area bounds, gas exponent and flow maps.
     """
@@ -131,6 +145,10 @@ class ForceController:
     plausibility_fraction: float = 0.15
     plausibility_time_s: float = 0.05
     force_rate_limit_n_s: float = 5000.0
+    pwm_hz: float = 40.0
+    frozen_samples: int = FROZEN_SAMPLES
+    latch_entries: int = 3
+    latch_window_s: float = 10.0
     models: ControllerModels = field(default_factory=ControllerModels)
 
     def __post_init__(self) -> None:
@@ -157,6 +175,18 @@ class ForceController:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"ForceController.{name}={v!r}: expected > 0")
+        if not (np.isfinite(self.pwm_hz) and 0 <= self.pwm_hz <= 500):
+            raise ParameterError(f"ForceController.pwm_hz={self.pwm_hz!r}: expected 0-500 Hz "
+                                 "(0 turns the mass-balance check off)")
+        if not (isinstance(self.frozen_samples, int) and self.frozen_samples >= 0):
+            raise ParameterError(f"ForceController.frozen_samples={self.frozen_samples!r}: "
+                                 "expected an int >= 0")
+        if not (isinstance(self.latch_entries, int) and 0 <= self.latch_entries <= 8):
+            raise ParameterError(f"ForceController.latch_entries={self.latch_entries!r}: "
+                                 "expected an int 0-8")
+        if not (np.isfinite(self.latch_window_s) and self.latch_window_s > 0):
+            raise ParameterError(f"ForceController.latch_window_s={self.latch_window_s!r}: "
+                                 "expected > 0 s")
 
     def build(self, sample_rate_hz: float) -> CompiledController:
         """Kernel, parameters and state.
@@ -170,7 +200,7 @@ class ForceController:
         -------
         CompiledController
             :func:`force_tracking_step` with its parameters (:func:`force_params_layout`)
-            and a zero state (:data:`FORCE_STATE`).
+            and its initial state (:func:`.force_step.initial_force_state`).
         """
         dt = 1.0 / sample_rate_hz
         m = self.models
@@ -196,15 +226,20 @@ class ForceController:
             plaus_fraction=self.plausibility_fraction,
             plaus_samples=max(1.0, round(self.plausibility_time_s * sample_rate_hz)),
             force_rate_n_s=self.force_rate_limit_n_s, coef=pack_force_model(m.force),
-            alloc=pack_allocation(alloc), curve=pack_curve(curve))
+            alloc=pack_allocation(alloc), mb=pack_mass_balance(self.pwm_hz, self.hard_limit_psig),
+            detect=pack_detection(self.frozen_samples, self.latch_entries, self.latch_window_s),
+            curve=pack_curve(curve))
         meta = {"kind": self.law, "curve": self.curve.name, "beta0_m3_s": self.beta0_m3_s,
                 "safe_state": self.safe_state, "stale_timeout_s": self.stale_timeout_s,
                 "force_rate_limit_N_s": self.force_rate_limit_n_s,
                 "mu_N": self.mu_n, "rho_form": self.rho_form, "deadzone_N": self.deadzone_n,
                 "kp_m3_s_per_N": self.kp_m3_s_per_n, "kd_m3_per_N": self.kd_m3_per_n,
                 "force_filter_hz": self.force_filter_hz, "hard_limit_psig": self.hard_limit_psig,
-                "max_inflow_psig": p_max_in}
-        return CompiledController(force_tracking_step, params, FORCE_STATE.zeros(), self.law, meta)
+                "max_inflow_psig": p_max_in, "pwm_hz": self.pwm_hz,
+                "frozen_samples": self.frozen_samples, "latch_entries": self.latch_entries,
+                "latch_window_s": self.latch_window_s}
+        return CompiledController(force_tracking_step, params, initial_force_state(), self.law,
+                                  meta)
 
 
 def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:

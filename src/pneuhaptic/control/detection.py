@@ -1,0 +1,286 @@
+r"""Fault detection of the force controller: frozen readings, the latch, and detection times.
+
+The checks, all in the controller's step kernel (:mod:`.force_step`), act on readings and
+commands only:
+
+* validity (NaN, inf, out of range) and staleness (:mod:`.safeguards`);
+* frozen readings (this module): a load cell or pressure sensor whose noise exceeds its
+  resolution never repeats one value for long. A healthy reading repeats its previous
+  value with probability ``p1 ~ q / (2 sqrt(pi) sigma)`` (q the resolution, sigma the
+  noise: 0.056 for the load cell, 0.5 N / 0.1 N; 0.17 for the pressure sensor,
+  0.01 psi / 0.006 psi), so ``FROZEN_SAMPLES`` (30) equal readings in a row happen with
+  probability below 1e-22 per sample: a stuck sensor (:data:`.signals.ST_IMPLAUSIBLE`).
+  Needs noise above resolution (true of the bench's sensors); ``frozen_samples = 0`` turns
+  it off;
+* force against the force model at the measured pressure (:mod:`.safeguards`,
+  ``ST_IMPLAUSIBLE``): ``|F - F_model| > tol + frac |F_model|`` (20 N + 15 %) for 50 ms;
+* pressure against the mass balance of the commanded valves (:mod:`.mass_balance`,
+  :data:`~pneuhaptic.control.mass_balance.ST_MASS_BALANCE`);
+* the latch (this module): a safe state entered ``latch_entries`` (3) times within
+  ``latch_window_s`` (10 s) is latched (:data:`ST_LATCHED`): the valves stay in the safe
+  state, whatever the readings, until the host resets it (:func:`reset_latch`, which
+  clears the ``latched`` field of the controller's state). A transient fault enters the
+  safe state once and the controller resumes; a permanent or intermittent one latches.
+
+Detection times (bench defaults: 1 kHz sampling, 40 Hz PWM, T = 25 ms, window W = 8
+periods, lambda = 1 - 1/W, eps = 0.1 psi, persistence 2 periods; measured on the twin by
+``tests/test_detection.py``, C1 and C3 at 8 and 20 mm/s):
+
+======================== ==================================== =========================
+fault kind               detected by, time                    formula
+======================== ==================================== =========================
+force_dropout,           invalid reading: next sample         1 ms
+pressure_dropout
+stale                    age > 10 ms                          10 ms + 1 sample
+force_stuck,             frozen reading (any state, also at   FROZEN_SAMPLES samples:
+pressure_stuck           rest)                                30 ms
+force_drift (rate r)     force model, in contact              (tol + frac |F|) / r
+                                                              + 4 ms filter + 50 ms
+pressure_drift (rate r)  mass balance (r > 0.5 psi/s), else   :func:`pressure_drift_time`
+                         the force model
+inlet_stuck_open,        mass balance, while the commands     <= 0.5 s in compression
+outlets_stuck_open,      and the fault disagree (a valve
+outlets_stuck_closed,    stuck in the state commanded is
+inlet_stuck_closed,      invisible until commanded otherwise)
+supply_loss, leak
+force_noise,             not detected: the 40 Hz filter and   --
+pressure_noise           the dead zone absorb them (a burst
+                         above 7 sigma of the pressure noise
+                         per window is a mass-balance fault)
+======================== ==================================== =========================
+
+The mass-balance time of a drift at rate r [Pa/s] with the valves agreeing (e.g. a hold):
+the window sum grows by ``r T`` per period towards ``r T / (1 - lambda)``, so it passes
+``eps`` after ``m = ceil(ln(1 - eps (1 - lambda) / (r T)) / ln(lambda))`` periods and is
+flagged ``persist`` periods later: ``t = (m + persist) T`` plus up to one period of phase.
+Below ``r_min = eps (1 - lambda) / T`` (0.5 psi/s) it never passes and the force model
+catches the offset ``r t`` once ``r t dF/dP > tol + frac |F|``. An offset step ``d`` is
+flagged after ``persist`` periods if ``d lambda^persist > eps`` (0.15 psi), else by the
+force model if ``d dF/dP > tol + frac |F|`` (50 ms).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..layout import Layout
+
+ST_LATCHED = 1 << 11
+"""Status bit: the safe state is latched until a reset (proposed for :mod:`.signals`)."""
+
+FROZEN_SAMPLES = 30
+"""Equal readings in a row that make a reading frozen [samples]."""
+LATCH_MAX = 8
+"""Largest ``latch_entries`` the state can count."""
+
+DETECT_PARAMS = Layout("DETECT_PARAMS", [
+    ("frozen_samples", 1),   # equal readings in a row = stuck [samples]; 0 disables
+    ("latch_entries", 1),    # safe-state entries that latch [-], 0 disables
+    ("latch_window_s", 1)])  # within this time [s]
+"""Parameters of the frozen-reading check and the latch."""
+DP = DETECT_PARAMS.enum
+
+DETECT_STATE = Layout("DETECT_STATE", [
+    ("f_last", 1), ("f_same", 1),  # last force reading [N], repeats [samples]
+    ("p_last", 1), ("p_same", 1),  # last pressure reading [Pa], repeats [samples]
+    ("in_safe", 1),                # 1 while the safe state was active at the last sample
+    ("n_entries", 1),              # safe-state entries recorded [-]
+    ("entry_t", LATCH_MAX),        # times of the last entries [s], a ring
+    ("latched", 1)])               # 1: safe state latched until the host clears it
+"""State of the frozen-reading check and the latch."""
+DS = DETECT_STATE.enum
+
+
+def pack_detection(frozen_samples: int = FROZEN_SAMPLES, latch_entries: int = 3,
+                   latch_window_s: float = 10.0) -> np.ndarray:
+    """Parameter array (layout :data:`DETECT_PARAMS`).
+
+    Parameters
+    ----------
+    frozen_samples : int
+        Equal readings in a row taken as a stuck sensor [samples]; 0 disables.
+    latch_entries : int
+        Safe-state entries within ``latch_window_s`` that latch it [-], 0 disables,
+        at most :data:`LATCH_MAX`.
+    latch_window_s : float
+        Window of the latch [s].
+
+    Returns
+    -------
+    ndarray, shape (DETECT_PARAMS.size,)
+    """
+    if not 0 <= latch_entries <= LATCH_MAX:
+        raise ValueError(f"latch_entries={latch_entries!r}: expected 0-{LATCH_MAX}")
+    return DETECT_PARAMS.pack(frozen_samples=frozen_samples, latch_entries=latch_entries,
+                              latch_window_s=latch_window_s)
+
+
+def reset_latch(state: np.ndarray, base: int) -> None:
+    """The host's reset: clear the latch and forget the recorded safe-state entries.
+
+    Parameters
+    ----------
+    state : ndarray
+        Controller state holding :data:`DETECT_STATE` at ``base`` (updated in place).
+    base : int
+        Offset of the detection state (``FORCE_STATE.offset("detect")`` for the force
+        controller).
+    """
+    state[base + DS.LATCHED] = 0.0
+    state[base + DS.ENTRY_T: base + DS.ENTRY_T + LATCH_MAX] = -np.inf
+
+
+@njit(cache=True, inline="always")
+def frozen_count(x: float, last: float, count: float) -> float:
+    """Consecutive samples for which ``x`` repeated its previous value exactly.
+
+    Parameters
+    ----------
+    x : float
+        This reading [any unit].
+    last : float
+        The previous reading [the same unit].
+    count : float
+        Repeats so far [samples].
+
+    Returns
+    -------
+    float
+        Updated repeat count [samples].
+    """
+    return count + 1.0 if x == last else 0.0
+
+
+@njit(cache=True, inline="always")
+def frozen_readings(f: float, pg: float, prm: np.ndarray, base: int, st: np.ndarray,
+                    sb: int) -> bool:
+    """Update the repeat counters and tell whether the force or pressure reading is frozen.
+
+    Parameters
+    ----------
+    f : float
+        Force reading [N].
+    pg : float
+        Gauge pressure reading [Pa].
+    prm : ndarray
+        Array holding :data:`DETECT_PARAMS` at ``base``.
+    base : int
+        Offset of the parameters.
+    st : ndarray
+        Array holding :data:`DETECT_STATE` at ``sb`` (updated).
+    sb : int
+        Offset of the state.
+
+    Returns
+    -------
+    bool
+    """
+    st[sb + DS.F_SAME] = frozen_count(f, st[sb + DS.F_LAST], st[sb + DS.F_SAME])
+    st[sb + DS.P_SAME] = frozen_count(pg, st[sb + DS.P_LAST], st[sb + DS.P_SAME])
+    st[sb + DS.F_LAST] = f
+    st[sb + DS.P_LAST] = pg
+    n = prm[base + DP.FROZEN_SAMPLES]
+    return n > 0.0 and (st[sb + DS.F_SAME] >= n or st[sb + DS.P_SAME] >= n)
+
+
+@njit(cache=True, inline="always")
+def latch_update(t: float, safe_now: bool, prm: np.ndarray, base: int, st: np.ndarray,
+                 sb: int) -> bool:
+    """Record a safe-state entry at ``t`` and tell whether the safe state is latched.
+
+    Parameters
+    ----------
+    t : float
+        Sample time [s].
+    safe_now : bool
+        Whether a safeguard asks for the safe state at this sample.
+    prm : ndarray
+        Array holding :data:`DETECT_PARAMS` at ``base``.
+    base : int
+        Offset of the parameters.
+    st : ndarray
+        Array holding :data:`DETECT_STATE` at ``sb`` (updated).
+    sb : int
+        Offset of the state.
+
+    Returns
+    -------
+    bool
+        True while latched.
+    """
+    n_latch = int(prm[base + DP.LATCH_ENTRIES])
+    if safe_now and st[sb + DS.IN_SAFE] == 0.0 and n_latch > 0:
+        k = int(st[sb + DS.N_ENTRIES])
+        st[sb + DS.ENTRY_T + k % LATCH_MAX] = t
+        k += 1
+        st[sb + DS.N_ENTRIES] = k
+        if k >= n_latch:
+            first = st[sb + DS.ENTRY_T + (k - n_latch) % LATCH_MAX]
+            if t - first <= prm[base + DP.LATCH_WINDOW_S]:
+                st[sb + DS.LATCHED] = 1.0
+    st[sb + DS.IN_SAFE] = 1.0 if safe_now else 0.0
+    return st[sb + DS.LATCHED] == 1.0
+
+
+def pressure_drift_time(rate_psi_s: float, *, period_s: float = 0.025,
+                        window_periods: float = 8.0, eps_psi: float = 0.1,
+                        persist_periods: int = 2) -> float:
+    """Mass-balance detection time of a pressure drift with the valves agreeing [s].
+
+    Parameters
+    ----------
+    rate_psi_s : float
+        Drift rate [psi/s], either sign.
+    period_s : float
+        PWM period T [s].
+    window_periods : float
+        Window W [periods].
+    eps_psi : float
+        Allowance per window [psi].
+    persist_periods : int
+        Persistence [periods].
+
+    Returns
+    -------
+    float
+        ``(m + persist) T`` [s] (module doc), without the up-to-one-period phase; inf
+        below the smallest detectable rate ``eps (1 - lambda) / T``.
+    """
+    lam = 1.0 - 1.0 / window_periods
+    step = abs(rate_psi_s) * period_s
+    need = eps_psi * (1.0 - lam) / step if step > 0 else math.inf
+    if need >= 1.0:
+        return math.inf
+    m = math.ceil(math.log(1.0 - need) / math.log(lam))
+    return (m + persist_periods) * period_s
+
+
+def force_drift_time(rate_n_s: float, force_n: float, *, tolerance_n: float = 20.0,
+                     fraction: float = 0.15, filter_hz: float = 40.0,
+                     persist_s: float = 0.05) -> float:
+    """Force-model detection time of a load-cell drift in contact [s].
+
+    Parameters
+    ----------
+    rate_n_s : float
+        Drift rate [N/s], either sign.
+    force_n : float
+        Model force at the operating point [N] (the tolerance grows with it).
+    tolerance_n, fraction : float
+        Plausibility tolerance [N] and fraction [-].
+    filter_hz : float
+        Force filter corner [Hz] (its time constant delays the filtered drift).
+    persist_s : float
+        Plausibility persistence [s].
+
+    Returns
+    -------
+    float
+        ``(tol + frac |F|) / |r| + 1 / (2 pi f_c) + persist`` [s].
+    """
+    return ((tolerance_n + fraction * abs(force_n)) / abs(rate_n_s)
+            + 1.0 / (2.0 * math.pi * filter_hz) + persist_s)
+

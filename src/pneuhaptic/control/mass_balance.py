@@ -1,0 +1,370 @@
+r"""Cross-check of the measured pressure against the mass balance of the commanded valves.
+
+Once per PWM period the controller compares the pressure change it measured with the
+change the gas law predicts from what it commanded (paper eq. 3 with its own identified
+models, never the twin's):
+
+    dP/dt = n / V(z) (P_std Q_std + P A(z) z')
+
+* ``Q_std`` [standard m^3/s]: the flow of the duty latched at the period's start through
+  the identified maps (eqs. 6-7 inverted: ``L = ((DC - c) / a)^(-1/b)``, ``Q = drive / L``
+  with the Lee drive at the measured pressure, :mod:`.allocation`); the inlet from the
+  supply the allocation assumes, the outlets to the exhaust (reverse flow below it);
+* ``V(z)`` = ``v_max`` (the identified uncompressed volume) minus the volume the force
+  model's contact area ``A(z) = dF/dP`` sweeps, clipped to the identified bounds; ``n``
+  the identified exponent; ``z'`` the filtered compression rate.
+
+The period's prediction is an interval rather than a number, from the model's
+uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
+
+* valve flows between ``flow_lo`` (0.5) and ``flow_hi`` (2.0) times the map's: the
+  paper's maps against the twin's valves are off by -36 % to +150 % per period (low near
+  the dead band, high when the previous period ended with the valve open), the gas law's
+  temperature neglect by up to 20 %;
+* plus ``spill`` (0.25) of the previous period's flow when that period ended with the
+  valve still open (duty above ``SPILL_DUTY``): the valve closes after the period
+  boundary;
+* the compression term within ``comp_frac`` (30 %) of its value (area and volume of the
+  identified eq. 4 against the twin's);
+* near the hard limit (measured pressure within ``OVERRIDE_MARGIN_PSI`` of it) the actuator
+  layer may vent in the middle of a period, so the lower bound includes full venting;
+* ``eps_pa``: 0.1 psi per window for the sensor (0.01 psi noise and 0.006 psi
+  quantisation: the difference of two readings has 0.014 psi std; 0.1 psi is 7 sigma).
+
+Measured change and bounds are summed over a leaky window of ``window_periods`` periods
+(factor ``lambda = 1 - 1 / W``, W = 8: 200 ms at 40 Hz). A measured sum outside the
+window's interval by more than ``eps_pa`` for ``persist_periods`` (2) periods in a row is
+a mass-balance fault (:data:`ST_MASS_BALANCE`): the pressure sensor (stuck, drifting) or
+the pneumatics (a valve stuck open or shut, supply loss, a leak) disagree with the
+commands. The fault clears after as many agreeing periods.
+
+PWM periods are taken to start at ``t = 0, T, 2T, ...`` of the controller's clock, with
+the duty the controller wrote at the first sample of a period latched for the whole
+period (the twin's driver). A hardware backend must align its PWM with the controller's
+clock for this check.
+
+Parameter layout :data:`MB_PARAMS` (packed by :func:`pack_mass_balance`), state
+:data:`MB_STATE`; both are embedded in the force controller's arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..layout import Layout
+from ..physics.lee import lohm_drive
+from ..units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA
+from .allocation import A as AL
+
+ST_MASS_BALANCE = 1 << 10
+"""Status bit: the measured pressure disagrees with the mass balance of the commands
+(proposed for :mod:`.signals`)."""
+
+SPILL_DUTY = 0.85
+"""Latched duty [0-1] above which a valve is taken to be still open at the period's end."""
+OVERRIDE_MARGIN_PSI = 2.0
+"""Below the hard limit by this much [psi] the actuator layer may vent mid-period."""
+
+MB_PARAMS = Layout("MB_PARAMS", [
+    ("pwm_period_s", 1),     # PWM period T [s]; 0 disables the check
+    ("lam", 1),              # window factor 1 - 1/W [-]
+    ("flow_lo", 1),          # valve flow bounds [-] of the map's flow
+    ("flow_hi", 1),
+    ("spill", 1),            # fraction of the previous period's flow after it [-]
+    ("comp_frac", 1),        # compression-term uncertainty [-]
+    ("eps_pa", 1),           # sensor allowance per window [Pa]
+    ("persist_periods", 1),  # persistence [periods]
+    ("p_override_pa", 1)])   # gauge pressure above which full venting is allowed [Pa]
+"""Parameters of the mass-balance check (units in the declaration's comments)."""
+B = MB_PARAMS.enum
+
+MB_STATE = Layout("MB_STATE", [
+    ("period", 1),        # index of the current PWM period (-1: restart)
+    ("z_last_m", 1),      # compression at the last sample [m]
+    ("p_start_pa", 1),    # measured gauge pressure at the period's start [Pa]
+    ("duty_in", 1), ("duty_out", 1),  # duties latched at the period's start [0-1]
+    ("sum_in", 1), ("sum_out", 1), ("sum_vent", 1), ("sum_comp", 1),  # this period [Pa]
+    ("prev_in", 1), ("prev_out", 1),  # previous period's valve terms [Pa]
+    ("prev_duty_in", 1), ("prev_duty_out", 1),
+    ("near_limit", 1),    # 1 if the period came near the hard limit
+    ("r_pa", 1), ("lo_pa", 1), ("hi_pa", 1),  # window sums [Pa]
+    ("n_bad", 1), ("n_good", 1), ("flag", 1), ("excess_pa", 1)])
+"""State of the mass-balance check: the period being accumulated, the window sums,
+the persistence counters, the flag and the last excess over the interval [Pa]."""
+S = MB_STATE.enum
+
+
+def pack_mass_balance(pwm_hz: float, hard_limit_psig: float, *, window_periods: float = 8.0,
+                      flow_lo: float = 0.5, flow_hi: float = 2.0, spill: float = 0.25,
+                      comp_frac: float = 0.3, eps_psi: float = 0.1,
+                      persist_periods: float = 2.0) -> np.ndarray:
+    """Parameter array of the check (layout :data:`MB_PARAMS`).
+
+    Parameters
+    ----------
+    pwm_hz : float
+        PWM frequency the controller's valves run at [Hz]; 0 disables the check.
+    hard_limit_psig : float
+        The controller's hard pressure limit [psi gauge].
+    window_periods : float
+        Window W [periods], >= 1.
+    flow_lo, flow_hi : float
+        Bounds of the valve flow as fractions of the map's flow [-].
+    spill : float
+        Fraction of the previous period's flow allowed after its end [-].
+    comp_frac : float
+        Relative uncertainty of the compression term [-].
+    eps_psi : float
+        Sensor allowance per window [psi].
+    persist_periods : float
+        Periods a disagreement (or agreement, to clear) must persist [periods].
+
+    Returns
+    -------
+    ndarray, shape (MB_PARAMS.size,)
+    """
+    return MB_PARAMS.pack(
+        pwm_period_s=1.0 / pwm_hz if pwm_hz > 0 else 0.0, lam=1.0 - 1.0 / window_periods,
+        flow_lo=flow_lo, flow_hi=flow_hi, spill=spill, comp_frac=comp_frac,
+        eps_pa=eps_psi * PA_PER_PSI, persist_periods=persist_periods,
+        p_override_pa=(hard_limit_psig - OVERRIDE_MARGIN_PSI) * PA_PER_PSI)
+
+
+@njit(cache=True, inline="always")
+def restart_mass_balance(state: np.ndarray, base: int) -> None:
+    """Mark the check for a restart at the next valid sample (e.g. by the host).
+
+    Parameters
+    ----------
+    state : ndarray
+        Array holding :data:`MB_STATE` at ``base``.
+    base : int
+        Offset of the check's state.
+    """
+    state[base + S.PERIOD] = -1.0
+
+
+@njit(cache=True, inline="always")
+def map_flow_std(duty: float, a: float, b: float, c: float, drive: float) -> float:
+    """Standard flow [m^3/s] of a valve map ``DC = a L^(-b) + c`` [%] at ``duty``.
+
+    Parameters
+    ----------
+    duty : float
+        Latched duty [0-1].
+    a, b, c : float
+        The map's coefficients (:class:`~pneuhaptic.models.flow.FlowMap`).
+    drive : float
+        Lee drive of the valve's pressures [SLPM Lohm] (:func:`~pneuhaptic.physics.lee.lohm_drive`).
+
+    Returns
+    -------
+    float
+        Flow [standard m^3/s], 0 inside the dead band.
+    """
+    d = 100.0 * duty
+    if d <= c or drive <= 0.0:
+        return 0.0
+    lohm = ((d - c) / a) ** (-1.0 / b)
+    return drive / lohm * M3S_PER_LPM
+
+
+@njit(cache=True, inline="always")
+def _valve_rates(pa, duty_in, duty_out, alloc, abase):
+    """Standard flows [m^3/s] in through the inlet, out through the outlets, and out at 100 %."""
+    k = alloc[abase + AL.LEE_K]
+    ft = alloc[abase + AL.F_T]
+    p = pa / PA_PER_PSI
+    p_sup = alloc[abase + AL.P_SUPPLY_PA] / PA_PER_PSI
+    p_exh = alloc[abase + AL.P_EXHAUST_PA] / PA_PER_PSI
+    q_in = map_flow_std(duty_in, alloc[abase + AL.IN_A], alloc[abase + AL.IN_B],
+                        alloc[abase + AL.IN_C], lohm_drive(p_sup, p, k, ft))
+    q_in -= map_flow_std(duty_in, alloc[abase + AL.IN_A], alloc[abase + AL.IN_B],
+                         alloc[abase + AL.IN_C], lohm_drive(p, p_sup, k, ft))
+    fwd = lohm_drive(p, p_exh, k, ft)
+    rev = lohm_drive(p_exh, p, k, ft)
+    oa, ob, oc = alloc[abase + AL.OUT_A], alloc[abase + AL.OUT_B], alloc[abase + AL.OUT_C]
+    q_out = map_flow_std(duty_out, oa, ob, oc, fwd) - map_flow_std(duty_out, oa, ob, oc, rev)
+    q_vent = map_flow_std(1.0, oa, ob, oc, fwd) - map_flow_std(1.0, oa, ob, oc, rev)
+    return q_in, q_out, q_vent
+
+
+@njit(cache=True, inline="always")
+def _close_period(prm, base, st, sb, pg):
+    """Add the finished period to the window and return the excess over the interval [Pa]."""
+    s_in = st[sb + S.SUM_IN]
+    s_out = st[sb + S.SUM_OUT]
+    comp = st[sb + S.SUM_COMP]
+    lo_f = prm[base + B.FLOW_LO]
+    hi_f = prm[base + B.FLOW_HI]
+    unc = prm[base + B.COMP_FRAC] * abs(comp)
+    # inflow and outflow terms are signed (reverse flow below the exhaust or above supply)
+    lo = comp - unc + min(lo_f * s_in, hi_f * s_in) - max(lo_f * s_out, hi_f * s_out)
+    hi = comp + unc + max(lo_f * s_in, hi_f * s_in) - min(lo_f * s_out, hi_f * s_out)
+    spill = prm[base + B.SPILL]
+    if st[sb + S.PREV_DUTY_IN] > SPILL_DUTY:
+        hi += spill * abs(st[sb + S.PREV_IN])
+    if st[sb + S.PREV_DUTY_OUT] > SPILL_DUTY:
+        lo -= spill * abs(st[sb + S.PREV_OUT])
+    if st[sb + S.NEAR_LIMIT] == 1.0:
+        lo -= hi_f * abs(st[sb + S.SUM_VENT])
+    lam = prm[base + B.LAM]
+    st[sb + S.R_PA] = lam * st[sb + S.R_PA] + (pg - st[sb + S.P_START_PA])
+    st[sb + S.LO_PA] = lam * st[sb + S.LO_PA] + lo
+    st[sb + S.HI_PA] = lam * st[sb + S.HI_PA] + hi
+    r = st[sb + S.R_PA]
+    excess = max(r - st[sb + S.HI_PA], st[sb + S.LO_PA] - r) - prm[base + B.EPS_PA]
+    st[sb + S.PREV_IN] = s_in
+    st[sb + S.PREV_OUT] = s_out
+    st[sb + S.PREV_DUTY_IN] = st[sb + S.DUTY_IN]
+    st[sb + S.PREV_DUTY_OUT] = st[sb + S.DUTY_OUT]
+    return excess
+
+
+@njit(cache=True, inline="always")
+def _open_period(st, sb, period, pg):
+    st[sb + S.PERIOD] = period
+    st[sb + S.P_START_PA] = pg
+    st[sb + S.SUM_IN] = 0.0
+    st[sb + S.SUM_OUT] = 0.0
+    st[sb + S.SUM_VENT] = 0.0
+    st[sb + S.SUM_COMP] = 0.0
+    st[sb + S.NEAR_LIMIT] = 0.0
+
+
+@njit(cache=True, inline="always")
+def mass_balance_begin(t: float, pg: float, z: float, prm: np.ndarray, base: int, st: np.ndarray,
+                       sb: int) -> bool:
+    """At the first sample of a PWM period: close the last one and update the flag.
+
+    Call once per valid sample before the command is computed; then call
+    :func:`mass_balance_latch` with the command and :func:`mass_balance_accumulate`.
+
+    Parameters
+    ----------
+    t : float
+        Sample time [s].
+    pg : float
+        Measured gauge pressure [Pa].
+    z : float
+        Measured compression [m].
+    prm : ndarray
+        Array holding :data:`MB_PARAMS` at ``base``.
+    base : int
+        Offset of the parameters.
+    st : ndarray
+        Array holding :data:`MB_STATE` at ``sb`` (updated).
+    sb : int
+        Offset of the state.
+
+    Returns
+    -------
+    bool
+        Whether this sample starts a new PWM period.
+    """
+    period_s = prm[base + B.PWM_PERIOD_S]
+    if period_s <= 0.0:
+        return False
+    period = float(np.floor(t / period_s + 1e-6))
+    if period == st[sb + S.PERIOD]:
+        return False
+    if st[sb + S.PERIOD] >= 0.0 and period == st[sb + S.PERIOD] + 1.0:
+        excess = _close_period(prm, base, st, sb, pg)
+        st[sb + S.EXCESS_PA] = excess
+        n_persist = prm[base + B.PERSIST_PERIODS]
+        if excess > 0.0:
+            st[sb + S.N_BAD] += 1.0
+            st[sb + S.N_GOOD] = 0.0
+        else:
+            st[sb + S.N_GOOD] += 1.0
+            st[sb + S.N_BAD] = 0.0
+        if st[sb + S.N_BAD] >= n_persist:
+            st[sb + S.FLAG] = 1.0
+        elif st[sb + S.N_GOOD] >= n_persist:
+            st[sb + S.FLAG] = 0.0
+    else:  # first period, or periods were skipped (invalid readings): restart the window
+        st[sb + S.R_PA] = 0.0
+        st[sb + S.LO_PA] = 0.0
+        st[sb + S.HI_PA] = 0.0
+        st[sb + S.PREV_IN] = 0.0
+        st[sb + S.PREV_OUT] = 0.0
+        st[sb + S.PREV_DUTY_IN] = 1.0   # unknown: allow a spill
+        st[sb + S.PREV_DUTY_OUT] = 1.0
+        st[sb + S.Z_LAST_M] = z
+    _open_period(st, sb, period, pg)
+    return True
+
+
+@njit(cache=True, inline="always")
+def mass_balance_latch(duty_in: float, duty_out: float, st: np.ndarray, sb: int) -> None:
+    """Record the duties the PWM driver latches for the period that just began.
+
+    Parameters
+    ----------
+    duty_in, duty_out : float
+        The command written at the period's first sample [0-1].
+    st : ndarray
+        Array holding :data:`MB_STATE` at ``sb`` (updated).
+    sb : int
+        Offset of the state.
+    """
+    st[sb + S.DUTY_IN] = min(max(duty_in, 0.0), 1.0) if duty_in == duty_in else 0.0
+    st[sb + S.DUTY_OUT] = min(max(duty_out, 0.0), 1.0) if duty_out == duty_out else 0.0
+
+
+@njit(cache=True, inline="always")
+def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
+                            v_min: float, v_max: float, c_zp: float, c_z2p: float, dt: float,
+                            prm: np.ndarray, base: int, alloc: np.ndarray, abase: int,
+                            st: np.ndarray, sb: int) -> None:
+    """Add one sample's predicted pressure change [Pa] to the period being accumulated.
+
+    Parameters
+    ----------
+    pg : float
+        Measured gauge pressure [Pa].
+    p_atm : float
+        Atmosphere [Pa].
+    z : float
+        Measured compression [m] (its change since the last sample is the compression).
+    n : float
+        Polytropic exponent [-].
+    v_min, v_max : float
+        Identified volume bounds [m^3] (``v_max``: the uncompressed volume).
+    c_zp, c_z2p : float
+        The force model's zP [N/(mm psi)] and z^2 P [N/(mm^2 psi)] coefficients: the
+        contact area ``dF/dP``.
+    dt : float
+        Sample period [s].
+    prm : ndarray
+        Array holding :data:`MB_PARAMS` at ``base``.
+    base : int
+        Offset of the parameters.
+    alloc : ndarray
+        Array holding the allocation parameters (:data:`.allocation.ALLOC`) at ``abase``.
+    abase : int
+        Offset of the allocation parameters.
+    st : ndarray
+        Array holding :data:`MB_STATE` at ``sb`` (updated).
+    sb : int
+        Offset of the state.
+    """
+    if prm[base + B.PWM_PERIOD_S] <= 0.0 or st[sb + S.PERIOD] < 0.0:
+        return
+    zdot = (z - st[sb + S.Z_LAST_M]) / dt
+    st[sb + S.Z_LAST_M] = z
+    pa = pg + p_atm
+    z_mm = z * 1e3
+    zc = z_mm if z_mm > 0.0 else 0.0
+    area = (c_zp * zc + c_z2p * zc * zc) / PA_PER_PSI
+    swept = (c_zp * zc * zc / 2.0 + c_z2p * zc * zc * zc / 3.0) * 1e-3 / PA_PER_PSI
+    v = min(max(v_max - swept, v_min), v_max)
+    q_in, q_out, q_vent = _valve_rates(pa, st[sb + S.DUTY_IN], st[sb + S.DUTY_OUT], alloc, abase)
+    k = n / v * dt
+    st[sb + S.SUM_IN] += k * STD_PRESSURE_PA * q_in
+    st[sb + S.SUM_OUT] += k * STD_PRESSURE_PA * q_out
+    st[sb + S.SUM_VENT] += k * STD_PRESSURE_PA * q_vent
+    st[sb + S.SUM_COMP] += k * pa * area * zdot
+    if pg > prm[base + B.P_OVERRIDE_PA]:
+        st[sb + S.NEAR_LIMIT] = 1.0
