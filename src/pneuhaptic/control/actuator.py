@@ -63,15 +63,15 @@ def default_actuator(duty_min: float = 0.0, duty_max: float = 1.0) -> np.ndarray
 
 
 @njit(cache=True, inline="always")
-def _clip_duty(out, j, aprm):
-    d = out[j]
+def _clip(d, lo, hi):
+    """``d`` clipped to [lo, hi]; NaN -> 0. Returns (duty, was_nan)."""
     if not (d == d):
-        out[j] = 0.0
-        out[C.STATUS] = float(int(out[C.STATUS]) | ST_NAN_COMMAND)
-    elif d < aprm[A.DUTY_MIN]:
-        out[j] = aprm[A.DUTY_MIN]
-    elif d > aprm[A.DUTY_MAX]:
-        out[j] = aprm[A.DUTY_MAX]
+        return 0.0, True
+    if d < lo:
+        return lo, False
+    if d > hi:
+        return hi, False
+    return d, False
 
 
 @njit(cache=True, inline="always")
@@ -88,7 +88,13 @@ def actuate(out, aprm, drive):
     drive : ndarray, shape (DRIVE.size,)
         Receives the inlet and outlet duty [0-1].
     """
-    _clip_duty(out, C.DUTY_IN, aprm)
-    _clip_duty(out, C.DUTY_OUT, aprm)
-    drive[D.DUTY_IN] = out[C.DUTY_IN]
-    drive[D.DUTY_OUT] = out[C.DUTY_OUT]
+    lo = aprm[A.DUTY_MIN]
+    hi = aprm[A.DUTY_MAX]
+    d_in, nan_in = _clip(out[C.DUTY_IN], lo, hi)
+    d_out, nan_out = _clip(out[C.DUTY_OUT], lo, hi)
+    if nan_in or nan_out:
+        out[C.STATUS] = float(int(out[C.STATUS]) | ST_NAN_COMMAND)
+    out[C.DUTY_IN] = d_in
+    out[C.DUTY_OUT] = d_out
+    drive[D.DUTY_IN] = d_in
+    drive[D.DUTY_OUT] = d_out
