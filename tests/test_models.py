@@ -3,6 +3,7 @@ properties of the fitted values in models/."""
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -10,7 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pneuhaptic.errors import IdentificationError, NotFittedError, ParameterError, PneuhapticError
+from pneuhaptic.errors import (
+    IdentificationError,
+    NotFittedError,
+    ParameterError,
+    PneuhapticError,
+    PneuhapticWarning,
+)
 from pneuhaptic.ident.flow import PowerFlowModel
 from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.ident.sweep import SecondOrderFit
@@ -206,7 +213,11 @@ def test_force_fit_recovers_random_coefficients_on_noise_free_data(c):
     p = np.repeat(np.arange(0.0, 12.0, 2.0), 40)
     truth = ForceModel(dict(zip(("z", "z2", "zP", "z3", "z2P"), c, strict=True)), bound_fraction=0.0)
     f = truth.predict(z, p)
-    m = PolynomialForceModel().fit(z, p, f)
+    # random coefficients may give negative forces, which the physical guard refuses: the
+    # property checked here is the algebra, so the fit is allowed to be degenerate
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        m = PolynomialForceModel(n_resamples=0, allow_degenerate=True).fit(z, p, f)
     for k, v in truth.coefficients.items():
         assert m.coef_[k] == pytest.approx(v, rel=1e-7, abs=1e-9)
     assert m.rmse_n_ <= 1e-8 * float(np.max(np.abs(f)))

@@ -14,6 +14,18 @@ the start of ``scipy.optimize.least_squares``, bounded to a dead band c of 0-99 
 an exponent b of 0.05-3 (with few duty levels, as in the inlet test, the unbounded fit
 can trade a negative dead band against a flat exponent).
 
+Uncertainty (:mod:`pneuhaptic.ident.bootstrap`): the blocks are the log's segments
+(``segment`` column: pressure levels of the outlet test, duty steps of the inlet test),
+else the duty steps, else ten contiguous stretches of the log; each resample is a one-step
+(linearised) refit from the full fit, giving 95 % intervals of
+a, b, c and of the duty at the 10th, 50th and 90th percentiles of the measured Lohm
+(``ci95_``, :meth:`PowerFlowModel.duty_band`).
+
+Guards (:mod:`pneuhaptic.ident.guards`): a parameter on its bound (a dead band c of 0 %
+is the quick inlet protocol's symptom: duties too far above the opening threshold), a
+rank-deficient Jacobian, or a predicted duty outside 0-100 % within the measured Lohm
+range refuse the fit unless ``allow_degenerate``.
+
 Only samples where the flow is measurable are used: the valve's duty > 0, the reading above
 the meter's noise floor and below its full scale (saturated readings are excluded and
 counted), a pressure drop of at least ``min_drop_psi``, and at least ``settle_s`` after a
@@ -29,14 +41,16 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
-from scipy import optimize
 
 from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
 from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
 from .base import Estimator
-from .force import check_range
+from .bootstrap import DEFAULT_RESAMPLES
+from .flow_support import fit_power, flow_blocks, flow_guards, flow_intervals
+from .force_support import check_range
+from .guards import resolve
 
 __all__ = ["FlowSelection", "PowerFlowModel"]
 
@@ -66,6 +80,12 @@ class PowerFlowModel(Estimator):
         Samples closer than this to a duty step (> 5 points) are excluded [s].
     pwm_hz : float, optional
         PWM frequency of the test [Hz]; recorded in the saved model only.
+    n_resamples : int
+        Bootstrap resamples for ``ci95_`` (0: no intervals).
+    allow_degenerate : bool
+        Keep a degenerate fit with a warning instead of refusing it.
+    seed : int
+        Seed of the bootstrap.
 
     Attributes
     ----------
@@ -85,13 +105,20 @@ class PowerFlowModel(Estimator):
         Counts of used and excluded samples.
     duty_, lohm_ : ndarray, shape (n_samples_,)
         Duty [%] and effective resistance [Lohm] of the samples used.
+    ci95_ : dict of str to (float, float)
+        95 % intervals of a, b, c and of the duty at three measured Lohm values.
+    param_samples_ : ndarray, shape (r, 3)
+        Bootstrap replicas of (a, b, c).
+    degenerate_ : tuple of str
+        Why the fit is degenerate (empty when it is not).
     """
 
     def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
                  supply_psig: float = 10.0, lee_k: float = K_AIR, temperature_f: float = 70.0,
                  flow_floor_lpm: float = 0.4, flow_full_scale_lpm: float = 20.0,
                  min_drop_psi: float = 0.5, settle_s: float = 0.15,
-                 pwm_hz: float | None = None) -> None:
+                 pwm_hz: float | None = None, n_resamples: int = DEFAULT_RESAMPLES,
+                 allow_degenerate: bool = False, seed: int = 0) -> None:
         if valve not in ("in", "out"):
             raise IdentificationError(f"valve={valve!r}: expected 'in' or 'out'")
         self.valve: Literal["in", "out"]
@@ -105,6 +132,9 @@ class PowerFlowModel(Estimator):
         self.min_drop_psi = min_drop_psi
         self.settle_s = settle_s
         self.pwm_hz = pwm_hz
+        self.n_resamples = n_resamples
+        self.allow_degenerate = allow_degenerate
+        self.seed = seed
 
     def __repr__(self) -> str:
         state = (f"{self.model_!r}, RMSE {self.rmse_pct_:.3g} % on {self.n_samples_} samples"
@@ -122,8 +152,8 @@ class PowerFlowModel(Estimator):
         """Columns a log must have."""
         return ["pressure_psi", "flow_lpm", self.duty_column]
 
-    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log"
-                     ) -> tuple[np.ndarray, np.ndarray, FlowSelection]:
+    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log", with_blocks: bool = False
+                     ) -> Any:
         """Duty and effective resistance of the usable samples, and the selection counts.
 
         Parameters
@@ -133,6 +163,8 @@ class PowerFlowModel(Estimator):
             ``supply_psi`` and ``time_s`` when present).
         source : str
             Name of the data in warnings.
+        with_blocks : bool
+            Also return the bootstrap block of each usable sample.
 
         Returns
         -------
@@ -142,6 +174,8 @@ class PowerFlowModel(Estimator):
             Their effective resistance [Lohm].
         selection : FlowSelection
             Counts of used and excluded samples.
+        blocks : ndarray, shape (m,)
+            Only with ``with_blocks``: block label of each usable sample.
         """
         p = frame["pressure_psi"].to_numpy(float) + self.atmosphere_psia
         q = frame["flow_lpm"].to_numpy(float)
@@ -166,6 +200,8 @@ class PowerFlowModel(Estimator):
                           PneuhapticWarning, stacklevel=3)
         f_t = temperature_factor(self.temperature_f)
         lohm = lohm_from_flow(up[use], down[use], q[use], self.lee_k, f_t)
+        if with_blocks:
+            return duty[use], lohm, sel, flow_blocks(frame, duty)[use]
         return duty[use], lohm, sel
 
     def _settling(self, frame: pd.DataFrame, duty: np.ndarray) -> np.ndarray:
@@ -199,9 +235,9 @@ class PowerFlowModel(Estimator):
         """
         check_range(source, "pressure_psi", frame["pressure_psi"].to_numpy(float), 500.0, "psi")
         check_range(source, "flow_lpm", frame["flow_lpm"].to_numpy(float), 1e4, "L/min")
-        duty, lohm, sel = self.lohm_samples(frame, source=source)
+        duty, lohm, sel, blocks = self.lohm_samples(frame, source=source, with_blocks=True)
         ok = np.isfinite(lohm) & (lohm > 0)
-        duty, lohm = duty[ok], lohm[ok]
+        duty, lohm, blocks = duty[ok], lohm[ok], blocks[ok]
         if duty.size < 10:
             raise IdentificationError(
                 f"{source}: only {duty.size} sample(s) with measurable flow through the "
@@ -210,9 +246,15 @@ class PowerFlowModel(Estimator):
                 f"the valve closed). Record flow_lpm with the valve open and flow between "
                 f"{self.flow_floor_lpm} and {self.flow_full_scale_lpm} L/min")
         try:
-            self.a_, self.b_, self.c_ = _fit_power(duty, lohm)
+            res = fit_power(duty, lohm)
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise IdentificationError(f"{source}: the power-law fit failed ({exc})") from None
+        self.a_, self.b_, self.c_ = float(np.exp(res.x[0])), float(res.x[1]), float(res.x[2])
+        eq = "eq. 7 inlet" if self.valve == "in" else "eq. 6 outlet"
+        self.degenerate_ = resolve(flow_guards(res, lohm, duty), source=source,
+                                   what=f"{eq} flow map", allow_degenerate=self.allow_degenerate)
+        self.ci95_, self.param_samples_ = flow_intervals(
+            duty, lohm, blocks, res.x, n_resamples=self.n_resamples, seed=self.seed)
         resid = self.a_ * lohm ** (-self.b_) + self.c_ - duty
         self.rmse_pct_ = float(np.sqrt(np.mean(resid**2)))
         self.n_samples_ = int(duty.size)
@@ -235,6 +277,28 @@ class PowerFlowModel(Estimator):
         """The fitted map as a :class:`FlowMap`."""
         self._check()
         return FlowMap(self.a_, self.b_, min(max(self.c_, 0.0), 99.0))
+
+    def duty_band(self, lohm: Any) -> tuple[np.ndarray, np.ndarray]:
+        """95 % bootstrap band of the fitted duty [%] at ``lohm`` (NaN without replicas).
+
+        Parameters
+        ----------
+        lohm : array_like
+            Effective resistance [Lohm].
+
+        Returns
+        -------
+        lo, hi : ndarray
+            Same shape as ``lohm``.
+        """
+        self._check()
+        x = np.asarray(lohm, float)
+        s = self.param_samples_
+        if s.shape[0] < 20:
+            return np.full(x.shape, np.nan), np.full(x.shape, np.nan)
+        d = s[:, 0, None] * x.ravel()[None, :] ** (-s[:, 1, None]) + s[:, 2, None]
+        lo, hi = np.percentile(d, [2.5, 97.5], axis=0)
+        return lo.reshape(x.shape), hi.reshape(x.shape)
 
     def predict(self, lohm: Any) -> np.ndarray:
         """Duty of the fitted (unclipped) power law.
@@ -279,6 +343,8 @@ class PowerFlowModel(Estimator):
                 "p_atm_psia": self.atmosphere_psia, "supply_psi": self.supply_psig,
                 "pwm_hz": self.pwm_hz, "rmse_pct": self.rmse_pct_,
                 "n_samples": self.n_samples_,
+                "ci95": {k: list(v) for k, v in self.ci95_.items()},
+                "degenerate": list(self.degenerate_),
                 "excluded": {"saturated": sel.n_saturated, "below_floor": sel.n_below_floor,
                              "settling": sel.n_settling,
                              "valve_closed": sel.n_closed, "small_drop": sel.n_small_drop}}
@@ -310,26 +376,3 @@ class PowerFlowModel(Estimator):
             As :attr:`model_` was (:meth:`FlowMap.load`).
         """
         return FlowMap.load(path, valve=valve)
-
-
-def _fit_power(duty: np.ndarray, lohm: np.ndarray) -> tuple[float, float, float]:
-    best: tuple[float, float, float, float] | None = None
-    for b in np.linspace(0.3, 1.6, 27):
-        basis = np.column_stack([lohm ** (-b), np.ones_like(lohm)])
-        coef, *_ = np.linalg.lstsq(basis, duty, rcond=None)
-        sse = float(np.sum((basis @ coef - duty) ** 2))
-        if coef[0] > 0 and (best is None or sse < best[0]):
-            best = (sse, coef[0], b, coef[1])
-    if best is None:
-        raise IdentificationError("flow fit: the duty does not rise with flow; check the duty "
-                                  "and flow columns belong to the same valve")
-    _, a0, b0, c0 = best
-
-    def resid(x: np.ndarray) -> np.ndarray:
-        return np.exp(x[0]) * lohm ** (-x[1]) + x[2] - duty
-
-    # a dead band is a duty in [0, 100) and the exponent positive: bounded trust region
-    lo, hi = [-np.inf, 0.05, 0.0], [np.inf, 3.0, 99.0]
-    x0 = [np.log(a0), min(max(b0, 0.06), 2.9), min(max(c0, 0.0), 98.0)]
-    res = optimize.least_squares(resid, x0, bounds=(lo, hi), method="trf")
-    return float(np.exp(res.x[0])), float(res.x[1]), float(res.x[2])

@@ -12,13 +12,28 @@ force. They are taken as the fitted model scaled by ``1 +- delta``, with ``delta
 95th percentile of the relative residual ``|F - F_hat| / max(F_hat, 10 N)``, so their
 partial derivatives are those of the fit scaled by the same factors.
 
-Confidence intervals use the ordinary least-squares covariance; bench samples at 1 kHz
-are serially correlated, so these intervals are optimistic (they are for comparison, not
-a guarantee).
+Uncertainty by resampling the experiment (:mod:`pneuhaptic.ident.bootstrap`): the blocks
+are the compression cycles (contiguous runs of contact, z > 0, unless ``groups`` are given),
+drawn within their pressure level when every level has at least five cycles, else across
+levels. Each resample's coefficients come from the blocks' summed normal equations; the
+2.5-97.5 % percentiles, widened by ``sqrt(k / (k - 1))`` for ``k`` blocks (per level when
+drawn within levels), are ``ci95_``.
+With fewer than 4 blocks, or ``n_resamples=0``, the ordinary least-squares intervals are
+given instead (``ci95_method_`` says which; they are optimistic on serially correlated
+samples). The prediction band (:meth:`PolynomialForceModel.prediction_band`) adds the
+bootstrap spread of the prediction to the 95th percentile of the absolute residual;
+``prediction_fraction_`` is the 95th percentile of (bootstrap half-width + |residual|) /
+``max(F_hat, 10 N)`` on the fitting data, the delta that the controller's robustness
+bounds should use (``bound_fraction`` widened by the parameters' uncertainty).
+
+Guards (:mod:`pneuhaptic.ident.guards`): a rank-deficient design (a term the data do not
+separate from the others) or a prediction below -max(10 N, 3 RMSE) within the measured
+range refuse the fit unless ``allow_degenerate``.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -28,52 +43,11 @@ from scipy import stats
 from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.force import ForceModel, design_matrix, term_name
 from .base import Estimator
+from .bootstrap import DEFAULT_RESAMPLES, block_labels, bootstrap, percentile_intervals
+from .force_support import TERM_HINT, basis_terms, check_range, contact_cycles
+from .guards import rank_deficient, resolve
 
-
-def check_range(source: str, column: str, values: np.ndarray, limit: float, unit: str) -> None:
-    """Refuse magnitudes beyond ``limit`` (a unit mistake, not a bladder).
-
-    Parameters
-    ----------
-    source : str
-        File or data name for the message.
-    column : str
-        Column name for the message.
-    values : ndarray
-        Values to check.
-    limit : float
-        Largest plausible magnitude, in ``unit``.
-    unit : str
-        Unit text (with a hint) for the message.
-    """
-    if values.size and float(np.max(np.abs(values))) > limit:
-        raise IdentificationError(
-            f"{source}: column {column} reaches {float(np.max(np.abs(values))):.4g}; expected "
-            f"magnitudes below {limit:g} {unit}")
-
-
-def basis_terms(z_order: int = 3, p_order: int = 1) -> list[tuple[int, int]]:
-    """Exponents (i, j) of the basis, ordered as in the paper for the defaults.
-
-    Parameters
-    ----------
-    z_order : int
-        Highest total degree (>= 1).
-    p_order : int
-        Highest power of P (>= 0).
-
-    Returns
-    -------
-    list of (int, int)
-    """
-    if z_order < 1 or p_order < 0:
-        raise IdentificationError(f"z_order={z_order}, p_order={p_order}: expected >= 1 and >= 0")
-    terms = [(i, j) for d in range(1, z_order + 1) for i in range(d, 0, -1)
-             for j in [d - i] if j <= p_order]
-    # paper order: z, z2, zP, z3, z2P ... sort by (total degree of z first), stable
-    order = {(1, 0): 0, (2, 0): 1, (1, 1): 2, (3, 0): 3, (2, 1): 4}
-    return sorted(terms, key=lambda ij: (order.get(ij, 100), ij[0] + ij[1], -ij[0]))
-
+__all__ = ["PolynomialForceModel", "basis_terms", "check_range", "contact_cycles"]
 
 class PolynomialForceModel(Estimator):
     """Estimator of F(z, P) (eq. 4): ``fit(z, p, f)`` returns self; then ``model_``,
@@ -101,28 +75,52 @@ class PolynomialForceModel(Estimator):
     n_samples_ : int
         Samples in contact (z > 0) the fit used.
     ci95_ : dict of str to (float, float)
-        95 % interval per coefficient (OLS; optimistic on correlated samples).
+        95 % interval per coefficient (block bootstrap over compression cycles).
     bound_fraction_ : float
         delta of the controller's bounds f_u, f_l = (1 +- delta) F_hat [-].
     z_range_mm_, p_range_psi_ : tuple of float
         Range of the data used [mm], [psi gauge].
+    n_resamples : int
+        Bootstrap resamples for ``ci95_`` (0: OLS intervals).
+    allow_degenerate : bool
+        Keep a degenerate fit with a warning instead of refusing it.
+    seed : int
+        Seed of the bootstrap.
+    ci95_method_ : str
+        ``"block-bootstrap"`` or ``"ols"``.
+    n_blocks_ : int
+        Compression cycles (blocks) found.
+    coef_samples_ : ndarray, shape (r, n_terms)
+        Bootstrap replicas of the coefficients (empty for OLS).
+    prediction_fraction_ : float
+        95th percentile of (bootstrap half-width of F_hat + |residual|) / max(F_hat, 10 N) on
+        the fitting data: ``bound_fraction_`` widened by the parameters' uncertainty [-].
+    degenerate_ : tuple of str
+        Why the fit is degenerate (empty when it is not).
     """
 
-    def __init__(self, z_order: int = 3, p_order: int = 1) -> None:
+    def __init__(self, z_order: int = 3, p_order: int = 1, *, n_resamples: int = DEFAULT_RESAMPLES,
+                 allow_degenerate: bool = False, seed: int = 0) -> None:
         self.z_order = z_order
         self.p_order = p_order
+        self.n_resamples = n_resamples
+        self.allow_degenerate = allow_degenerate
+        self.seed = seed
 
     def __repr__(self) -> str:
         state = repr(self.model_) if hasattr(self, "model_") else "not fitted"
         return f"PolynomialForceModel(z_order={self.z_order}, p_order={self.p_order}): {state}"
 
-    def fit(self, z_mm: Any, p_psi: Any, f_n: Any, *, source: str = "data") -> PolynomialForceModel:
+    def fit(self, z_mm: Any, p_psi: Any, f_n: Any, *, groups: Any = None,
+            source: str = "data") -> PolynomialForceModel:
         """Least-squares fit on the samples in contact (z > 0).
 
         Parameters
         ----------
         z_mm, p_psi, f_n : array_like, shape (n,)
             Compression [mm], gauge pressure [psi] and force [N].
+        groups : array_like, shape (n,), optional
+            Bootstrap block of every sample (default: :func:`contact_cycles`).
         source : str
             Name of the data in error messages.
 
@@ -136,8 +134,11 @@ class PolynomialForceModel(Estimator):
         f = np.asarray(f_n, float)
         if not (z.shape == p.shape == f.shape) or z.ndim != 1:
             raise IdentificationError(f"{source}: z, P and F must be 1-D arrays of equal length")
+        blocks = contact_cycles(z) if groups is None else np.asarray(groups)
+        if blocks.shape != z.shape:
+            raise IdentificationError(f"{source}: groups must have one label per sample")
         contact = np.isfinite(z) & np.isfinite(p) & np.isfinite(f) & (z > 0)
-        z, p, f = z[contact], p[contact], f[contact]
+        z, p, f, blocks = z[contact], p[contact], f[contact], blocks[contact]
         check_range(source, "z_mm", z, 200.0, "mm (is it in um, or m without the _m suffix?)")
         check_range(source, "pressure_psi", p, 500.0, "psi (is it in kPa or Pa without a suffix?)")
         check_range(source, "force_N", f, 1e5, "N")
@@ -160,22 +161,36 @@ class PolynomialForceModel(Estimator):
         except np.linalg.LinAlgError as exc:
             raise IdentificationError(f"{source}: the least-squares fit failed ({exc})") from None
         resid = f - x @ coef
-        dof = max(1, f.size - len(terms))
-        sigma2 = float(resid @ resid) / dof
-        cov = sigma2 * np.linalg.pinv(x.T @ x)
-        half = stats.t.ppf(0.975, dof) * np.sqrt(np.diag(cov))
         names = [term_name(i, j) for i, j in terms]
         ss_tot = float(np.sum((f - f.mean()) ** 2))
         fhat = x @ coef
+        rmse = float(np.sqrt(np.mean(resid**2)))
+        reasons = rank_deficient(names, x, dict.fromkeys(names, TERM_HINT), rcond=1e-9)
+        floor = -max(10.0, 3 * rmse)
+        if fhat.min() < floor:
+            k = int(np.argmin(fhat))
+            reasons.append(f"the fit predicts F = {fhat[k]:.3g} N at z = {z[k]:.3g} mm, P = {p[k]:.3g} psi "
+                           f"(below {floor:.3g} N) within the measured range; {TERM_HINT}")
+        self.degenerate_ = resolve(reasons, source=source, what="eq. 4 force model",
+                                   allow_degenerate=self.allow_degenerate)
+        ci, method, samples, n_blocks = self._intervals(x, f, coef, resid, blocks, p, names)
+        r95 = float(np.percentile(np.abs(resid), 95))
+        self.coef_samples_ = samples
+        self.ci95_method_ = method
+        self.n_blocks_ = n_blocks
+        thin = slice(None, None, max(1, f.size // 5000))  # the band on at most ~5,000 samples
+        half = self._param_halfwidth(x[thin], samples)
+        self.prediction_fraction_ = float(np.percentile(
+            (half + np.abs(resid[thin])) / np.maximum(fhat[thin], 10.0), 95))
         try:
             model = ForceModel(
                 dict(zip(names, map(float, coef), strict=True)),
                 bound_fraction=float(np.percentile(np.abs(resid) / np.maximum(fhat, 10.0), 95)),
                 r2=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0,
-                rmse_n=float(np.sqrt(np.mean(resid**2))),
+                rmse_n=rmse,
                 n_samples=int(f.size),
-                ci95={n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
-                residual_p95_n=float(np.percentile(np.abs(resid), 95)),
+                ci95=ci,
+                residual_p95_n=r95,
                 z_range_mm=(float(z.min()), float(z.max())),
                 p_range_psi=(float(p.min()), float(p.max())))
         except ParameterError as exc:  # e.g. residuals too large for the bounds' delta
@@ -183,6 +198,73 @@ class PolynomialForceModel(Estimator):
         self.terms_ = terms
         self.model_ = model
         return self
+
+    def _intervals(self, x: np.ndarray, f: np.ndarray, coef: np.ndarray, resid: np.ndarray,
+                   blocks: np.ndarray, p: np.ndarray, names: list[str]
+                   ) -> tuple[dict[str, tuple[float, float]], str, np.ndarray, int]:
+        labels, members = block_labels(blocks)
+        k = labels.size
+        if self.n_resamples > 0 and k >= 4:
+            xtx = np.stack([x[m].T @ x[m] for m in members])
+            xtf = np.stack([x[m].T @ f[m] for m in members])
+            level = np.array([np.round(np.median(p[m]) * 2) / 2 for m in members])
+            _, counts = np.unique(level, return_counts=True)
+            # within-level resampling only with enough cycles per level (2 of 2 would halve
+            # the variance); otherwise across all cycles
+            strata = list(np.unique(level, return_inverse=True)[1]) if counts.min() >= 5 else None
+            m_min = int(counts.min()) if strata is not None else k
+
+            def refit(c: np.ndarray) -> np.ndarray | None:
+                a = np.tensordot(c, xtx, axes=1)
+                try:
+                    return np.linalg.solve(a, np.tensordot(c, xtf, axes=1))
+                except np.linalg.LinAlgError:
+                    return None
+
+            samples = bootstrap(k, refit, n_resamples=self.n_resamples, seed=self.seed, strata=strata)
+            ci = percentile_intervals(names, samples, center=coef,
+                                      inflation=float(np.sqrt(m_min / (m_min - 1))))
+            if ci:
+                return ci, "block-bootstrap", samples, k
+        dof = max(1, f.size - len(names))
+        cov = float(resid @ resid) / dof * np.linalg.pinv(x.T @ x)
+        half = stats.t.ppf(0.975, dof) * np.sqrt(np.diag(cov))
+        return ({n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
+                "ols", np.empty((0, len(names))), k)
+
+    @staticmethod
+    def _param_halfwidth(x: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        if samples.shape[0] < 20:
+            return np.zeros(x.shape[0])
+        pred = x @ samples.T
+        lo, hi = np.percentile(pred, [2.5, 97.5], axis=1)
+        return (hi - lo) / 2
+
+    def prediction_band(self, z_mm: Any, p_psi: Any) -> tuple[np.ndarray, np.ndarray]:
+        """95 % prediction band of a force measurement [N] at (z, P).
+
+        The bootstrap interval of the fitted force widened by the 95th percentile of the
+        absolute residual (the scatter of one measurement about the model).
+
+        Parameters
+        ----------
+        z_mm, p_psi : array_like
+            Compression [mm] and gauge pressure [psi], broadcast together.
+
+        Returns
+        -------
+        lo, hi : ndarray
+            Band limits [N] (0 without contact).
+        """
+        m = self._fitted()
+        zz, pp = np.broadcast_arrays(np.asarray(z_mm, float), np.asarray(p_psi, float))
+        x = design_matrix(zz.ravel(), pp.ravel(), m.terms)
+        fhat = x @ m.coefficient_array
+        half = self._param_halfwidth(x, self.coef_samples_) + m.residual_p95_n
+        contact = zz.ravel() > 0
+        lo = np.where(contact, fhat - half, 0.0).reshape(zz.shape)
+        hi = np.where(contact, fhat + half, 0.0).reshape(zz.shape)
+        return lo, hi
 
     def _fitted(self) -> ForceModel:
         if not hasattr(self, "model_"):
@@ -211,7 +293,7 @@ class PolynomialForceModel(Estimator):
 
     @property
     def ci95_(self) -> dict[str, tuple[float, float]]:
-        """95 % interval per coefficient (OLS; optimistic on correlated samples)."""
+        """95 % interval per coefficient (block bootstrap; ``ci95_method_``)."""
         return self._fitted().ci95
 
     @property
@@ -266,18 +348,23 @@ class PolynomialForceModel(Estimator):
         return 1.0 - float(r @ r) / float(np.sum((f[k] - f[k].mean()) ** 2))
 
     def to_json_dict(self) -> dict[str, Any]:
-        """The ``identify force --json`` object."""
-        return self._fitted().to_json_dict()
+        """The ``identify force --json`` object (the model's, with the interval method,
+        the prediction band's fraction and the degenerate flags)."""
+        d = self._fitted().to_json_dict()
+        d.update({"ci95_method": self.ci95_method_, "n_blocks": self.n_blocks_,
+                  "prediction_fraction": self.prediction_fraction_,
+                  "degenerate": list(self.degenerate_)})
+        return d
 
     def save(self, path: str | Path) -> None:
-        """Write the fitted model as JSON (:meth:`ForceModel.load` reads it back).
+        """Write :meth:`to_json_dict` as JSON (:meth:`ForceModel.load` reads it back).
 
         Parameters
         ----------
         path : str or Path
             File to write.
         """
-        self._fitted().save(path)
+        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
 
     @classmethod
     def load(cls, path: str | Path) -> ForceModel:

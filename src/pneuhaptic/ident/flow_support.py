@@ -1,0 +1,198 @@
+"""Helpers of the flow estimator (:mod:`pneuhaptic.ident.flow`): the bounded power-law
+fit, its degenerate-fit guards, the bootstrap blocks and intervals."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import optimize
+
+from ..errors import IdentificationError
+from .bootstrap import bootstrap, percentile_intervals
+from .guards import at_bounds, rank_deficient
+
+__all__ = ["FLOW_HINTS", "fit_power", "flow_blocks", "flow_guards", "flow_intervals"]
+
+FLOW_HINTS: dict[str, str] = {
+    "log_a": "record flows over a wider range of duties",
+    "b": "record duties from the valve's opening threshold up to 100 % so the curvature shows",
+    "c": "record duties near the valve's opening threshold (for instance 5-30 % in steps of "
+         "5 %) so the dead band is measured",
+}
+"""What data pins each parameter of ``DC = a L^(-b) + c`` (quoted by the guards)."""
+
+LOWER = np.array([-np.inf, 0.05, 0.0])
+"""Bounds of (ln a, b, c): a positive exponent and a dead band within 0-99 %."""
+UPPER = np.array([np.inf, 3.0, 99.0])
+
+
+def fit_power(duty: np.ndarray, lohm: np.ndarray, start: np.ndarray | None = None
+              ) -> optimize.OptimizeResult:
+    """Bounded least-squares fit of ``DC = a L^(-b) + c`` in (ln a, b, c).
+
+    Parameters
+    ----------
+    duty : ndarray, shape (m,)
+        Duty [%].
+    lohm : ndarray, shape (m,)
+        Effective resistance [Lohm].
+    start : ndarray, shape (3,), optional
+        Start in (ln a, b, c); default: the best of a grid over b with linear solves.
+
+    Returns
+    -------
+    scipy.optimize.OptimizeResult
+        ``x`` (ln a, b, c), ``jac``, ``fun``.
+    """
+    if start is None:
+        best: tuple[float, float, float, float] | None = None
+        for b in np.linspace(0.3, 1.6, 27):
+            basis = np.column_stack([lohm ** (-b), np.ones_like(lohm)])
+            coef, *_ = np.linalg.lstsq(basis, duty, rcond=None)
+            sse = float(np.sum((basis @ coef - duty) ** 2))
+            if coef[0] > 0 and (best is None or sse < best[0]):
+                best = (sse, coef[0], b, coef[1])
+        if best is None:
+            raise IdentificationError("flow fit: the duty does not rise with flow; check the duty "
+                                      "and flow columns belong to the same valve")
+        _, a0, b0, c0 = best
+        start = np.array([np.log(a0), min(max(b0, 0.06), 2.9), min(max(c0, 0.0), 98.0)])
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        return np.exp(x[0]) * lohm ** (-x[1]) + x[2] - duty
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        t = np.exp(x[0]) * lohm ** (-x[1])
+        return np.column_stack([t, -t * np.log(lohm), np.ones_like(lohm)])
+
+    return optimize.least_squares(resid, np.clip(start, LOWER + 1e-9, UPPER - 1e-9), jac=jac,
+                                  bounds=(LOWER, UPPER), method="trf")
+
+
+def flow_guards(res: optimize.OptimizeResult, lohm: np.ndarray, duty: np.ndarray) -> list[str]:
+    """Why a flow fit is degenerate (see :mod:`pneuhaptic.ident.guards`): a parameter on
+    its bound, a rank-deficient Jacobian, or predicted duties at the measured samples
+    outside 0-100 % (their 2nd-98th percentiles, by more than three times the RMS residual
+    and at least 3 points).
+
+    Parameters
+    ----------
+    res : scipy.optimize.OptimizeResult
+        From :func:`fit_power`.
+    lohm, duty : ndarray, shape (m,)
+        The samples fitted [Lohm], [%].
+
+    Returns
+    -------
+    list of str
+    """
+    names = ("log_a", "b", "c")
+    reasons = at_bounds(names, res.x, list(LOWER), list(UPPER), FLOW_HINTS)
+    reasons = [r.replace("c sits on its lower bound 0;",
+                         f"c (the dead band) sits on its lower bound 0 % (duties recorded: "
+                         f"{duty.min():.0f}-{duty.max():.0f} %);") for r in reasons]
+    reasons += rank_deficient(names, res.jac, FLOW_HINTS)
+    pred = np.exp(res.x[0]) * lohm ** (-res.x[1]) + res.x[2]
+    d_lo, d_hi = np.percentile(pred, [2, 98])
+    tol = max(3.0, 3 * float(np.sqrt(np.mean(res.fun**2))))
+    if d_lo < -tol or d_hi > 100 + tol:
+        reasons.append(f"the fitted map gives duties of {d_lo:.3g}-{d_hi:.3g} % (2nd-98th percentiles) at "
+                       f"the measured {lohm.min():.4g}-{lohm.max():.4g} Lohm, outside 0-100 % by more "
+                       f"than {tol:.2g} points (three times the residual); {FLOW_HINTS['b']}")
+    return reasons
+
+
+def flow_blocks(frame: pd.DataFrame, duty: np.ndarray) -> np.ndarray:
+    """Bootstrap block of every sample of a flow log.
+
+    The ``segment`` column (a level or a step of the protocol) when it has at least 4
+    values, else the duty steps (changes of more than 5 points) when there are at least 4,
+    else ten contiguous stretches of the log.
+
+    Parameters
+    ----------
+    frame : DataFrame, shape (n, ...)
+        The flow log.
+    duty : ndarray, shape (n,)
+        The valve's duty [%].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    if "segment" in frame.columns and frame["segment"].nunique() >= 4:
+        return frame["segment"].to_numpy()
+    steps = np.r_[0, np.cumsum(np.abs(np.diff(duty)) > 5.0)]
+    if steps.max() >= 3:
+        return steps
+    return np.minimum(np.arange(duty.size) * 10 // max(duty.size, 1), 9)
+
+
+def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np.ndarray, *,
+                   n_resamples: int, seed: int = 0) -> tuple[dict[str, tuple[float, float]], np.ndarray]:
+    """95 % block-bootstrap intervals of a, b, c and of the duty at three measured Lohm.
+
+    Each resample draws the blocks with replacement; its fit is the one-step (linearised)
+    bootstrap: one Gauss-Newton step from the full fit, with each block's normal equations
+    (``J_b^T J_b``, ``J_b^T r_b`` at the full fit) counted as often as it is drawn. The
+    percentile intervals are widened by ``sqrt(k / (k - 1))`` for ``k`` blocks and kept
+    within the fit's bounds (c >= 0, b >= 0.05).
+
+    Parameters
+    ----------
+    duty, lohm : ndarray, shape (m,)
+        The samples fitted [%], [Lohm].
+    blocks : ndarray, shape (m,)
+        Block label of each sample (:func:`flow_blocks`).
+    x : ndarray, shape (3,)
+        The full fit in (ln a, b, c).
+    n_resamples : int
+        Resamples (0: no intervals).
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    ci95 : dict of str to (float, float)
+        ``a``, ``b``, ``c`` and ``duty_pct@<L>Lohm`` for L at the 10th, 50th, 90th
+        percentiles of the measured Lohm; empty without intervals.
+    samples : ndarray, shape (r, 3)
+        Replicas of (a, b, c).
+    """
+    labels, inverse = np.unique(blocks, return_inverse=True)
+    k = labels.size
+    if n_resamples <= 0 or k < 4:
+        return {}, np.empty((0, 3))
+    t = np.exp(x[0]) * lohm ** (-x[1])
+    jac = np.column_stack([t, -t * np.log(lohm), np.ones_like(lohm)])
+    resid = t + x[2] - duty
+    jtj = np.zeros((k, 3, 3))
+    jtr = np.zeros((k, 3))
+    np.add.at(jtj, inverse, jac[:, :, None] * jac[:, None, :])
+    np.add.at(jtr, inverse, jac * resid[:, None])
+
+    def refit(counts: np.ndarray) -> np.ndarray | None:
+        try:
+            step = np.linalg.solve(np.tensordot(counts, jtj, axes=1), -np.tensordot(counts, jtr, axes=1))
+        except np.linalg.LinAlgError:
+            return None
+        xb = np.clip(x + step, LOWER, UPPER)
+        return np.array([np.exp(xb[0]), xb[1], xb[2]])
+
+    samples = bootstrap(k, refit, n_resamples=n_resamples, seed=seed)
+    if samples.shape[0] < 20:
+        return {}, np.empty((0, 3))
+    at = np.percentile(lohm, [10, 50, 90])
+    duties = samples[:, 0, None] * at[None, :] ** (-samples[:, 1, None]) + samples[:, 2, None]
+    center = np.r_[np.exp(x[0]), x[1], x[2]]
+    center_d = center[0] * at ** (-center[1]) + center[2]
+    names = ["a", "b", "c"] + [f"duty_pct@{v:.4g}Lohm" for v in at]
+    ci: dict[str, Any] = percentile_intervals(names, np.column_stack([samples, duties]),
+                                              center=np.r_[center, center_d],
+                                              inflation=float(np.sqrt(k / (k - 1))))
+    if "c" in ci:  # a dead band is >= 0 and the exponent > 0.05 (the fit's bounds)
+        ci["c"] = (max(ci["c"][0], 0.0), ci["c"][1])
+        ci["b"] = (max(ci["b"][0], LOWER[1]), ci["b"][1])
+    return ci, samples
