@@ -1,0 +1,90 @@
+"""Progress on stderr: the tqdm bar keeps the old ``progress()`` API, a stage's clock can
+start before its first item, and the compile step is visible and timed."""
+
+from __future__ import annotations
+
+import io
+import sys
+import threading
+import time
+
+import pytest
+
+from pneuhaptic import progress as pg
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_items_pass_through_with_and_without_total(capsys):
+    assert list(pg.progress(range(3), label="x")) == [0, 1, 2]
+    assert list(pg.progress(iter("ab"), label="x", total=2)) == ["a", "b"]
+    assert list(pg.progress(range(2), label="x", enabled=False)) == [0, 1]
+    out, err = capsys.readouterr()
+    assert out == ""  # stdout stays clean for --json
+    assert err.count("\n") == 4  # two enabled bars: a start and an end line each
+
+
+def test_log_lines_without_a_terminal(capsys):
+    list(pg.progress(range(7), label="bench", total=7))
+    err = capsys.readouterr().err
+    assert "\r" not in err and err.isascii()
+    start, end = err.splitlines()
+    assert start.startswith("bench:   0%") and "0/7" in start
+    assert end.startswith("bench: 100%") and "7/7" in end
+
+
+def test_stage_clock_includes_time_before_the_first_item(capsys):
+    since = time.perf_counter() - 65.0  # e.g. compilation before the pool started
+    list(pg.progress(range(2), label="evaluate smc", total=2, since=since))
+    assert "[01:05<" in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_a_bar_on_a_terminal_redraws_in_place(monkeypatch):
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    list(pg.progress(range(3), label="evaluate", total=3, since=time.perf_counter() - 5))
+    text = tty.getvalue()
+    assert "\r" in text and text.endswith("\n") and "3/3" in text and "[00:05<" in text
+
+
+def test_an_interrupted_stage_reports_what_it_finished(capsys):
+    with pytest.raises(RuntimeError):
+        for k in pg.progress(range(5), label="bench", total=5):
+            if k == 2:
+                raise RuntimeError("stop")
+    assert "2/5" in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_compile_step_is_announced_and_timed(capsys):
+    with pg.compiling() as step:
+        time.sleep(0.01)
+    first, last = capsys.readouterr().err.splitlines()
+    assert first == "compiling kernels (first run only) ..."
+    assert last.startswith("compiling kernels (first run only): loaded from cache in ")
+    assert 0.01 <= step.seconds < pg.CACHED_BELOW_S and step.cached
+    with pg.compiling("loops", enabled=False) as quiet:
+        pass
+    assert capsys.readouterr().err == "" and quiet.seconds >= 0
+
+
+def test_compile_step_on_a_terminal_stops_its_ticker(monkeypatch):
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    monkeypatch.setattr(pg, "CACHED_BELOW_S", 0.0)  # report it as compiled
+    monkeypatch.setattr(pg, "_REFRESH_S", 0.01)
+    with pg.compiling() as step:
+        assert any(t.name == "pneuhaptic-compiling" for t in threading.enumerate())
+        time.sleep(0.05)
+    assert not any(t.name == "pneuhaptic-compiling" for t in threading.enumerate())
+    text = tty.getvalue()
+    assert text.count("compiling kernels (first run only): 00:00") >= 2  # redrawn while it ran
+    assert f"done in {step.seconds:.1f} s" in text and not step.cached
+
+
+def test_compile_step_that_fails_says_so(capsys):
+    with pytest.raises(ValueError), pg.compiling():
+        raise ValueError("bad kernel")
+    assert "failed after" in capsys.readouterr().err
