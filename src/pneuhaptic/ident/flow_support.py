@@ -138,7 +138,7 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     bootstrap: one Gauss-Newton step from the full fit, with each block's normal equations
     (``J_b^T J_b``, ``J_b^T r_b`` at the full fit) counted as often as it is drawn. The
     percentile intervals are widened by ``sqrt(k / (k - 1))`` for ``k`` blocks and kept
-    within the fit's bounds (c >= 0, b >= 0.05).
+    within the fit's bounds (c in 0-99 %, b in 0.05-3).
 
     Parameters
     ----------
@@ -192,7 +192,7 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     ci: dict[str, Any] = percentile_intervals(names, np.column_stack([samples, duties]),
                                               center=np.r_[center, center_d],
                                               inflation=float(np.sqrt(k / (k - 1))))
-    if "c" in ci:  # a dead band is >= 0 and the exponent > 0.05 (the fit's bounds)
-        ci["c"] = (max(ci["c"][0], 0.0), ci["c"][1])
-        ci["b"] = (max(ci["b"][0], LOWER[1]), ci["b"][1])
+    if "c" in ci:  # within the fit's bounds: a dead band of 0-99 %, an exponent of 0.05-3
+        ci["c"] = (max(ci["c"][0], LOWER[2]), min(ci["c"][1], UPPER[2]))
+        ci["b"] = (max(ci["b"][0], LOWER[1]), min(ci["b"][1], UPPER[1]))
     return ci, samples

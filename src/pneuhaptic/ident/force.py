@@ -46,6 +46,7 @@ from .base import Estimator
 from .bootstrap import DEFAULT_RESAMPLES, block_labels, bootstrap, percentile_intervals
 from .force_support import TERM_HINT, basis_terms, check_range, contact_cycles
 from .guards import rank_deficient, resolve
+from .tare import estimate_tare
 
 __all__ = ["PolynomialForceModel", "basis_terms", "check_range", "contact_cycles"]
 
@@ -97,15 +98,20 @@ class PolynomialForceModel(Estimator):
         the fitting data: ``bound_fraction_`` widened by the parameters' uncertainty [-].
     degenerate_ : tuple of str
         Why the fit is degenerate (empty when it is not).
+    subtract_tare : bool
+        Subtract the load cell's offset at rest (``tare_``) from the force before fitting.
+    tare_ : Tare
+        The load cell's offset: the median force without contact (z <= 0) [N].
     """
 
     def __init__(self, z_order: int = 3, p_order: int = 1, *, n_resamples: int = DEFAULT_RESAMPLES,
-                 allow_degenerate: bool = False, seed: int = 0) -> None:
+                 allow_degenerate: bool = False, seed: int = 0, subtract_tare: bool = False) -> None:
         self.z_order = z_order
         self.p_order = p_order
         self.n_resamples = n_resamples
         self.allow_degenerate = allow_degenerate
         self.seed = seed
+        self.subtract_tare = subtract_tare
 
     def __repr__(self) -> str:
         state = repr(self.model_) if hasattr(self, "model_") else "not fitted"
@@ -137,6 +143,9 @@ class PolynomialForceModel(Estimator):
         blocks = contact_cycles(z) if groups is None else np.asarray(groups)
         if blocks.shape != z.shape:
             raise IdentificationError(f"{source}: groups must have one label per sample")
+        self.tare_ = estimate_tare(f, np.isfinite(z) & (z <= 0), channel="force_N")
+        if self.subtract_tare and np.isfinite(self.tare_.offset):
+            f = f - self.tare_.offset
         contact = np.isfinite(z) & np.isfinite(p) & np.isfinite(f) & (z > 0)
         z, p, f, blocks = z[contact], p[contact], f[contact], blocks[contact]
         check_range(source, "z_mm", z, 200.0, "mm (is it in um, or m without the _m suffix?)")
@@ -353,7 +362,8 @@ class PolynomialForceModel(Estimator):
         d = self._fitted().to_json_dict()
         d.update({"ci95_method": self.ci95_method_, "n_blocks": self.n_blocks_,
                   "prediction_fraction": self.prediction_fraction_,
-                  "degenerate": list(self.degenerate_)})
+                  "degenerate": list(self.degenerate_),
+                  "tare": {"force_N": {**self.tare_.to_json_dict(), "subtracted": self.subtract_tare}}})
         return d
 
     def save(self, path: str | Path) -> None:

@@ -1,11 +1,18 @@
 """Reading logs: CSV, Parquet and MATLAB files into one frame in canonical units.
 
-Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 via SciPy, v7.3 via
-h5py) holding flat variables named like the columns (1xN or Nx1) or a ControlDesk-style
-struct (``X`` with the time base, ``Y`` an array of signals with ``Name`` and ``Data``).
-Columns are converted to the canonical units of :mod:`pneuhaptic.io.columns`; rows with
-NaN in a required column and duplicate or backwards timestamps are dropped with a warning
-that counts them; channels recorded at different rates can be aligned onto one clock.
+Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 and v7.3, both through
+``pymatreader``) holding flat variables named like the columns (1xN or Nx1) or a
+ControlDesk export at any nesting: a struct with ``X`` (the time base, ``Data``) and ``Y``
+an array of signals with ``Name`` (the block path; its last part is the column) and
+``Data``; in v7.3 files the struct array is one of references, which the reader follows.
+Columns are converted to the canonical units of :mod:`pneuhaptic.io.columns` (suffixes
+matched case-insensitively); ``columns=`` renames are checked against the columns found;
+readings beyond a sensor's range (:data:`~pneuhaptic.io.columns.SENSOR_RANGE`), or for a
+regulated experiment above the supply, are refused naming the likely unit mistake; rows
+with NaN in a required column and duplicate or backwards timestamps are dropped with a
+warning that counts them; channels recorded at different rates can be aligned onto one
+clock. :func:`read_curve_table` reads a terrain curve (``z_mm``, ``force_N``) by the same
+convention.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ import json
 import os
 import warnings
 from collections.abc import Iterable, Sequence
+from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +29,9 @@ import numpy as np
 import pandas as pd
 
 from ..errors import LogFormatError, PneuhapticWarning
-from .columns import DEFAULT_ATMOSPHERE_PSIA, UNIT_HINT, canonical_name
+from .columns import DEFAULT_ATMOSPHERE_PSIA, UNIT_HINT, Experiment, canonical_name, check_ranges
 
+__all__ = ["Experiment", "check_ranges", "read_curve_table", "read_log", "read_metadata"]
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """The JSON sidecar of a log, or an empty dict if there is none.
@@ -98,41 +107,59 @@ def _warn_if_truncated(path: Path) -> bool:
     return False
 
 
-def _mat_columns_v5(path: Path) -> dict[str, np.ndarray]:
-    from scipy.io import loadmat
+def _signal_name(name: Any) -> str:
+    text = name if isinstance(name, str) else str(name)
+    return text.split("/")[-1].strip().strip('"').strip()
 
-    raw = loadmat(path, squeeze_me=True, struct_as_record=False)
+
+def _controldesk(node: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Named signals of a ControlDesk struct (``X`` time base, ``Y`` signals)."""
+    x = node["X"]
+    x = x[0] if isinstance(x, list) else x
     cols: dict[str, np.ndarray] = {}
-    for key, value in raw.items():
-        if key.startswith("__"):
+    if isinstance(x, dict) and "Data" in x:
+        cols["time_s"] = np.asarray(x["Data"], dtype=float).ravel()
+    y = node["Y"]
+    if isinstance(y, dict) and isinstance(y.get("Name"), list):  # struct array: fields of lists
+        entries = [{"Name": n, "Data": d} for n, d in zip(y["Name"], y.get("Data", []), strict=False)]
+    else:
+        entries = y if isinstance(y, list) else [y]
+    for sig in entries:
+        if not (isinstance(sig, dict) and "Name" in sig and "Data" in sig):
             continue
-        if hasattr(value, "_fieldnames"):
-            cols.update(_struct_signals(value))
-        elif isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
-            cols[key] = np.asarray(value, dtype=float).ravel()
-        elif np.isscalar(value):
-            cols[key] = np.atleast_1d(np.asarray(value, dtype=float))
+        data = np.asarray(sig["Data"])
+        if data.dtype.kind not in "fiub":
+            continue
+        name = _signal_name(sig["Name"])
+        if name in cols:
+            raise LogFormatError(f"two ControlDesk signals are both named {name!r}; rename one in "
+                                 "the export")
+        cols[name] = data.astype(float).ravel()
     return cols
 
 
-def _struct_signals(st: Any) -> dict[str, np.ndarray]:
-    names = list(st._fieldnames)
+def _mat_signals(tree: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Numeric leaves and ControlDesk structs of a ``pymatreader`` tree, at any nesting."""
     cols: dict[str, np.ndarray] = {}
-    if "X" in names and "Y" in names:  # ControlDesk export
-        x = st.X
-        x = x if not isinstance(x, np.ndarray) else x.ravel()[0]
-        cols["time_s"] = np.asarray(x.Data, dtype=float).ravel()
-        for sig in np.atleast_1d(st.Y):
-            cols[str(sig.Name).split("/")[-1].strip('"')] = np.asarray(sig.Data, dtype=float).ravel()
-        return cols
-    for name in names:
-        value = getattr(st, name)
-        if isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
-            cols[name] = np.asarray(value, dtype=float).ravel()
+
+    def visit(node: Any, name: str) -> None:
+        if isinstance(node, dict):
+            if "X" in node and "Y" in node:
+                cols.update(_controldesk(node))
+                return
+            for key, value in node.items():
+                if not str(key).startswith("__"):
+                    visit(value, str(key))
+        elif isinstance(node, np.ndarray) and node.dtype.kind in "fiub" and node.size:
+            cols[name] = node.astype(float).ravel()
+        elif isinstance(node, (int, float, np.number)) and not isinstance(node, bool):
+            cols[name] = np.atleast_1d(np.asarray(node, dtype=float))
+
+    visit(tree, "")
     return cols
 
 
-def _mat_columns_v73(path: Path) -> dict[str, np.ndarray]:
+def _hdf5_datasets(path: Path) -> dict[str, np.ndarray]:
     import h5py
 
     cols: dict[str, np.ndarray] = {}
@@ -145,10 +172,17 @@ def _mat_columns_v73(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_mat(path: Path) -> pd.DataFrame:
+    try:
+        from pymatreader import read_mat
+    except ImportError:  # pragma: no cover - a declared dependency
+        raise LogFormatError(f"{path}: reading MAT files needs pymatreader "
+                             "(pip install pymatreader)") from None
     with open(path, "rb") as fh:
-        head = fh.read(128)
-    cols = _mat_columns_v73(path) if b"MATLAB 7.3" in head or head[:8] == b"\x89HDF\r\n\x1a\n" \
-        else _mat_columns_v5(path)
+        head = fh.read(8)
+    if head == b"\x89HDF\r\n\x1a\n":  # HDF5 without MATLAB's header: plain datasets
+        cols = _hdf5_datasets(path)
+    else:
+        cols = _mat_signals(read_mat(str(path)))
     if not cols:
         raise LogFormatError(f"{path}: no numeric variables found in the MAT file")
     n = len(cols["time_s"]) if "time_s" in cols else max(len(v) for v in cols.values())
@@ -167,7 +201,15 @@ def _read_mat(path: Path) -> pd.DataFrame:
 
 def _canonicalise(frame: pd.DataFrame, path: Path, atmosphere_psia: float,
                   rename: dict[str, str]) -> pd.DataFrame:
-    frame = frame.rename(columns={k: v for k, v in rename.items() if k in frame.columns})
+    found = [str(c).strip() for c in frame.columns]
+    frame = frame.rename(columns={c: str(c).strip() for c in frame.columns})
+    unknown = [k for k in rename if k not in found]
+    if unknown:
+        near = {k: get_close_matches(k, found, n=1) for k in unknown}
+        hint = "; ".join(f"{k!r} is not a column" + (f" (did you mean {m[0]!r}?)" if m else "")
+                         for k, m in near.items())
+        raise LogFormatError(f"{path}: --columns: {hint}. Found columns {found}")
+    frame = frame.rename(columns=rename)
     out: dict[str, pd.Series] = {}
     for col in frame.columns:
         name = str(col).strip()
@@ -189,7 +231,8 @@ def _canonicalise(frame: pd.DataFrame, path: Path, atmosphere_psia: float,
 
 def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str] = (),
              columns: dict[str, str] | None = None, resample_hz: float | None = None,
-             atmosphere_psia: float = DEFAULT_ATMOSPHERE_PSIA) -> pd.DataFrame:
+             atmosphere_psia: float = DEFAULT_ATMOSPHERE_PSIA, experiment: Experiment | None = None,
+             supply_psi: float | None = None) -> pd.DataFrame:
     """Read one or more logs into one frame in canonical units (samples pooled).
 
     Parameters
@@ -201,12 +244,17 @@ def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str
         and the unit expected.
     columns : dict of str to str, optional
         Renames applied before unit conversion (``{"old": "new"}``,
-        :func:`~pneuhaptic.io.columns.parse_column_map`).
+        :func:`~pneuhaptic.io.columns.parse_column_map`); a source name that matches no
+        column is refused, listing the columns found.
     resample_hz : float, optional
         Align every channel onto a uniform clock at this rate [Hz] by linear interpolation
         over its own valid samples (for channels recorded at different rates).
     atmosphere_psia : float
         Local atmosphere for absolute pressure columns [psia].
+    experiment : {"force", "flow", "sweep", "volume"}, optional
+        The experiment, for the range check against the supply (:func:`check_ranges`).
+    supply_psi : float, optional
+        Supply gauge pressure [psi] when the log has no ``supply_psi`` column.
 
     Returns
     -------
@@ -230,6 +278,8 @@ def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str
             raise LogFormatError(
                 f"{path}: missing column(s) {missing}. Record {hints}. Found columns "
                 f"{list(frame.columns)}; map other names with --columns old=new")
+        check_ranges(frame, path, experiment=experiment, supply_psi=supply_psi,
+                     sources={v: k for k, v in (columns or {}).items()})
         if resample_hz is not None:
             frame = _resample(frame, path, resample_hz)
         frame = _clean(frame, path, required)
@@ -282,3 +332,29 @@ def _resample(frame: pd.DataFrame, path: Path, rate_hz: float) -> pd.DataFrame:
         order = np.argsort(t[ok])
         out[col] = np.interp(grid, t[ok][order], v[ok][order])
     return pd.DataFrame(out)
+
+
+def read_curve_table(path: str | Path, columns: dict[str, str] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """A terrain curve (force over compression) from a CSV, by the log column convention.
+
+    Any understood unit suffix is converted (``z_m``, ``force_kN``, case-insensitive);
+    ``columns`` renames other names (checked as in :func:`read_log`); rows with NaN are
+    dropped with a warning.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV (or Parquet, MAT) file with a compression and a force column.
+    columns : dict of str to str, optional
+        Renames ``{"old": "new"}`` applied before unit conversion.
+
+    Returns
+    -------
+    z_mm : ndarray, shape (n,)
+        Compression [mm].
+    force_n : ndarray, shape (n,)
+        Force [N].
+    """
+    frame = read_log(path, required=["z_mm", "force_N"], columns=columns)
+    return frame["z_mm"].to_numpy(dtype=float), frame["force_N"].to_numpy(dtype=float)
