@@ -152,8 +152,8 @@ class PowerFlowModel(Estimator):
         """Columns a log must have."""
         return ["pressure_psi", "flow_lpm", self.duty_column]
 
-    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log", with_blocks: bool = False
-                     ) -> Any:
+    def lohm_samples(self, frame: pd.DataFrame, *, source: str = "log", with_blocks: bool = False,
+                     with_mask: bool = False) -> Any:
         """Duty and effective resistance of the usable samples, and the selection counts.
 
         Parameters
@@ -165,6 +165,8 @@ class PowerFlowModel(Estimator):
             Name of the data in warnings.
         with_blocks : bool
             Also return the bootstrap block of each usable sample.
+        with_mask : bool
+            Also return which rows of ``frame`` are usable (last).
 
         Returns
         -------
@@ -176,6 +178,8 @@ class PowerFlowModel(Estimator):
             Counts of used and excluded samples.
         blocks : ndarray, shape (m,)
             Only with ``with_blocks``: block label of each usable sample.
+        mask : ndarray of bool, shape (n,)
+            Only with ``with_mask``: the usable rows.
         """
         p = frame["pressure_psi"].to_numpy(float) + self.atmosphere_psia
         q = frame["flow_lpm"].to_numpy(float)
@@ -200,9 +204,12 @@ class PowerFlowModel(Estimator):
                           PneuhapticWarning, stacklevel=3)
         f_t = temperature_factor(self.temperature_f)
         lohm = lohm_from_flow(up[use], down[use], q[use], self.lee_k, f_t)
+        out: tuple[Any, ...] = (duty[use], lohm, sel)
         if with_blocks:
-            return duty[use], lohm, sel, flow_blocks(frame, duty)[use]
-        return duty[use], lohm, sel
+            out += (flow_blocks(frame, duty)[use],)
+        if with_mask:
+            out += (use,)
+        return out
 
     def _settling(self, frame: pd.DataFrame, duty: np.ndarray) -> np.ndarray:
         if "time_s" not in frame.columns or self.settle_s <= 0:

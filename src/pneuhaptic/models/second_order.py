@@ -206,19 +206,25 @@ class SecondOrderModel:
         h = np.array([10 ** (p.gain_db / 20) * np.exp(1j * np.radians(p.phase_deg)) for p in pts])
         return control.FrequencyResponseData(h, 2 * np.pi * np.array([p.freq_hz for p in pts]))
 
-    def simulate(self, t_s: Any, ref: Any) -> np.ndarray:
+    def simulate(self, t_s: Any, ref: Any, *, initial_output: float | None = None) -> np.ndarray:
         """Output of the fitted model to a reference (``control.forced_response``).
 
-        The delay is applied exactly, by evaluating the reference at ``t - tau`` (held at
-        its first value before the record starts); the rest is ``K G(s)`` simulated from
-        rest about the reference's first value.
+        The model starts at rest: at steady state with the output at ``initial_output``
+        (default: ``K`` times the reference's first value), the input before the record
+        at the matching level. When the fit modelled the PWM sample-and-hold
+        (``hold_hz``), the reference is sampled and held at that rate (from the record's
+        start). The delay is applied exactly, by evaluating the reference at ``t - tau``
+        (the rest level before the record starts); ``K G(s)`` is simulated on the deviation
+        from that level.
 
         Parameters
         ----------
         t_s : array_like, shape (n,)
-            Time [s], increasing.
+            Time [s], uniformly spaced.
         ref : array_like, shape (n,)
             Reference (any unit).
+        initial_output : float, optional
+            Output at rest before the record, in the reference's unit.
 
         Returns
         -------
@@ -227,11 +233,13 @@ class SecondOrderModel:
         """
         t = np.asarray(t_s, float)
         r = np.asarray(ref, float)
-        r0 = float(r[0])
-        shifted = np.interp(t - self.delay_s, t, r, left=r0) - r0
-        tt = t - t[0]
-        resp = control.forced_response(self.transfer_function(), tt, shifted)
-        return np.asarray(resp.outputs, float).ravel() + self.gain * r0
+        u0 = float(r[0]) if initial_output is None else float(initial_output) / self.gain
+        if self.hold_hz > 0:
+            held = t[0] + np.floor((t - t[0]) * self.hold_hz) / self.hold_hz
+            r = np.interp(held, t, r)
+        shifted = np.interp(t - self.delay_s, t, r, left=u0) - u0
+        resp = control.forced_response(self.transfer_function(), t - t[0], shifted)
+        return np.asarray(resp.outputs, float).ravel() + self.gain * u0
 
     def predict(self, freq_hz: Any) -> np.ndarray:
         """Gain of the fit [dB] at ``freq_hz``.

@@ -1,0 +1,65 @@
+"""``pneuhaptic compare MODEL LOG``: predict a held-out log with an identified model.
+
+Prints MATLAB ``compare``'s fit (``fit_pct``, 100 is perfect) and the RMSE in the
+channel's unit; the work is :mod:`pneuhaptic.ident.compare`, the figure
+:func:`pneuhaptic.report.compare.plot_compare`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .common import add_log_args, emit_json, read_logs
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``compare`` command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level subparsers.
+    """
+    p = sub.add_parser("compare", help="predict a held-out log with an identified model (fit %, RMSE)")
+    p.add_argument("model", metavar="MODEL",
+                   help="model JSON from identify force|flow|bandwidth --save")
+    add_log_args(p, many=False)
+    p.add_argument("--plot", metavar="FILE", help="write the measured and predicted channel (PNG/SVG)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compare a model's prediction with a log.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (``model``, ``logs``, ``--columns``, ``--p-atm-psia``, ``--json``,
+        ``--plot``).
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..ident.compare import compare, load_model, required_columns
+
+    kind, model, raw = load_model(args.model)
+    frame = read_logs(args, required_columns(kind, raw))
+    result = compare(kind, model, raw, frame, atmosphere_psia=args.p_atm_psia)
+    if args.plot:
+        from matplotlib.figure import Figure
+
+        from ..report.compare import plot_compare
+        from ..report.figures import save_figure
+
+        fig = Figure(figsize=(8, 4))
+        plot_compare(fig.add_subplot(), result)
+        save_figure(fig, args.plot)
+    if args.json:
+        emit_json({**result.to_json_dict(), "model_file": str(args.model), "log": str(args.logs[0])})
+    else:
+        print(f"{args.model} on {args.logs[0]}: {result.channel} fit = {result.fit_pct:.1f} %, "
+              f"RMSE = {result.rmse:.4g} {result.unit} ({result.measured.size} samples)")
+    return 0
