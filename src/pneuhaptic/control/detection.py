@@ -52,7 +52,8 @@ pressure_noise           the dead zone absorb them (a burst
 The mass-balance time of a drift at rate r [Pa/s] with the valves agreeing (e.g. a hold):
 the window sum grows by ``r T`` per period towards ``r T / (1 - lambda)``, so it passes
 ``eps`` after ``m = ceil(ln(1 - eps (1 - lambda) / (r T)) / ln(lambda))`` periods and is
-flagged ``persist`` periods later: ``t = (m + persist) T`` plus up to one period of phase.
+flagged at the ``persist``-th such period: ``t = (m + persist - 1) T``, within one period
+of phase (1 psi/s: 175 ms, 2 psi/s: 100 ms, >= 5 psi/s: 50 ms).
 Below ``r_min = eps (1 - lambda) / T`` (0.5 psi/s) it never passes and the force model
 catches the offset ``r t`` once ``r t dF/dP > tol + frac |F|``. An offset step ``d`` is
 flagged after ``persist`` periods if ``d lambda^persist > eps`` (0.15 psi), else by the
@@ -246,7 +247,7 @@ def pressure_drift_time(rate_psi_s: float, *, period_s: float = 0.025,
     Returns
     -------
     float
-        ``(m + persist) T`` [s] (module doc), without the up-to-one-period phase; inf
+        ``(m + persist - 1) T`` [s] (module doc), without the up-to-one-period phase; inf
         below the smallest detectable rate ``eps (1 - lambda) / T``.
     """
     lam = 1.0 - 1.0 / window_periods
@@ -255,20 +256,35 @@ def pressure_drift_time(rate_psi_s: float, *, period_s: float = 0.025,
     if need >= 1.0:
         return math.inf
     m = math.ceil(math.log(1.0 - need) / math.log(lam))
-    return (m + persist_periods) * period_s
+    return (m + persist_periods - 1) * period_s
 
 
-def force_drift_time(rate_n_s: float, force_n: float, *, tolerance_n: float = 20.0,
-                     fraction: float = 0.15, filter_hz: float = 40.0,
-                     persist_s: float = 0.05) -> float:
+def force_drift_time(rate_n_s: float, force_n: float, *, mismatch_n: float = 0.0,
+                     tracking: bool = False, tolerance_n: float = 20.0, fraction: float = 0.15,
+                     filter_hz: float = 40.0, persist_s: float = 0.05) -> float:
     """Force-model detection time of a load-cell drift in contact [s].
+
+    The bias ``b = r t`` adds to the gap between the measured force and the force model,
+    which already differs by the model's own mismatch ``m = F - F_model``; the gap passes
+    the tolerance ``tol + frac |F_model|`` when ``|b + m| = tol + frac |F_model|``. Without
+    the force loop acting on the bias F_model stays at ``F0``; with the loop tracking the
+    biased reading the true force, and so ``F_model``, moves by ``-b``:
+
+        |b| = (tol + frac F0 - sign(r) m) / (1 + sign(r) frac)   (tracking)
+        |b| = (tol + frac F0 - sign(r) m)                          (not tracking)
+
+    and ``t = |b| / |r| + 1 / (2 pi f_c) + persist``.
 
     Parameters
     ----------
     rate_n_s : float
-        Drift rate [N/s], either sign.
+        Drift rate r [N/s], either sign, non-zero.
     force_n : float
-        Model force at the operating point [N] (the tolerance grows with it).
+        Model force F0 at the operating point [N], >= 0.
+    mismatch_n : float
+        The force model's own mismatch m = F - F_model there [N].
+    tracking : bool
+        Whether the force loop tracks the biased reading.
     tolerance_n, fraction : float
         Plausibility tolerance [N] and fraction [-].
     filter_hz : float
@@ -279,8 +295,44 @@ def force_drift_time(rate_n_s: float, force_n: float, *, tolerance_n: float = 20
     Returns
     -------
     float
-        ``(tol + frac |F|) / |r| + 1 / (2 pi f_c) + persist`` [s].
+        Detection time [s].
     """
-    return ((tolerance_n + fraction * abs(force_n)) / abs(rate_n_s)
-            + 1.0 / (2.0 * math.pi * filter_hz) + persist_s)
+    sign = 1.0 if rate_n_s > 0 else -1.0
+    bias = tolerance_n + fraction * abs(force_n) - sign * mismatch_n
+    if tracking:
+        bias /= 1.0 + sign * fraction
+    return max(bias, 0.0) / abs(rate_n_s) + 1.0 / (2.0 * math.pi * filter_hz) + persist_s
 
+
+DETECTION_TIMES: dict[str, tuple[float | None, str]] = {
+    "force_dropout": (0.001, "invalid reading: the next sample"),
+    "pressure_dropout": (0.001, "invalid reading: the next sample"),
+    "stale": (0.011, "readings older than the 10 ms timeout, at the next sample"),
+    "force_stuck": (0.031, "frozen reading: 30 equal samples (also at rest)"),
+    "pressure_stuck": (0.031, "frozen reading: 30 equal samples (also at rest)"),
+    "force_drift": (0.55, "force model: force_drift_time (at 200 N/s in contact)"),
+    "pressure_drift": (0.75, "mass balance (pressure_drift_time, at rest) or, while the "
+                       "valves vent, the force model (at 10 psi/s)"),
+    "outlets_stuck_open": (0.4, "mass balance: less pressure than the commands allow"),
+    "outlets_stuck_closed": (0.25, "mass balance: venting commanded, the pressure rises"),
+    "supply_loss": (0.65, "mass balance: inflow commanded, the pressure falls"),
+    "inlet_stuck_open": (None, "mass balance, only while the bladder is below the supply "
+                         "(0.35 s on C3); at or above it (C1 in compression) an open inlet "
+                         "passes no flow or backflows like an extra vent, within the venting "
+                         "uncertainty"),
+    "inlet_stuck_closed": (None, "mass balance, once inflow dominates the commands (<= 0.5 s "
+                           "in the release, where the controller inflates); while it mostly "
+                           "vents (compression) a valve stuck in the state commanded changes "
+                           "little (C1: not detected, C3: 0.7-1 s)"),
+    "leak": (None, "mass balance, once the leak exceeds the uncertainty of the commanded "
+             "flow (holds, inflation: 0.1-0.7 s for 1000-3000 Lohm); while venting it is "
+             "an extra outflow within the uncertainty, and the force loop compensates it"),
+    "force_noise": (None, "not a fault to the controller: the 40 Hz filter and the dead zone "
+                    "absorb it"),
+    "pressure_noise": (None, "not a fault to the controller: within the mass balance's "
+                       "allowance while the valves act; a burst above it at rest is a "
+                       "mass-balance fault"),
+}
+"""Fault kind (:data:`pneuhaptic.sim.faults.KINDS`) -> (stated detection time [s] or None
+when not guaranteed, how it is detected or why not), for faults injected in compression
+on C1 and C3 at 8 and 20 mm/s (drifts at 200 N/s and 10 psi/s; ``tests/test_detection.py``)."""

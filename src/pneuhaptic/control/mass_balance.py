@@ -17,10 +17,12 @@ models, never the twin's):
 The period's prediction is an interval rather than a number, from the model's
 uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
 
-* valve flows between ``flow_lo`` (0.5) and ``flow_hi`` (2.0) times the map's: the
-  paper's maps against the twin's valves are off by -36 % to +150 % per period (low near
-  the dead band, high when the previous period ended with the valve open), the gas law's
-  temperature neglect by up to 20 %;
+* valve flows between ``flow_lo`` (0.5) times the map's at ``duty - DUTY_MARGIN`` and
+  ``flow_hi`` (2.0) times the map's at ``duty + DUTY_MARGIN`` (10 %): the paper's maps
+  against the twin's valves are off by -36 % to +150 % per period (low near the dead
+  band, high when the previous period ended with the valve open), a duty just above a
+  map's dead band may not lift the valve at all, and the gas law's neglect of the
+  temperature adds up to 20 %;
 * plus ``spill`` (0.25) of the previous period's flow when that period ended with the
   valve still open (duty above ``SPILL_DUTY``): the valve closes after the period
   boundary;
@@ -61,6 +63,10 @@ ST_MASS_BALANCE = 1 << 10
 """Status bit: the measured pressure disagrees with the mass balance of the commands
 (proposed for :mod:`.signals`)."""
 
+DUTY_MARGIN = 0.06
+"""Uncertainty of the duty at which a map's flow starts [0-1]: 10 % = 2.5 ms of a 25 ms
+period, a few ms of pull-in delay between the valves a map was identified on and these
+(the lower bound takes the map at ``duty - margin``, the upper at ``duty + margin``)."""
 SPILL_DUTY = 0.85
 """Latched duty [0-1] above which a valve is taken to be still open at the period's end."""
 OVERRIDE_MARGIN_PSI = 2.0
@@ -84,8 +90,9 @@ MB_STATE = Layout("MB_STATE", [
     ("z_last_m", 1),      # compression at the last sample [m]
     ("p_start_pa", 1),    # measured gauge pressure at the period's start [Pa]
     ("duty_in", 1), ("duty_out", 1),  # duties latched at the period's start [0-1]
-    ("sum_in", 1), ("sum_out", 1), ("sum_vent", 1), ("sum_comp", 1),  # this period [Pa]
-    ("prev_in", 1), ("prev_out", 1),  # previous period's valve terms [Pa]
+    ("sum_in_lo", 1), ("sum_in_hi", 1), ("sum_out_lo", 1), ("sum_out_hi", 1),  # [Pa]
+    ("sum_vent", 1), ("sum_comp", 1),  # this period's full-vent and compression terms [Pa]
+    ("prev_in", 1), ("prev_out", 1),  # previous period's valve terms (upper) [Pa]
     ("prev_duty_in", 1), ("prev_duty_out", 1),
     ("near_limit", 1),    # 1 if the period came near the hard limit
     ("r_pa", 1), ("lo_pa", 1), ("hi_pa", 1),  # window sums [Pa]
@@ -171,37 +178,49 @@ def map_flow_std(duty: float, a: float, b: float, c: float, drive: float) -> flo
 
 
 @njit(cache=True, inline="always")
+def _signed_flow(duty, a, b, c, p_from, p_to, k, ft):
+    """Map flow [standard m^3/s] from ``p_from`` to ``p_to`` [psia], negative if reversed."""
+    return (map_flow_std(duty, a, b, c, lohm_drive(p_from, p_to, k, ft))
+            - map_flow_std(duty, a, b, c, lohm_drive(p_to, p_from, k, ft)))
+
+
+@njit(cache=True, inline="always")
 def _valve_rates(pa, duty_in, duty_out, alloc, abase):
-    """Standard flows [m^3/s] in through the inlet, out through the outlets, and out at 100 %."""
+    """Inlet and outlet flows [standard m^3/s] at ``duty -/+ DUTY_MARGIN``, and full vent."""
     k = alloc[abase + AL.LEE_K]
     ft = alloc[abase + AL.F_T]
     p = pa / PA_PER_PSI
     p_sup = alloc[abase + AL.P_SUPPLY_PA] / PA_PER_PSI
     p_exh = alloc[abase + AL.P_EXHAUST_PA] / PA_PER_PSI
-    q_in = map_flow_std(duty_in, alloc[abase + AL.IN_A], alloc[abase + AL.IN_B],
-                        alloc[abase + AL.IN_C], lohm_drive(p_sup, p, k, ft))
-    q_in -= map_flow_std(duty_in, alloc[abase + AL.IN_A], alloc[abase + AL.IN_B],
-                         alloc[abase + AL.IN_C], lohm_drive(p, p_sup, k, ft))
-    fwd = lohm_drive(p, p_exh, k, ft)
-    rev = lohm_drive(p_exh, p, k, ft)
+    ia, ib, ic = alloc[abase + AL.IN_A], alloc[abase + AL.IN_B], alloc[abase + AL.IN_C]
     oa, ob, oc = alloc[abase + AL.OUT_A], alloc[abase + AL.OUT_B], alloc[abase + AL.OUT_C]
-    q_out = map_flow_std(duty_out, oa, ob, oc, fwd) - map_flow_std(duty_out, oa, ob, oc, rev)
-    q_vent = map_flow_std(1.0, oa, ob, oc, fwd) - map_flow_std(1.0, oa, ob, oc, rev)
-    return q_in, q_out, q_vent
+    in_lo = in_hi = out_lo = out_hi = 0.0
+    if duty_in > 0.0:
+        in_lo = _signed_flow(duty_in - DUTY_MARGIN, ia, ib, ic, p_sup, p, k, ft)
+        in_hi = _signed_flow(min(duty_in + DUTY_MARGIN, 1.0), ia, ib, ic, p_sup, p, k, ft)
+    if duty_out > 0.0:
+        out_lo = _signed_flow(duty_out - DUTY_MARGIN, oa, ob, oc, p, p_exh, k, ft)
+        out_hi = _signed_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p, p_exh, k, ft)
+    vent = _signed_flow(1.0, oa, ob, oc, p, p_exh, k, ft)
+    return in_lo, in_hi, out_lo, out_hi, vent
 
 
 @njit(cache=True, inline="always")
 def _close_period(prm, base, st, sb, pg):
     """Add the finished period to the window and return the excess over the interval [Pa]."""
-    s_in = st[sb + S.SUM_IN]
-    s_out = st[sb + S.SUM_OUT]
     comp = st[sb + S.SUM_COMP]
     lo_f = prm[base + B.FLOW_LO]
     hi_f = prm[base + B.FLOW_HI]
     unc = prm[base + B.COMP_FRAC] * abs(comp)
-    # inflow and outflow terms are signed (reverse flow below the exhaust or above supply)
-    lo = comp - unc + min(lo_f * s_in, hi_f * s_in) - max(lo_f * s_out, hi_f * s_out)
-    hi = comp + unc + max(lo_f * s_in, hi_f * s_in) - min(lo_f * s_out, hi_f * s_out)
+    # valve terms are signed (reverse flow below the exhaust or above the supply)
+    a_in = lo_f * st[sb + S.SUM_IN_LO]
+    b_in = hi_f * st[sb + S.SUM_IN_HI]
+    a_out = lo_f * st[sb + S.SUM_OUT_LO]
+    b_out = hi_f * st[sb + S.SUM_OUT_HI]
+    lo = comp - unc + min(a_in, b_in) - max(a_out, b_out)
+    hi = comp + unc + max(a_in, b_in) - min(a_out, b_out)
+    s_in = st[sb + S.SUM_IN_HI]
+    s_out = st[sb + S.SUM_OUT_HI]
     spill = prm[base + B.SPILL]
     if st[sb + S.PREV_DUTY_IN] > SPILL_DUTY:
         hi += spill * abs(st[sb + S.PREV_IN])
@@ -226,8 +245,10 @@ def _close_period(prm, base, st, sb, pg):
 def _open_period(st, sb, period, pg):
     st[sb + S.PERIOD] = period
     st[sb + S.P_START_PA] = pg
-    st[sb + S.SUM_IN] = 0.0
-    st[sb + S.SUM_OUT] = 0.0
+    st[sb + S.SUM_IN_LO] = 0.0
+    st[sb + S.SUM_IN_HI] = 0.0
+    st[sb + S.SUM_OUT_LO] = 0.0
+    st[sb + S.SUM_OUT_HI] = 0.0
     st[sb + S.SUM_VENT] = 0.0
     st[sb + S.SUM_COMP] = 0.0
     st[sb + S.NEAR_LIMIT] = 0.0
@@ -360,11 +381,15 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
     area = (c_zp * zc + c_z2p * zc * zc) / PA_PER_PSI
     swept = (c_zp * zc * zc / 2.0 + c_z2p * zc * zc * zc / 3.0) * 1e-3 / PA_PER_PSI
     v = min(max(v_max - swept, v_min), v_max)
-    q_in, q_out, q_vent = _valve_rates(pa, st[sb + S.DUTY_IN], st[sb + S.DUTY_OUT], alloc, abase)
-    k = n / v * dt
-    st[sb + S.SUM_IN] += k * STD_PRESSURE_PA * q_in
-    st[sb + S.SUM_OUT] += k * STD_PRESSURE_PA * q_out
-    st[sb + S.SUM_VENT] += k * STD_PRESSURE_PA * q_vent
-    st[sb + S.SUM_COMP] += k * pa * area * zdot
+    in_lo, in_hi, out_lo, out_hi, vent = _valve_rates(pa, st[sb + S.DUTY_IN],
+                                                      st[sb + S.DUTY_OUT], alloc, abase)
+    gain = n / v * dt  # dP = n / V (P_std Q_std + P A z') dt
+    k = gain * STD_PRESSURE_PA
+    st[sb + S.SUM_IN_LO] += k * in_lo
+    st[sb + S.SUM_IN_HI] += k * in_hi
+    st[sb + S.SUM_OUT_LO] += k * out_lo
+    st[sb + S.SUM_OUT_HI] += k * out_hi
+    st[sb + S.SUM_VENT] += k * vent
+    st[sb + S.SUM_COMP] += gain * pa * area * zdot
     if pg > prm[base + B.P_OVERRIDE_PA]:
         st[sb + S.NEAR_LIMIT] = 1.0
