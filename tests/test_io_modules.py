@@ -28,7 +28,8 @@ def test_write_then_read_roundtrip_with_sidecar(tmp_path):
     for suffix in (".csv", ".parquet"):
         path = writers.write_log(f, tmp_path / f"a{suffix}", metadata={"seed": np.int64(3),
                                                                        "x": np.ones(2)})
-        assert readers.read_metadata(path) == {"seed": 3, "x": [1.0, 1.0]}
+        meta = readers.read_metadata(path)  # the writer may add its own keys (provenance)
+        assert {k: meta[k] for k in ("seed", "x")} == {"seed": 3, "x": [1.0, 1.0]}
         out = readers.read_log(path, required=["force_N"])
         np.testing.assert_allclose(out["force_N"], f["force_N"])
     assert not list(tmp_path.glob(".*tmp*"))

@@ -126,28 +126,35 @@ def test_flow_json_has_ci95_and_duty_band():
     assert np.all(lo < mid) and np.all(mid < hi) and np.all(hi - lo < 5.0)  # points of duty
 
 
-def test_quick_inlet_protocol_gives_c_at_its_bound_and_is_refused(bench_dir):
-    # bench_dir holds pneuhaptic.bench.procedures.inlet_flow_test(quick=True) (conftest)
+@pytest.fixture(scope="module")
+def old_quick_inlet():
+    """What ``inlet_flow_test(quick=True)`` recorded before issue 12: duties 20-100 % in
+    steps of 20, 1.5 s each, nothing near the inlet's opening threshold (~15 %)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
-        frame = read_log(bench_dir / "flow_in.csv")
+        return inlet_flow_test(duties_pct=(20.0, 40.0, 60.0, 80.0, 100.0), fill_s=1.5).frame
+
+
+def test_quick_inlet_protocol_gives_c_at_its_bound_and_is_refused(old_quick_inlet):
     with pytest.raises(IdentificationError, match=r"inlet.csv: degenerate eq. 7 inlet flow map: c \(the "
                        r"dead band\) sits on its lower bound 0 %.*record duties near the valve's opening"):
-        PowerFlowModel("in").fit(frame, source="inlet.csv")
+        PowerFlowModel("in").fit(old_quick_inlet, source="inlet.csv")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        m = PowerFlowModel("in", allow_degenerate=True).fit(frame)
+        m = PowerFlowModel("in", allow_degenerate=True).fit(old_quick_inlet)
     assert any("degenerate" in str(w.message) for w in caught)
     assert m.degenerate_ and m.to_json_dict()["degenerate"] == list(m.degenerate_)
 
 
-def test_quick_inlet_procedure_itself_is_refused():
-    """The same through the procedure (``inlet_flow_test(quick=True)``), as the brief asks."""
+def test_todays_quick_inlet_protocol_pins_the_dead_band(bench_dir):
+    # bench_dir holds inlet_flow_test(quick=True) (conftest), which now records the four
+    # lowest duties (10-40 %): the dead band is measured, not on its bound
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
-        frame = inlet_flow_test(quick=True).frame
-    with pytest.raises(IdentificationError, match=r"c \(the dead band\) sits on its lower bound"):
-        PowerFlowModel("in").fit(frame)
+        m = PowerFlowModel("in").fit(read_log(bench_dir / "flow_in.csv"))
+    assert m.degenerate_ == ()
+    assert 5.0 < m.c_ < 30.0  # the twin's inlet opens near 15 % at 40 Hz PWM
+    assert m.ci95_["c"][0] < m.c_ < m.ci95_["c"][1]
 
 
 def test_a_flow_map_giving_duties_beyond_100_percent_is_degenerate():

@@ -10,7 +10,7 @@ Asking an unfitted estimator for any fitted value raises
 
 from __future__ import annotations
 
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from ..errors import NotFittedError
 
@@ -25,3 +25,23 @@ class Estimator:
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet ({name} is set "
                                  "by fit); call fit first")
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+
+def fitted_value(name: str, doc: str) -> Any:
+    """A read-only fitted value: the attribute ``name`` of the estimator's ``model_``.
+
+    Before :meth:`fit` reading it raises :class:`~pneuhaptic.errors.NotFittedError` (through
+    ``model_``).
+
+    Parameters
+    ----------
+    name : str
+        Attribute of the frozen model.
+    doc : str
+        Docstring of the property.
+
+    Returns
+    -------
+    property
+    """
+    return property(lambda self: getattr(self.model_, name), doc=doc)

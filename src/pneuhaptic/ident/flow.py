@@ -7,29 +7,17 @@ pressures, K = 271 for air, ``f_T`` at the gas temperature):
 * outlet (``--valve out``): bladder -> atmosphere,
 * inlet (``--valve in``): supply (``supply_psi`` column or flag) -> bladder.
 
-The power model ``DC = a L^(-b) + c`` [%] is then fitted to the valve's duty by nonlinear
-least squares on the duty residual (the RMSE is in duty points, as the paper reports it).
-For a given b the model is linear in (a, c), so a grid over b with linear solves gives
-the start of ``scipy.optimize.least_squares``, bounded to a dead band c of 0-99 % and
-an exponent b of 0.05-3 (with few duty levels, as in the inlet test, the unbounded fit
-can trade a negative dead band against a flat exponent).
+The power model ``DC = a L^(-b) + c`` [%] is then fitted to the duty by bounded nonlinear
+least squares (:func:`~pneuhaptic.ident.flow_support.fit_power`; RMSE in duty points, as
+the paper reports it). Uncertainty: a block bootstrap over the log's segments or duty
+steps (:func:`~pneuhaptic.ident.flow_support.flow_intervals`) gives ``ci95_`` of a, b, c
+and of three duty-map values. Guards (:func:`~pneuhaptic.ident.flow_support.flow_guards`):
+a parameter on its bound (a dead band c of 0 % is the quick inlet protocol's symptom), a
+rank-deficient Jacobian or duties outside 0-100 % refuse the fit unless ``allow_degenerate``.
 
-Uncertainty (:mod:`pneuhaptic.ident.bootstrap`): the blocks are the log's segments
-(``segment`` column: pressure levels of the outlet test, duty steps of the inlet test),
-else the duty steps, else ten contiguous stretches of the log; each resample is a one-step
-(linearised) refit from the full fit, giving 95 % intervals of
-a, b, c and of the duty at the 10th, 50th and 90th percentiles of the measured Lohm
-(``ci95_``, :meth:`PowerFlowModel.duty_band`).
-
-Guards (:mod:`pneuhaptic.ident.guards`): a parameter on its bound (a dead band c of 0 %
-is the quick inlet protocol's symptom: duties too far above the opening threshold), a
-rank-deficient Jacobian, or a predicted duty outside 0-100 % within the measured Lohm
-range refuse the fit unless ``allow_degenerate``.
-
-Only samples where the flow is measurable are used: the valve's duty > 0, the reading above
-the meter's noise floor and below its full scale (saturated readings are excluded and
-counted), a pressure drop of at least ``min_drop_psi``, and at least ``settle_s`` after a
-step of the duty (the meter's response time; the inlet test steps the duty from 0).
+Only samples where the flow is measurable are used: duty > 0, the reading above the meter's
+floor and below its full scale (saturated readings are counted), a pressure drop of at
+least ``min_drop_psi`` and at least ``settle_s`` after a step of the duty.
 """
 
 from __future__ import annotations
@@ -48,7 +36,7 @@ from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
 from .base import Estimator
 from .bootstrap import DEFAULT_RESAMPLES
-from .flow_support import fit_power, flow_blocks, flow_guards, flow_intervals
+from .flow_support import duty_band, fit_power, flow_blocks, flow_guards, flow_intervals, settling_mask
 from .force_support import check_range
 from .guards import resolve
 
@@ -163,10 +151,8 @@ class PowerFlowModel(Estimator):
             ``supply_psi`` and ``time_s`` when present).
         source : str
             Name of the data in warnings.
-        with_blocks : bool
-            Also return the bootstrap block of each usable sample.
-        with_mask : bool
-            Also return which rows of ``frame`` are usable (last).
+        with_blocks, with_mask : bool
+            Also return the bootstrap blocks, the usable rows (see Returns).
 
         Returns
         -------
@@ -176,10 +162,9 @@ class PowerFlowModel(Estimator):
             Their effective resistance [Lohm].
         selection : FlowSelection
             Counts of used and excluded samples.
-        blocks : ndarray, shape (m,)
-            Only with ``with_blocks``: block label of each usable sample.
-        mask : ndarray of bool, shape (n,)
-            Only with ``with_mask``: the usable rows.
+        blocks, mask : ndarray, shape (m,) and (n,)
+            With ``with_blocks``: the block of each usable sample; with ``with_mask``: the
+            usable rows of ``frame`` (last).
         """
         p = frame["pressure_psi"].to_numpy(float) + self.atmosphere_psia
         q = frame["flow_lpm"].to_numpy(float)
@@ -194,7 +179,7 @@ class PowerFlowModel(Estimator):
         saturated = ~closed & (q >= 0.98 * self.flow_full_scale_lpm)
         floor = ~closed & ~saturated & (q <= self.flow_floor_lpm)
         small = ~closed & ~saturated & ~floor & ((up - down) < self.min_drop_psi)
-        settling = ~(closed | saturated | floor | small) & self._settling(frame, duty)
+        settling = ~(closed | saturated | floor | small) & settling_mask(frame, duty, self.settle_s)
         use = ~(closed | saturated | floor | small | settling)
         sel = FlowSelection(len(frame), int(use.sum()), int(saturated.sum()), int(floor.sum()),
                             int(closed.sum()), int(small.sum()), int(settling.sum()))
@@ -209,20 +194,6 @@ class PowerFlowModel(Estimator):
             out += (flow_blocks(frame, duty)[use],)
         if with_mask:
             out += (use,)
-        return out
-
-    def _settling(self, frame: pd.DataFrame, duty: np.ndarray) -> np.ndarray:
-        if "time_s" not in frame.columns or self.settle_s <= 0:
-            return np.zeros(duty.size, dtype=bool)
-        t = frame["time_s"].to_numpy(float)
-        steps = np.flatnonzero(np.abs(np.diff(duty)) > 5.0) + 1
-        out = np.zeros(duty.size, dtype=bool)
-        if steps.size:
-            last = np.searchsorted(steps, np.arange(duty.size), side="right") - 1
-            has = last >= 0
-            since = np.full(duty.size, np.inf)
-            since[has] = t[has] - t[steps[last[has]]]
-            out = since < self.settle_s
         return out
 
     def fit(self, frame: pd.DataFrame, *, source: str = "log") -> PowerFlowModel:
@@ -299,13 +270,7 @@ class PowerFlowModel(Estimator):
             Same shape as ``lohm``.
         """
         self._check()
-        x = np.asarray(lohm, float)
-        s = self.param_samples_
-        if s.shape[0] < 20:
-            return np.full(x.shape, np.nan), np.full(x.shape, np.nan)
-        d = s[:, 0, None] * x.ravel()[None, :] ** (-s[:, 1, None]) + s[:, 2, None]
-        lo, hi = np.percentile(d, [2.5, 97.5], axis=0)
-        return lo.reshape(x.shape), hi.reshape(x.shape)
+        return duty_band(self.param_samples_, lohm)
 
     def predict(self, lohm: Any) -> np.ndarray:
         """Duty of the fitted (unclipped) power law.

@@ -13,7 +13,8 @@ from ..errors import IdentificationError
 from .bootstrap import bootstrap, percentile_intervals
 from .guards import at_bounds, rank_deficient
 
-__all__ = ["FLOW_HINTS", "fit_power", "flow_blocks", "flow_guards", "flow_intervals"]
+__all__ = ["FLOW_HINTS", "duty_band", "fit_power", "flow_blocks", "flow_guards", "flow_intervals",
+           "settling_mask"]
 
 FLOW_HINTS: dict[str, str] = {
     "log_a": "record flows over a wider range of duties",
@@ -196,3 +197,56 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
         ci["c"] = (max(ci["c"][0], LOWER[2]), min(ci["c"][1], UPPER[2]))
         ci["b"] = (max(ci["b"][0], LOWER[1]), min(ci["b"][1], UPPER[1]))
     return ci, samples
+
+
+def settling_mask(frame: pd.DataFrame, duty: np.ndarray, settle_s: float) -> np.ndarray:
+    """Samples closer than ``settle_s`` after a step of the duty (> 5 points).
+
+    Parameters
+    ----------
+    frame : DataFrame, shape (n, ...)
+        Flow log (its ``time_s``; without it nothing is excluded).
+    duty : ndarray, shape (n,)
+        The valve's duty [%].
+    settle_s : float
+        The flow meter's settling time [s].
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
+    if "time_s" not in frame.columns or settle_s <= 0:
+        return np.zeros(duty.size, dtype=bool)
+    t = frame["time_s"].to_numpy(float)
+    steps = np.flatnonzero(np.abs(np.diff(duty)) > 5.0) + 1
+    out = np.zeros(duty.size, dtype=bool)
+    if steps.size:
+        last = np.searchsorted(steps, np.arange(duty.size), side="right") - 1
+        has = last >= 0
+        since = np.full(duty.size, np.inf)
+        since[has] = t[has] - t[steps[last[has]]]
+        out = since < settle_s
+    return out
+
+
+def duty_band(samples: np.ndarray, lohm: Any) -> tuple[np.ndarray, np.ndarray]:
+    """95 % band of the duty [%] of bootstrap replicas of (a, b, c) at ``lohm``.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (r, 3)
+        Replicas of (a, b, c) (NaN bands with fewer than 20).
+    lohm : array_like
+        Effective resistance [Lohm].
+
+    Returns
+    -------
+    lo, hi : ndarray
+        Same shape as ``lohm``.
+    """
+    x = np.asarray(lohm, float)
+    if samples.shape[0] < 20:
+        return np.full(x.shape, np.nan), np.full(x.shape, np.nan)
+    d = samples[:, 0, None] * x.ravel()[None, :] ** (-samples[:, 1, None]) + samples[:, 2, None]
+    lo, hi = np.percentile(d, [2.5, 97.5], axis=0)
+    return lo.reshape(x.shape), hi.reshape(x.shape)

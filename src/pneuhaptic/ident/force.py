@@ -38,13 +38,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.force import ForceModel, design_matrix, term_name
-from .base import Estimator
-from .bootstrap import DEFAULT_RESAMPLES, block_labels, bootstrap, percentile_intervals
-from .force_support import TERM_HINT, basis_terms, check_range, contact_cycles
+from .base import Estimator, fitted_value
+from .bootstrap import DEFAULT_RESAMPLES
+from .force_support import (
+    TERM_HINT,
+    basis_terms,
+    check_range,
+    contact_cycles,
+    force_intervals,
+    prediction_halfwidth,
+)
 from .guards import rank_deficient, resolve
 from .tare import estimate_tare
 
@@ -182,13 +188,14 @@ class PolynomialForceModel(Estimator):
                            f"(below {floor:.3g} N) within the measured range; {TERM_HINT}")
         self.degenerate_ = resolve(reasons, source=source, what="eq. 4 force model",
                                    allow_degenerate=self.allow_degenerate)
-        ci, method, samples, n_blocks = self._intervals(x, f, coef, resid, blocks, p, names)
+        ci, method, samples, n_blocks = force_intervals(x, f, coef, resid, blocks, p, names,
+                                                        n_resamples=self.n_resamples, seed=self.seed)
         r95 = float(np.percentile(np.abs(resid), 95))
         self.coef_samples_ = samples
         self.ci95_method_ = method
         self.n_blocks_ = n_blocks
         thin = slice(None, None, max(1, f.size // 5000))  # the band on at most ~5,000 samples
-        half = self._param_halfwidth(x[thin], samples)
+        half = prediction_halfwidth(x[thin], samples)
         self.prediction_fraction_ = float(np.percentile(
             (half + np.abs(resid[thin])) / np.maximum(fhat[thin], 10.0), 95))
         try:
@@ -207,47 +214,6 @@ class PolynomialForceModel(Estimator):
         self.terms_ = terms
         self.model_ = model
         return self
-
-    def _intervals(self, x: np.ndarray, f: np.ndarray, coef: np.ndarray, resid: np.ndarray,
-                   blocks: np.ndarray, p: np.ndarray, names: list[str]
-                   ) -> tuple[dict[str, tuple[float, float]], str, np.ndarray, int]:
-        labels, members = block_labels(blocks)
-        k = labels.size
-        if self.n_resamples > 0 and k >= 4:
-            xtx = np.stack([x[m].T @ x[m] for m in members])
-            xtf = np.stack([x[m].T @ f[m] for m in members])
-            level = np.array([np.round(np.median(p[m]) * 2) / 2 for m in members])
-            _, counts = np.unique(level, return_counts=True)
-            # within-level resampling only with enough cycles per level (2 of 2 would halve
-            # the variance); otherwise across all cycles
-            strata = list(np.unique(level, return_inverse=True)[1]) if counts.min() >= 5 else None
-            m_min = int(counts.min()) if strata is not None else k
-
-            def refit(c: np.ndarray) -> np.ndarray | None:
-                a = np.tensordot(c, xtx, axes=1)
-                try:
-                    return np.linalg.solve(a, np.tensordot(c, xtf, axes=1))
-                except np.linalg.LinAlgError:
-                    return None
-
-            samples = bootstrap(k, refit, n_resamples=self.n_resamples, seed=self.seed, strata=strata)
-            ci = percentile_intervals(names, samples, center=coef,
-                                      inflation=float(np.sqrt(m_min / (m_min - 1))))
-            if ci:
-                return ci, "block-bootstrap", samples, k
-        dof = max(1, f.size - len(names))
-        cov = float(resid @ resid) / dof * np.linalg.pinv(x.T @ x)
-        half = stats.t.ppf(0.975, dof) * np.sqrt(np.diag(cov))
-        return ({n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
-                "ols", np.empty((0, len(names))), k)
-
-    @staticmethod
-    def _param_halfwidth(x: np.ndarray, samples: np.ndarray) -> np.ndarray:
-        if samples.shape[0] < 20:
-            return np.zeros(x.shape[0])
-        pred = x @ samples.T
-        lo, hi = np.percentile(pred, [2.5, 97.5], axis=1)
-        return (hi - lo) / 2
 
     def prediction_band(self, z_mm: Any, p_psi: Any) -> tuple[np.ndarray, np.ndarray]:
         """95 % prediction band of a force measurement [N] at (z, P).
@@ -269,7 +235,7 @@ class PolynomialForceModel(Estimator):
         zz, pp = np.broadcast_arrays(np.asarray(z_mm, float), np.asarray(p_psi, float))
         x = design_matrix(zz.ravel(), pp.ravel(), m.terms)
         fhat = x @ m.coefficient_array
-        half = self._param_halfwidth(x, self.coef_samples_) + m.residual_p95_n
+        half = prediction_halfwidth(x, self.coef_samples_) + m.residual_p95_n
         contact = zz.ravel() > 0
         lo = np.where(contact, fhat - half, 0.0).reshape(zz.shape)
         hi = np.where(contact, fhat + half, 0.0).reshape(zz.shape)
@@ -280,50 +246,15 @@ class PolynomialForceModel(Estimator):
             raise NotFittedError("this PolynomialForceModel is not fitted yet; call fit first")
         return self.model_
 
-    @property
-    def coef_(self) -> dict[str, float]:
-        """Fitted coefficients by term name."""
-        return self._fitted().coefficients
-
-    @property
-    def r2_(self) -> float:
-        """R^2 on the fitting data."""
-        return self._fitted().r2
-
-    @property
-    def rmse_n_(self) -> float:
-        """RMS residual on the fitting data [N]."""
-        return self._fitted().rmse_n
-
-    @property
-    def n_samples_(self) -> int:
-        """Samples used by the fit."""
-        return self._fitted().n_samples
-
-    @property
-    def ci95_(self) -> dict[str, tuple[float, float]]:
-        """95 % interval per coefficient (block bootstrap; ``ci95_method_``)."""
-        return self._fitted().ci95
-
-    @property
-    def bound_fraction_(self) -> float:
-        """delta of the controller's bounds."""
-        return self._fitted().bound_fraction
-
-    @property
-    def residual_p95_n_(self) -> float:
-        """95th percentile of |residual| [N]."""
-        return self._fitted().residual_p95_n
-
-    @property
-    def z_range_mm_(self) -> tuple[float, float]:
-        """Compression range of the data [mm]."""
-        return self._fitted().z_range_mm
-
-    @property
-    def p_range_psi_(self) -> tuple[float, float]:
-        """Pressure range of the data [psi gauge]."""
-        return self._fitted().p_range_psi
+    coef_ = fitted_value("coefficients", "Fitted coefficients by term name.")
+    r2_ = fitted_value("r2", "R^2 on the fitting data.")
+    rmse_n_ = fitted_value("rmse_n", "RMS residual on the fitting data [N].")
+    n_samples_ = fitted_value("n_samples", "Samples used by the fit.")
+    ci95_ = fitted_value("ci95", "95 % interval per coefficient (block bootstrap; ``ci95_method_``).")
+    bound_fraction_ = fitted_value("bound_fraction", "delta of the controller's bounds.")
+    residual_p95_n_ = fitted_value("residual_p95_n", "95th percentile of |residual| [N].")
+    z_range_mm_ = fitted_value("z_range_mm", "Compression range of the data [mm].")
+    p_range_psi_ = fitted_value("p_range_psi", "Pressure range of the data [psi gauge].")
 
     def predict(self, z_mm: Any, p_psi: Any) -> np.ndarray:
         """Force [N] at compression [mm] and gauge pressure [psi]; 0 without contact.

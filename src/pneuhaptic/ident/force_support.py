@@ -5,10 +5,13 @@ resamples."""
 from __future__ import annotations
 
 import numpy as np
+from scipy import stats
 
 from ..errors import IdentificationError
+from .bootstrap import block_labels, bootstrap, percentile_intervals
 
-__all__ = ["TERM_HINT", "basis_terms", "check_range", "contact_cycles"]
+__all__ = ["TERM_HINT", "basis_terms", "check_range", "contact_cycles", "force_intervals",
+           "prediction_halfwidth"]
 
 TERM_HINT = ("record compressions over the whole depth (0-20 mm) at several regulated pressures "
              "(the paper used 0-10 psi in 1 psi steps)")
@@ -86,3 +89,91 @@ def basis_terms(z_order: int = 3, p_order: int = 1) -> list[tuple[int, int]]:
     # paper order: z, z2, zP, z3, z2P ... sort by (total degree of z first), stable
     order = {(1, 0): 0, (2, 0): 1, (1, 1): 2, (3, 0): 3, (2, 1): 4}
     return sorted(terms, key=lambda ij: (order.get(ij, 100), ij[0] + ij[1], -ij[0]))
+
+
+def force_intervals(x: np.ndarray, f: np.ndarray, coef: np.ndarray, resid: np.ndarray, blocks: np.ndarray,
+                    p: np.ndarray, names: list[str], *, n_resamples: int, seed: int = 0
+                    ) -> tuple[dict[str, tuple[float, float]], str, np.ndarray, int]:
+    """95 % intervals of the force coefficients: block bootstrap, or OLS with few blocks.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, p)
+        Design matrix of the samples in contact.
+    f : ndarray, shape (n,)
+        Force [N].
+    coef : ndarray, shape (p,)
+        The full fit.
+    resid : ndarray, shape (n,)
+        Its residuals [N].
+    blocks : ndarray, shape (n,)
+        Compression cycle of each sample.
+    p : ndarray, shape (n,)
+        Pressure [psi] (the level of each cycle).
+    names : list of str
+        Term names.
+    n_resamples : int
+        Resamples (0: OLS).
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    ci95 : dict of str to (float, float)
+    method : str
+        ``"block-bootstrap"`` or ``"ols"``.
+    samples : ndarray, shape (r, p)
+        Coefficient replicas (empty for OLS).
+    n_blocks : int
+        Cycles found.
+    """
+    labels, members = block_labels(blocks)
+    k = labels.size
+    if n_resamples > 0 and k >= 4:
+        xtx = np.stack([x[m].T @ x[m] for m in members])
+        xtf = np.stack([x[m].T @ f[m] for m in members])
+        level = np.array([np.round(np.median(p[m]) * 2) / 2 for m in members])
+        _, counts = np.unique(level, return_counts=True)
+        # within-level resampling only with enough cycles per level (2 of 2 would halve
+        # the variance); otherwise across all cycles
+        strata = list(np.unique(level, return_inverse=True)[1]) if counts.min() >= 5 else None
+        m_min = int(counts.min()) if strata is not None else k
+
+        def refit(c: np.ndarray) -> np.ndarray | None:
+            a = np.tensordot(c, xtx, axes=1)
+            try:
+                return np.linalg.solve(a, np.tensordot(c, xtf, axes=1))
+            except np.linalg.LinAlgError:
+                return None
+
+        samples = bootstrap(k, refit, n_resamples=n_resamples, seed=seed, strata=strata)
+        ci = percentile_intervals(names, samples, center=coef,
+                                  inflation=float(np.sqrt(m_min / (m_min - 1))))
+        if ci:
+            return ci, "block-bootstrap", samples, k
+    dof = max(1, f.size - len(names))
+    cov = float(resid @ resid) / dof * np.linalg.pinv(x.T @ x)
+    half = stats.t.ppf(0.975, dof) * np.sqrt(np.diag(cov))
+    return ({n: (float(c - h), float(c + h)) for n, c, h in zip(names, coef, half, strict=True)},
+            "ols", np.empty((0, len(names))), k)
+
+def prediction_halfwidth(x: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """Half-width of the 95 % bootstrap interval of the fitted force at each row of ``x``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, p)
+        Design matrix.
+    samples : ndarray, shape (r, p)
+        Coefficient replicas (zeros are returned with fewer than 20).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        [N].
+    """
+    if samples.shape[0] < 20:
+        return np.zeros(x.shape[0])
+    pred = x @ samples.T
+    lo, hi = np.percentile(pred, [2.5, 97.5], axis=1)
+    return (hi - lo) / 2

@@ -20,18 +20,59 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Literal, get_args
 
 import control
 import numpy as np
 from scipy import optimize
 
+from ..errors import IdentificationError
 from ..models.second_order import ResponsePoint
 
-__all__ = ["CHIRP_MIN_COHERENCE", "chirp_response", "find_segments", "point_response",
-           "stepped_sine_response", "to_frd"]
+__all__ = ["CHIRP_MIN_COHERENCE", "MIN_FREQUENCIES", "SweepMethod", "check_method", "chirp_response",
+           "find_segments", "is_stepped", "point_response", "stepped_sine_response", "to_frd"]
 
 CHIRP_MIN_COHERENCE = 0.6
 """Default coherence threshold of a chirp band [-]."""
+
+MIN_FREQUENCIES = 3
+"""Fewest response points eq. 8 is fitted to."""
+
+SweepMethod = Literal["auto", "stepped", "chirp"]
+"""How the response is estimated: from constant-frequency segments, a chirp, or either."""
+
+
+def is_stepped(segments: list[tuple[int, int, float]]) -> bool:
+    """Whether constant-frequency segments come from a stepped sine rather than a chirp.
+
+    A slow chirp also holds its period within 1 % over a few cycles, but its successive
+    segments follow each other in frequency; a stepped sine jumps (by 5 % or more).
+
+    Parameters
+    ----------
+    segments : list of (int, int, float)
+        From :func:`find_segments`.
+
+    Returns
+    -------
+    bool
+    """
+    if len(segments) < MIN_FREQUENCIES:
+        return False
+    f = np.array([s[2] for s in segments])
+    return bool(np.median(np.abs(np.diff(np.log(f)))) >= np.log(1.05))
+
+
+def check_method(method: str) -> None:
+    """Refuse an unknown sweep method, naming it.
+
+    Parameters
+    ----------
+    method : str
+        ``"auto"``, ``"stepped"`` or ``"chirp"``.
+    """
+    if method not in get_args(SweepMethod):
+        raise IdentificationError(f"method={method!r}: expected one of {list(get_args(SweepMethod))}")
 
 
 def _sine_fit(t: np.ndarray, y: np.ndarray, freq: float) -> tuple[complex, float]:

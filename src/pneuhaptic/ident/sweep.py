@@ -20,71 +20,40 @@ is a python-control transfer function ``K G(s)`` (the delay separate, or as a Pa
 approximant) and the measured points as ``control.FrequencyResponseData``; the bandwidth
 is ``control.bandwidth`` of the transfer function.
 
-Uncertainty: the frequencies (points) are resampled with replacement and eq. 8 refitted
-(:mod:`pneuhaptic.ident.bootstrap`), giving 95 % intervals of zeta, wn, the bandwidth, K and
-tau (``ci95_``). Guards (:mod:`pneuhaptic.ident.guards`): a parameter on its bound, a
-rank-deficient Jacobian, a natural frequency beyond three times the highest measured
-frequency or a negative delay (below -2 ms) refuse the fit unless ``allow_degenerate``.
+Uncertainty: the frequencies are resampled (:func:`~pneuhaptic.ident.frf_fit.response_intervals`),
+giving 95 % intervals of zeta, wn, the bandwidth, K and tau (``ci95_``). Degenerate fits
+(:func:`~pneuhaptic.ident.frf_fit.response_guards`) are refused unless ``allow_degenerate``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 import control
 import numpy as np
 
 from ..errors import IdentificationError, NotFittedError, ParameterError
 from ..models.second_order import ResponsePoint, SecondOrderModel, second_order
-from .base import Estimator
+from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
 from .frf_fit import FitKind, check_kind, fit_response, model_response, response_guards, response_intervals
 from .guards import resolve
 from .response import (
     CHIRP_MIN_COHERENCE,
+    MIN_FREQUENCIES,
+    SweepMethod,
     chirp_response,
     find_segments,
+    is_stepped,
     point_response,
     stepped_sine_response,
     to_frd,
 )
+from .response import check_method as _check_method
 
 __all__ = ["MIN_FREQUENCIES", "ResponsePoint", "SecondOrderFit", "SecondOrderModel", "SweepMethod",
            "chirp_response", "find_segments", "second_order", "stepped_sine_response"]
-
-MIN_FREQUENCIES = 3
-"""Fewest response points eq. 8 is fitted to."""
-
-SweepMethod = Literal["auto", "stepped", "chirp"]
-"""How the response is estimated: from constant-frequency segments, by Welch, or either."""
-
-
-def is_stepped(segments: list[tuple[int, int, float]]) -> bool:
-    """Whether constant-frequency segments come from a stepped sine rather than a chirp.
-
-    A slow chirp also holds its period within 1 % over a few cycles, but its successive
-    segments follow each other in frequency; a stepped sine jumps (by 5 % or more).
-
-    Parameters
-    ----------
-    segments : list of (int, int, float)
-        From :func:`find_segments`.
-
-    Returns
-    -------
-    bool
-    """
-    if len(segments) < MIN_FREQUENCIES:
-        return False
-    f = np.array([s[2] for s in segments])
-    return bool(np.median(np.abs(np.diff(np.log(f)))) >= np.log(1.05))
-
-
-def _check_method(method: str) -> None:
-    if method not in get_args(SweepMethod):
-        raise IdentificationError(f"method={method!r}: expected one of {list(get_args(SweepMethod))}")
-
 
 class SecondOrderFit(Estimator):
     """Estimator of eq. 8 from a closed-loop sweep: ``fit(t, ref, out)`` returns self; then
@@ -271,55 +240,21 @@ class SecondOrderFit(Estimator):
             raise NotFittedError("this SecondOrderFit is not fitted yet; call fit first")
         return self._model
 
-    @property
-    def zeta_(self) -> float:
-        """Damping ratio [-]."""
-        return self.model_.zeta
-
-    @property
-    def wn_rad_s_(self) -> float:
-        """Natural frequency [rad/s]."""
-        return self.model_.wn_rad_s
-
-    @property
-    def bandwidth_hz_(self) -> float:
-        """-3 dB frequency of the fit [Hz]."""
-        return self.model_.bandwidth_hz
-
-    @property
-    def gain_(self) -> float:
-        """DC gain K [-]."""
-        return self.model_.gain
-
-    @property
-    def delay_s_(self) -> float:
-        """Delay tau [s]."""
-        return self.model_.delay_s
-
-    @property
-    def ci95_(self) -> dict[str, tuple[float, float]]:
-        """95 % bootstrap intervals (zeta, wn_rad_s, bandwidth_hz; gain, delay_s)."""
-        return self.model_.ci95
-
-    @property
-    def degenerate_(self) -> tuple[str, ...]:
-        """Why the fit is degenerate (empty when it is not)."""
-        return self.model_.degenerate
-
-    @property
-    def points_(self) -> tuple[ResponsePoint, ...]:
-        """Measured response points the fit used."""
-        return self.model_.points
+    zeta_ = fitted_value("zeta", "Damping ratio [-].")
+    wn_rad_s_ = fitted_value("wn_rad_s", "Natural frequency [rad/s].")
+    bandwidth_hz_ = fitted_value("bandwidth_hz", "-3 dB frequency of the fit [Hz].")
+    gain_ = fitted_value("gain", "DC gain K [-].")
+    delay_s_ = fitted_value("delay_s", "Delay tau [s].")
+    ci95_ = fitted_value("ci95", "95 % bootstrap intervals (zeta, wn_rad_s, bandwidth_hz; gain, "
+                                "delay_s).")
+    degenerate_ = fitted_value("degenerate", "Why the fit is degenerate (empty when it is not).")
+    points_ = fitted_value("points", "Measured response points the fit used.")
+    rmse_db_ = fitted_value("rmse_db", "RMS gain error of the fit at the measured points [dB].")
 
     @property
     def method_(self) -> str:
         """How the points were estimated (``"stepped-sine"``, ``"chirp"``, ``"points"``)."""
         return self.model_.method
-
-    @property
-    def rmse_db_(self) -> float:
-        """RMS gain error of the fit at the measured points [dB]."""
-        return self.model_.rmse_db
 
     def transfer_function(self, pade_order: int | None = None) -> control.TransferFunction:
         """The fitted ``K G(s)`` (delay as a Pade approximant with ``pade_order``).

@@ -5,14 +5,11 @@ Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 and v7.3, both 
 ControlDesk export at any nesting: a struct with ``X`` (the time base, ``Data``) and ``Y``
 an array of signals with ``Name`` (the block path; its last part is the column) and
 ``Data``; in v7.3 files the struct array is one of references, which the reader follows.
-Columns are converted to the canonical units of :mod:`pneuhaptic.io.columns` (suffixes
-matched case-insensitively); ``columns=`` renames are checked against the columns found;
-readings beyond a sensor's range (:data:`~pneuhaptic.io.columns.SENSOR_RANGE`), or for a
-regulated experiment above the supply, are refused naming the likely unit mistake; rows
-with NaN in a required column and duplicate or backwards timestamps are dropped with a
-warning that counts them; channels recorded at different rates can be aligned onto one
-clock. :func:`read_curve_table` reads a terrain curve (``z_mm``, ``force_N``) by the same
-convention.
+Columns are converted to canonical units (:mod:`pneuhaptic.io.columns`); ``columns=``
+renames are checked against the columns found; impossible readings are refused naming
+the unit mistake (:func:`~pneuhaptic.io.columns.check_ranges`); NaN rows and backwards
+timestamps are dropped with a warning that counts them; channels recorded at different
+rates can be aligned. :func:`read_curve_table` reads a terrain curve the same way.
 """
 
 from __future__ import annotations
@@ -107,11 +104,6 @@ def _warn_if_truncated(path: Path) -> bool:
     return False
 
 
-def _signal_name(name: Any) -> str:
-    text = name if isinstance(name, str) else str(name)
-    return text.split("/")[-1].strip().strip('"').strip()
-
-
 def _controldesk(node: dict[str, Any]) -> dict[str, np.ndarray]:
     """Named signals of a ControlDesk struct (``X`` time base, ``Y`` signals)."""
     x = node["X"]
@@ -130,7 +122,7 @@ def _controldesk(node: dict[str, Any]) -> dict[str, np.ndarray]:
         data = np.asarray(sig["Data"])
         if data.dtype.kind not in "fiub":
             continue
-        name = _signal_name(sig["Name"])
+        name = str(sig["Name"]).split("/")[-1].strip().strip('"').strip()
         if name in cols:
             raise LogFormatError(f"two ControlDesk signals are both named {name!r}; rename one in "
                                  "the export")
@@ -313,10 +305,8 @@ def _clean(frame: pd.DataFrame, path: Path, required: list[str]) -> pd.DataFrame
 
 
 def _resample(frame: pd.DataFrame, path: Path, rate_hz: float) -> pd.DataFrame:
-    if not rate_hz > 0:
-        raise LogFormatError(f"--resample-hz={rate_hz}: expected a rate > 0 Hz")
-    if "time_s" not in frame.columns:
-        raise LogFormatError(f"{path}: resampling needs a time_s column")
+    if not rate_hz > 0 or "time_s" not in frame.columns:
+        raise LogFormatError(f"{path}: --resample-hz={rate_hz}: expected a rate > 0 Hz and a time_s column")
     t = frame["time_s"].to_numpy(dtype=float)
     valid_t = np.isfinite(t)
     t0, t1 = np.min(t[valid_t]), np.max(t[valid_t])
