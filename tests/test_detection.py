@@ -21,7 +21,7 @@ from pneuhaptic.control.detection import (
     force_drift_time,
     pressure_drift_time,
 )
-from pneuhaptic.control.force_step import force_tracking_step, reset_force_latch
+from pneuhaptic.control.force_step import force_tracking_step
 from pneuhaptic.control.mass_balance import ST_MASS_BALANCE
 from pneuhaptic.control.signals import (
     CMD,
@@ -31,7 +31,7 @@ from pneuhaptic.control.signals import (
     ST_SAFE,
     ST_STALE,
 )
-from pneuhaptic.control.smc import ForceController, paper_gains
+from pneuhaptic.control.smc import ForceController, paper_gains, reset_force_latch
 from pneuhaptic.models.force import PAPER_EQ4
 from pneuhaptic.sim.faults import KINDS, Fault
 from pneuhaptic.sim.profiles import Profile

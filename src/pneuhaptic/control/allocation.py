@@ -14,6 +14,10 @@ temperature, ``Q_std = Q_des * P / P_std``. The inlet has no solution once the b
 pressure reaches the supply (``drive = 0``): the inlet stays shut, as opening it would
 vent the bladder into the supply line. The duty is saturated to 0-100 %.
 
+The forward direction, the flow a latched duty delivers (:func:`map_flow_std`,
+:func:`signed_map_flow`), is what the mass-balance check (:mod:`.mass_balance`) predicts
+the pressure from.
+
 Parameter array: layout :data:`ALLOC` (packed by :func:`pack_allocation`), embedded in a
 controller's parameter array at an offset.
 """
@@ -105,6 +109,56 @@ def allocate(q_des_m3s: float, p_abs_pa: float, ap: np.ndarray, offset: int,
         drive = lohm_drive(p_psia, ap[offset + A.P_EXHAUST_PA] / PA_PER_PSI, k, ft)
         out[C.DUTY_OUT] = _duty(q_std, drive, ap[offset + A.OUT_A], ap[offset + A.OUT_B],
                                 ap[offset + A.OUT_C])
+
+
+@njit(cache=True, inline="always")
+def map_flow_std(duty: float, a: float, b: float, c: float, drive: float) -> float:
+    """Standard flow [m^3/s] of a valve map ``DC = a L^(-b) + c`` [%] at ``duty``.
+
+    Parameters
+    ----------
+    duty : float
+        Latched duty [0-1].
+    a, b, c : float
+        The map's coefficients (:class:`~pneuhaptic.models.flow.FlowMap`).
+    drive : float
+        Lee drive of the valve's pressures [SLPM Lohm] (:func:`~pneuhaptic.physics.lee.lohm_drive`).
+
+    Returns
+    -------
+    float
+        Flow [standard m^3/s], 0 inside the dead band.
+    """
+    d = 100.0 * duty
+    if d <= c or drive <= 0.0:
+        return 0.0
+    lohm = ((d - c) / a) ** (-1.0 / b)
+    return drive / lohm * M3S_PER_LPM
+
+
+@njit(cache=True, inline="always")
+def signed_map_flow(duty: float, a: float, b: float, c: float, p_from: float, p_to: float,
+                    k: float, ft: float) -> float:
+    """Map flow from ``p_from`` to ``p_to``, negative when the drop is reversed.
+
+    Parameters
+    ----------
+    duty : float
+        Latched duty [0-1].
+    a, b, c : float
+        The map's coefficients.
+    p_from, p_to : float
+        Absolute pressures on the two sides [psia].
+    k, ft : float
+        Lee gas constant [-] and temperature factor [-].
+
+    Returns
+    -------
+    float
+        Flow [standard m^3/s].
+    """
+    return (map_flow_std(duty, a, b, c, lohm_drive(p_from, p_to, k, ft))
+            - map_flow_std(duty, a, b, c, lohm_drive(p_to, p_from, k, ft)))
 
 
 def flow_for_duty_lpm(fmap: FlowMap, duty_pct: Any, p_up_psia: Any, p_down_psia: Any, *,

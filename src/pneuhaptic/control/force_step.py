@@ -3,7 +3,7 @@ r"""The force-tracking step kernel (Fig. 10 chain, paper eqs. 9-13 or PD) and it
 Signal chain, once per sample, composed in the one compiled step kernel
 :func:`force_tracking_step` from small inline kernels:
 
-1. reading validity (:mod:`.safeguards`);
+1. reading validity, frozen readings, mass balance (:mod:`.safeguards`, :mod:`.detection`);
 2. measured z -> lookup table -> F_des (:mod:`.curve_table`), rate limited
    (:func:`.filters.rate_limit`), and dF_des/dt = (dF_des/dz) * z-dot with z-dot from a
    first-order filtered difference of z (20 Hz), so the derivative of the desired force
@@ -12,27 +12,33 @@ Signal chain, once per sample, composed in the one compiled step kernel
    (:mod:`.filters`);
 4. plausibility of the force against the force model at the measured pressure
    (:mod:`.force_model`, :mod:`.safeguards`);
-5. dead zone: for |e| below ``deadzone_n`` the valves stay shut. Default 0.5 N: three
-   standard deviations of the filtered load-cell noise (0.5 N white noise at 1 kHz through
-   the 40 Hz filter is 0.17 N);
+5. dead zone: for |e| below ``deadzone_n`` (0.5 N: three standard deviations of the
+   load-cell noise, 0.5 N at 1 kHz, through the 40 Hz filter) the valves stay shut;
 6. law -> desired flow Q_des [m^3/s at bladder conditions]: the sliding-mode law
    (:mod:`.smc_law`, which derives the sound gain bound and documents the paper's eq. 12
    typo) or PD (:mod:`.pd`);
 7. Q_des -> duty through the identified maps (:mod:`.allocation`) -> PWM.
 
 Safeguards (in the kernel, so they hold wherever it runs; status bits in the ``status``
-channel, see :mod:`.signals`):
+channel, see :mod:`.signals`; detection times in :mod:`.detection`):
 
 * NaN, inf or out-of-range readings (z outside -10..100 mm, F outside -200..5000 N, P above
-  60 psi): safe state at once (2); stale readings older than ``stale_timeout_s`` (10 ms):
-  safe state (16); resume, with the filters restarted, when valid samples return;
-* implausible readings: in contact (z > 1 mm) the filtered force must agree with the force
-  model at the measured pressure within ``20 N + 15 %``; a disagreement persisting for
-  ``plausibility_time_s`` (50 ms) means a stuck or drifting sensor: safe state (32) until
-  agreement has held for the same time;
+  60 psi): safe state at once (2); otherwise, first and on any valid pressure, above
+  ``hard_limit_psig`` (12 psi) the outlets open whatever the error (4); stale readings
+  older than ``stale_timeout_s`` (10 ms): safe state (16);
+* implausible readings (32): in contact (z > 1 mm) the filtered force must agree with the
+  force model at the measured pressure within ``20 N + 15 %`` (a disagreement persisting
+  for ``plausibility_time_s``, 50 ms, is a fault until agreement has held as long), and
+  neither reading may repeat one value for ``frozen_samples`` (30) samples;
+* mass balance (:data:`.mass_balance.ST_MASS_BALANCE`): the measured pressure change per
+  PWM period against the change the commanded duties, the gas law and the compression
+  allow (:mod:`.mass_balance`);
 * safe state (64): ``"vent"`` (inlet shut, outlets open; default) or ``"hold"`` (all shut);
-* pressure: no inflow at or above ``max_inflow_psig`` (default the supply) (8); above
-  ``hard_limit_psig`` (12 psi) the outlets open whatever the error (4);
+  the valves resume, with the filters restarted and F_des ramping from the measured force
+  through the rate limit, when the readings agree again; ``latch_entries`` (3) entries
+  within ``latch_window_s`` (10 s) latch it (:data:`.detection.ST_LATCHED`) until the host
+  calls :func:`.smc.reset_force_latch`;
+* no inflow at or above ``max_inflow_psig`` (default the supply) (8);
 * the desired force is rate limited to ``force_rate_limit_n_s`` (5,000 N/s, above the
   1,124 N/s that C4 asks at 20 mm/s, so the paper's curves are not distorted).
 
@@ -58,7 +64,6 @@ from .detection import (
     ST_LATCHED,
     frozen_readings,
     latch_update,
-    reset_latch,
 )
 from .filters import clip_symmetric, filtered_rate, in_dead_zone, lowpass, rate_limit
 from .force_model import COEF, force_model
@@ -158,10 +163,8 @@ FORCE_STATE = Layout("FORCE_STATE", [
     ("mb", MB_STATE.size), ("detect", DETECT_STATE.size)])
 """State of :func:`force_tracking_step`: filtered force [N], previous z [m], filtered z-dot
 [m/s], 1 once the filters are initialised, previous error [N], filtered error rate [N/s],
-plausibility counters [samples] and flag, rate-limited desired force [N], the
-mass-balance check's state (:data:`.mass_balance.MB_STATE`) and the frozen-reading and
-latch state (:data:`.detection.DETECT_STATE`, whose ``latched`` field the host clears to
-reset a latched safe state: :func:`reset_force_latch`)."""
+plausibility counters [samples] and flag, rate-limited desired force [N], the states of
+:mod:`.mass_balance` and :mod:`.detection` (reset: :func:`.smc.reset_force_latch`)."""
 S = FORCE_STATE.enum
 
 
@@ -185,30 +188,6 @@ def _sliding_mode(e, z, zdot, fdes_dot, p_abs, dfdz, dfdp, params):
     return sliding_mode_flow(e, gain, mu)
 
 
-def initial_force_state() -> np.ndarray:
-    """Initial state of :func:`force_tracking_step` (zeros; the mass-balance check restarts).
-
-    Returns
-    -------
-    ndarray, shape (FORCE_STATE.size,)
-    """
-    state = FORCE_STATE.zeros()
-    restart_mass_balance(state, FORCE_STATE.offset("mb"))
-    reset_latch(state, FORCE_STATE.offset("detect"))
-    return state
-
-
-def reset_force_latch(state: np.ndarray) -> None:
-    """The host's reset of a latched safe state (:data:`.detection.ST_LATCHED`).
-
-    Parameters
-    ----------
-    state : ndarray, shape (FORCE_STATE.size,)
-        The controller's state, updated in place.
-    """
-    reset_latch(state, FORCE_STATE.offset("detect"))
-
-
 @njit(cache=True, inline="always")
 def _monitor(t, new_period, z, pg, params, state, out):
     """After the command: record the latched duties and the period's predicted change."""
@@ -222,7 +201,7 @@ def _monitor(t, new_period, z, pg, params, state, out):
 
 @njit(cache=True, inline="always")
 def _enter_safe(params, state, cause, latched, out):
-    """Safe state for ``cause`` (status bits); F_des follows the measured force."""
+    """Safe state for ``cause`` (status bits), logging F_des (the measured force)."""
     safe_state(params[P.SAFE_STATE], cause | (ST_LATCHED if latched else 0), out)
     out[C.FORCE_DES_N] = state[S.F_DES_N]
 
@@ -245,7 +224,7 @@ def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: n
     params : ndarray
         Parameter array (:func:`force_params_layout`).
     state : ndarray, shape (FORCE_STATE.size,)
-        State (:data:`FORCE_STATE`, initially :func:`initial_force_state`), updated in place.
+        State (:data:`FORCE_STATE`, initially :func:`.smc.initial_force_state`), updated.
     out : ndarray, shape (CMD.size,)
         Command vector (:data:`.signals.CMD`), filled.
     """

@@ -12,13 +12,13 @@ models, never the twin's):
   supply the allocation assumes, the outlets to the exhaust (reverse flow below it);
 * ``V(z)`` = ``v_max`` (the identified uncompressed volume) minus the volume the force
   model's contact area ``A(z) = dF/dP`` sweeps, clipped to the identified bounds; ``n``
-  the identified exponent; ``z'`` the filtered compression rate.
+  the identified exponent; ``z' dt`` the measured change of z.
 
 The period's prediction is an interval rather than a number, from the model's
 uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
 
 * valve flows between ``flow_lo`` (0.5) times the map's at ``duty - DUTY_MARGIN`` and
-  ``flow_hi`` (2.0) times the map's at ``duty + DUTY_MARGIN`` (10 %): the paper's maps
+  ``flow_hi`` (2.0) times the map's at ``duty + DUTY_MARGIN`` (6 %): the paper's maps
   against the twin's valves are off by -36 % to +150 % per period (low near the dead
   band, high when the previous period ended with the valve open), a duty just above a
   map's dead band may not lift the valve at all, and the gas law's neglect of the
@@ -42,8 +42,9 @@ commands. The fault clears after as many agreeing periods.
 
 PWM periods are taken to start at ``t = 0, T, 2T, ...`` of the controller's clock, with
 the duty the controller wrote at the first sample of a period latched for the whole
-period (the twin's driver). A hardware backend must align its PWM with the controller's
-clock for this check.
+period (the twin's driver): the controller's ``pwm_hz`` must be the valves' (a 40 Hz
+controller on 25 Hz valves trips), and a hardware backend must align its PWM with the
+controller's clock.
 
 Parameter layout :data:`MB_PARAMS` (packed by :func:`pack_mass_balance`), state
 :data:`MB_STATE`; both are embedded in the force controller's arrays.
@@ -55,18 +56,17 @@ import numpy as np
 from numba import njit
 
 from ..layout import Layout
-from ..physics.lee import lohm_drive
-from ..units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA
+from ..units import PA_PER_PSI, STD_PRESSURE_PA
 from .allocation import A as AL
+from .allocation import signed_map_flow
 
 ST_MASS_BALANCE = 1 << 10
 """Status bit: the measured pressure disagrees with the mass balance of the commands
 (proposed for :mod:`.signals`)."""
 
 DUTY_MARGIN = 0.06
-"""Uncertainty of the duty at which a map's flow starts [0-1]: 10 % = 2.5 ms of a 25 ms
-period, a few ms of pull-in delay between the valves a map was identified on and these
-(the lower bound takes the map at ``duty - margin``, the upper at ``duty + margin``)."""
+"""Uncertainty of the duty at which a map's flow starts [0-1]: 6 % = 1.5 ms of a 25 ms
+period of pull-in delay (the twin's inlet does not lift at 19 % where eq. 7 says 16 %)."""
 SPILL_DUTY = 0.85
 """Latched duty [0-1] above which a valve is taken to be still open at the period's end."""
 OVERRIDE_MARGIN_PSI = 2.0
@@ -144,44 +144,10 @@ def restart_mass_balance(state: np.ndarray, base: int) -> None:
 
     Parameters
     ----------
-    state : ndarray
-        Array holding :data:`MB_STATE` at ``base``.
-    base : int
-        Offset of the check's state.
+    state, base : ndarray, int
+        Array holding :data:`MB_STATE` at offset ``base`` (updated).
     """
     state[base + S.PERIOD] = -1.0
-
-
-@njit(cache=True, inline="always")
-def map_flow_std(duty: float, a: float, b: float, c: float, drive: float) -> float:
-    """Standard flow [m^3/s] of a valve map ``DC = a L^(-b) + c`` [%] at ``duty``.
-
-    Parameters
-    ----------
-    duty : float
-        Latched duty [0-1].
-    a, b, c : float
-        The map's coefficients (:class:`~pneuhaptic.models.flow.FlowMap`).
-    drive : float
-        Lee drive of the valve's pressures [SLPM Lohm] (:func:`~pneuhaptic.physics.lee.lohm_drive`).
-
-    Returns
-    -------
-    float
-        Flow [standard m^3/s], 0 inside the dead band.
-    """
-    d = 100.0 * duty
-    if d <= c or drive <= 0.0:
-        return 0.0
-    lohm = ((d - c) / a) ** (-1.0 / b)
-    return drive / lohm * M3S_PER_LPM
-
-
-@njit(cache=True, inline="always")
-def _signed_flow(duty, a, b, c, p_from, p_to, k, ft):
-    """Map flow [standard m^3/s] from ``p_from`` to ``p_to`` [psia], negative if reversed."""
-    return (map_flow_std(duty, a, b, c, lohm_drive(p_from, p_to, k, ft))
-            - map_flow_std(duty, a, b, c, lohm_drive(p_to, p_from, k, ft)))
 
 
 @njit(cache=True, inline="always")
@@ -196,12 +162,12 @@ def _valve_rates(pa, duty_in, duty_out, alloc, abase):
     oa, ob, oc = alloc[abase + AL.OUT_A], alloc[abase + AL.OUT_B], alloc[abase + AL.OUT_C]
     in_lo = in_hi = out_lo = out_hi = 0.0
     if duty_in > 0.0:
-        in_lo = _signed_flow(duty_in - DUTY_MARGIN, ia, ib, ic, p_sup, p, k, ft)
-        in_hi = _signed_flow(min(duty_in + DUTY_MARGIN, 1.0), ia, ib, ic, p_sup, p, k, ft)
+        in_lo = signed_map_flow(duty_in - DUTY_MARGIN, ia, ib, ic, p_sup, p, k, ft)
+        in_hi = signed_map_flow(min(duty_in + DUTY_MARGIN, 1.0), ia, ib, ic, p_sup, p, k, ft)
     if duty_out > 0.0:
-        out_lo = _signed_flow(duty_out - DUTY_MARGIN, oa, ob, oc, p, p_exh, k, ft)
-        out_hi = _signed_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p, p_exh, k, ft)
-    vent = _signed_flow(1.0, oa, ob, oc, p, p_exh, k, ft)
+        out_lo = signed_map_flow(duty_out - DUTY_MARGIN, oa, ob, oc, p, p_exh, k, ft)
+        out_hi = signed_map_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p, p_exh, k, ft)
+    vent = signed_map_flow(1.0, oa, ob, oc, p, p_exh, k, ft)
     return in_lo, in_hi, out_lo, out_hi, vent
 
 
@@ -270,14 +236,10 @@ def mass_balance_begin(t: float, pg: float, z: float, prm: np.ndarray, base: int
         Measured gauge pressure [Pa].
     z : float
         Measured compression [m].
-    prm : ndarray
-        Array holding :data:`MB_PARAMS` at ``base``.
-    base : int
-        Offset of the parameters.
-    st : ndarray
-        Array holding :data:`MB_STATE` at ``sb`` (updated).
-    sb : int
-        Offset of the state.
+    prm, base : ndarray, int
+        Array holding :data:`MB_PARAMS` at offset ``base``.
+    st, sb : ndarray, int
+        Array holding :data:`MB_STATE` at offset ``sb`` (updated).
 
     Returns
     -------
@@ -325,10 +287,8 @@ def mass_balance_latch(duty_in: float, duty_out: float, st: np.ndarray, sb: int)
     ----------
     duty_in, duty_out : float
         The command written at the period's first sample [0-1].
-    st : ndarray
-        Array holding :data:`MB_STATE` at ``sb`` (updated).
-    sb : int
-        Offset of the state.
+    st, sb : ndarray, int
+        Array holding :data:`MB_STATE` at offset ``sb`` (updated).
     """
     st[sb + S.DUTY_IN] = min(max(duty_in, 0.0), 1.0) if duty_in == duty_in else 0.0
     st[sb + S.DUTY_OUT] = min(max(duty_out, 0.0), 1.0) if duty_out == duty_out else 0.0
@@ -343,10 +303,8 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
 
     Parameters
     ----------
-    pg : float
-        Measured gauge pressure [Pa].
-    p_atm : float
-        Atmosphere [Pa].
+    pg, p_atm : float
+        Measured gauge pressure and the atmosphere [Pa].
     z : float
         Measured compression [m] (its change since the last sample is the compression).
     n : float
@@ -358,18 +316,12 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
         contact area ``dF/dP``.
     dt : float
         Sample period [s].
-    prm : ndarray
-        Array holding :data:`MB_PARAMS` at ``base``.
-    base : int
-        Offset of the parameters.
-    alloc : ndarray
+    prm, base : ndarray, int
+        Array holding :data:`MB_PARAMS` at offset ``base``.
+    alloc, abase : ndarray, int
         Array holding the allocation parameters (:data:`.allocation.ALLOC`) at ``abase``.
-    abase : int
-        Offset of the allocation parameters.
-    st : ndarray
-        Array holding :data:`MB_STATE` at ``sb`` (updated).
-    sb : int
-        Offset of the state.
+    st, sb : ndarray, int
+        Array holding :data:`MB_STATE` at offset ``sb`` (updated).
     """
     if prm[base + B.PWM_PERIOD_S] <= 0.0 or st[sb + S.PERIOD] < 0.0:
         return

@@ -25,23 +25,23 @@ from ..units import PA_PER_PSI
 from .allocation import pack_allocation
 from .base import CompiledController
 from .curve_table import pack_curve
-from .detection import FROZEN_SAMPLES, pack_detection
+from .detection import FROZEN_SAMPLES, pack_detection, reset_latch
 from .filters import lowpass_alpha
 from .force_model import pack_force_model
 from .force_step import (
+    FORCE_STATE,
     LAW_PD,
     LAW_SMC,
     RHO_PAPER,
     RHO_SOUND,
     force_params_layout,
     force_tracking_step,
-    initial_force_state,
 )
-from .mass_balance import pack_mass_balance
+from .mass_balance import pack_mass_balance, restart_mass_balance
 from .safeguards import SAFE_HOLD, SAFE_VENT
 
 __all__ = ["ControlLaw", "ForceController", "RhoForm", "SafeStateMode", "force_tracking_step",
-           "paper_gains"]
+           "initial_force_state", "paper_gains", "reset_force_latch"]
 
 ControlLaw = Literal["smc", "pd"]
 """Force control law: the sliding-mode law or the PD baseline."""
@@ -118,7 +118,7 @@ class ForceController:
         (:mod:`.detection`); 0 turns the check off.
     latch_entries : int
         Safe-state entries within ``latch_window_s`` that latch the safe state until the
-        host resets it (:func:`.force_step.reset_force_latch`) [-]; 0 never latches.
+        host resets it (:func:`reset_force_latch`) [-]; 0 never latches.
     latch_window_s : float
         Window of the latch [s].
     models : ControllerModels
@@ -200,7 +200,7 @@ class ForceController:
         -------
         CompiledController
             :func:`force_tracking_step` with its parameters (:func:`force_params_layout`)
-            and its initial state (:func:`.force_step.initial_force_state`).
+            and its initial state (:func:`initial_force_state`).
         """
         dt = 1.0 / sample_rate_hz
         m = self.models
@@ -240,6 +240,30 @@ class ForceController:
                 "latch_window_s": self.latch_window_s}
         return CompiledController(force_tracking_step, params, initial_force_state(), self.law,
                                   meta)
+
+
+def initial_force_state() -> np.ndarray:
+    """Initial state of :func:`force_tracking_step`: zeros, checks restarting.
+
+    Returns
+    -------
+    ndarray, shape (FORCE_STATE.size,)
+    """
+    state = FORCE_STATE.zeros()
+    restart_mass_balance(state, FORCE_STATE.offset("mb"))
+    reset_latch(state, FORCE_STATE.offset("detect"))
+    return state
+
+
+def reset_force_latch(state: np.ndarray) -> None:
+    """The host's reset of a latched safe state (:data:`.detection.ST_LATCHED`).
+
+    Parameters
+    ----------
+    state : ndarray, shape (FORCE_STATE.size,)
+        The controller's state, updated in place (its ``latched`` field cleared).
+    """
+    reset_latch(state, FORCE_STATE.offset("detect"))
 
 
 def paper_gains(curve_name: str, rate_mm_s: float) -> tuple[float, float]:
