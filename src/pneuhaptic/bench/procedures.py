@@ -24,7 +24,7 @@ from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
 from .flow import inlet_flow_test, outlet_flow_test
-from .log import LOG_COLUMNS, BenchLog, concat_segments, log_frame
+from .log import LOG_COLUMNS, BenchLog, Segments, Sink, log_frame
 from .sweep import identified_allocation, stepped_sine, sweep_test
 
 Procedure = Literal["force", "flow", "sweep", "volume"]
@@ -33,7 +33,7 @@ PROCEDURES: tuple[str, ...] = ("force", "flow", "sweep", "volume")
 
 def force_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
                depth_mm: float = 20.0, levels_psi: Sequence[float] = tuple(range(11)), seed: int = 0,
-               quick: bool = False) -> BenchLog:
+               quick: bool = False, sink: Sink | None = None) -> BenchLog:
     """Quasi-static compress-and-release at each regulated gauge pressure (eq. 4, Fig. 5).
 
     Parameters
@@ -50,6 +50,8 @@ def force_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
         Sensor noise seed of the first level (then +1 per level).
     quick : bool
         Shortened protocol.
+    sink : callable, optional
+        Receives each segment of the log as it finishes (:class:`~pneuhaptic.bench.log.BenchStream`).
 
     Returns
     -------
@@ -60,7 +62,7 @@ def force_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
     if quick:
         rate_mm_s = max(rate_mm_s, 5.0)
         levels_psi = tuple(levels_psi)[::2]
-    parts = []
+    parts = Segments(1.0 / params.sensors.sample_rate_hz, sink)
     profile = Profile.triangle(depth_mm, rate_mm_s=rate_mm_s, cycles=1, hold_s=0.5)
     for i, lvl in enumerate(levels_psi):
         setup = BenchSetup(regulator_psig=float(lvl), initial_psig=float(lvl))
@@ -68,14 +70,15 @@ def force_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
                      setup=setup, seed=seed + i)
         f = log_frame(r)
         f["regulator_psi"] = float(lvl)
-        parts.append(f)
+        parts.add(f)
     meta = {"procedure": "force", "rate_mm_s": rate_mm_s, "depth_mm": depth_mm,
             "levels_psi": list(map(float, levels_psi)), "params": params.to_dict()}
-    return BenchLog(concat_segments(parts, 1.0 / params.sensors.sample_rate_hz), meta)
+    return BenchLog(parts.frame(), meta)
 
 
 def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
-                depth_mm: float = 20.0, seed: int = 0, quick: bool = False) -> BenchLog:
+                depth_mm: float = 20.0, seed: int = 0, quick: bool = False,
+                sink: Sink | None = None) -> BenchLog:
     """Sealed compression (all valves closed) of ``depth_mm`` from atmospheric pressure.
 
     Parameters
@@ -90,6 +93,8 @@ def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
         Sensor noise seed.
     quick : bool
         Shortened protocol.
+    sink : callable, optional
+        Receives each segment of the log as it finishes (:class:`~pneuhaptic.bench.log.BenchStream`).
 
     Returns
     -------
@@ -105,12 +110,15 @@ def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
     meta = {"procedure": "volume", "rate_mm_s": rate_mm_s, "depth_mm": depth_mm,
             "polytropic_exponent": params.bladder.polytropic_exponent,
             "params": params.to_dict()}
-    return BenchLog(log_frame(r), meta)
+    frame = log_frame(r)
+    if sink is not None:
+        sink(frame)
+    return BenchLog(frame, meta)
 
 
 def run_procedure(procedure: str, params: TwinParams | None = None, *, valve: str = "out",
                   offset_psi: float = 5.0, amplitude_psi: float = 1.0, seed: int = 0,
-                  quick: bool = False) -> BenchLog:
+                  quick: bool = False, sink: Sink | None = None) -> BenchLog:
     """Run one procedure by name (``pneuhaptic bench PROCEDURE``).
 
     Parameters
@@ -127,23 +135,25 @@ def run_procedure(procedure: str, params: TwinParams | None = None, *, valve: st
         Sensor noise seed.
     quick : bool
         Shortened protocol.
+    sink : callable, optional
+        Receives each segment of the log as it finishes (:class:`~pneuhaptic.bench.log.BenchStream`).
 
     Returns
     -------
     BenchLog
     """
     if procedure == "force":
-        return force_test(params, seed=seed, quick=quick)
+        return force_test(params, seed=seed, quick=quick, sink=sink)
     if procedure == "flow":
         if valve not in ("out", "in"):
             raise PneuhapticError(f"flow test valve {valve!r}: expected one of out, in")
         test = outlet_flow_test if valve == "out" else inlet_flow_test
-        return test(params, seed=seed, quick=quick)
+        return test(params, seed=seed, quick=quick, sink=sink)
     if procedure == "sweep":
         return sweep_test(params, offset_psi=offset_psi, amplitude_psi=amplitude_psi, seed=seed,
-                          quick=quick)
+                          quick=quick, sink=sink)
     if procedure == "volume":
-        return volume_test(params, seed=seed, quick=quick)
+        return volume_test(params, seed=seed, quick=quick, sink=sink)
     raise PneuhapticError(f"bench procedure {procedure!r}: expected one of {', '.join(PROCEDURES)}")
 
 

@@ -17,7 +17,7 @@ from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
 from .flow import inlet_flow_test, outlet_flow_test
-from .log import BenchLog, log_frame
+from .log import BenchLog, Sink, log_frame
 
 
 def stepped_sine(frequencies_hz: Sequence[float], *, offset_psi: float, amplitude_psi: float,
@@ -93,7 +93,7 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
                f_max_hz: float = 40.0, stop_gain_db: float = -10.0,
                crossover_rad_s: float | None = None,
                allocation: AllocationParams | None = None, seed: int = 0,
-               quick: bool = False) -> BenchLog:
+               quick: bool = False, sink: Sink | None = None) -> BenchLog:
     """Closed-loop pressure frequency sweep of the uncompressed bladder.
 
     Frequencies rise geometrically by ``f_ratio`` from ``f_start_hz``; the sweep stops
@@ -126,6 +126,8 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
         Sensor noise seed.
     quick : bool
         Shortened protocol (4 cycles per frequency instead of 6).
+    sink : callable, optional
+        Receives the log once the sweep is cut at its stop frequency (one segment).
 
     Returns
     -------
@@ -160,6 +162,8 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
     frame["pressure_des_psi"] = ref
     frame["sweep_freq_hz"] = fcol
     frame = _truncate_sweep(frame, stop_gain_db)
+    if sink is not None:
+        sink(frame)
     meta = {"procedure": "sweep", "pwm_hz": params.pwm_hz, "offset_psi": offset_psi,
             "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
             "inlet_map": dataclasses.asdict(alloc.inlet),

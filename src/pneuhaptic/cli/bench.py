@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import info, load_params, positive
+from ..errors import PneuhapticError
+from .checks import check_out, check_pressure
+from .common import info, load_params, number
 
 
 def add_parser(sub: Any) -> None:
@@ -18,24 +20,51 @@ def add_parser(sub: Any) -> None:
     """
     p = sub.add_parser("bench", help="run one of the paper's bench procedures on the twin",
                        description="force: quasi-static 20 mm compressions at regulated 0-10 psi; "
-                                   "flow: outlet duty ramps at 10-1 psi or inlet fills at 10-100 %% "
+                                   "flow: outlet duty ramps at 10-1 psi or inlet fills at 10-100 % "
                                    "duty; sweep: closed-loop pressure stepped sine; volume: sealed "
-                                   "compression.")
-    p.add_argument("procedure", choices=["force", "flow", "sweep", "volume"])
+                                   "compression. The log is streamed to disk as each segment "
+                                   "finishes (a killed run leaves <LOG>.partial.csv).")
+    p.add_argument("procedure", choices=["force", "flow", "sweep", "volume"],
+                   help="the procedure (force, flow, sweep or volume)")
     p.add_argument("--out", required=True, metavar="LOG", help="log to write (.csv or .parquet)")
-    p.add_argument("--valve", choices=["in", "out"], default="out", help="flow test valve")
-    p.add_argument("--pwm-hz", type=positive("--pwm-hz"), metavar="HZ", help="PWM frequency [Hz]")
-    p.add_argument("--offset-psi", type=float, default=5.0, help="sweep offset [psi gauge]")
-    p.add_argument("--amplitude-psi", type=positive("--amplitude-psi"), default=1.0,
-                   help="sweep amplitude [psi]")
+    p.add_argument("--valve", choices=["in", "out"], default="out",
+                   help="valve of the flow test: in (inlet fills, meter in the supply line, eq. "
+                        "7) or out (outlet duty ramps, meter on the outlet port, eq. 6)")
+    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
+                   help="PWM frequency [Hz] (default: the parameters', 40)")
+    p.add_argument("--offset-psi", type=number(unit="psi", lo=0.0), default=5.0, metavar="PSI",
+                   help="sweep offset [psi gauge]")
+    p.add_argument("--amplitude-psi", type=number(unit="psi", lo=0.0, lo_open=True), default=1.0,
+                   metavar="PSI", help="sweep amplitude [psi]; offset +- amplitude within 0 psi .. "
+                                       "the supply")
     p.add_argument("--params", metavar="TOML", help="twin parameters")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--quick", action="store_true", help="shortened protocol (for tests)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
+
+
+def check(args: argparse.Namespace) -> None:
+    """Check the flags before the procedure runs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    params = load_params(args.params, args.pwm_hz)
+    if args.procedure == "sweep":
+        supply = params.environment.supply_psig
+        check_pressure("--offset-psi/--amplitude-psi", args.offset_psi - args.amplitude_psi,
+                       lo=0.0, hi=supply, why="the sweep's lowest reference")
+        if args.offset_psi + args.amplitude_psi >= supply:
+            raise PneuhapticError(
+                f"--offset-psi/--amplitude-psi: the sweep reaches {args.offset_psi + args.amplitude_psi:g} "
+                f"psi; expected below the supply of {supply:g} psig")
+    check_out("--out", args.out)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the procedure and write its log.
+    """Run the procedure and stream its log.
 
     Parameters
     ----------
@@ -48,13 +77,15 @@ def run(args: argparse.Namespace) -> int:
         Exit code.
     """
     from .. import __version__
+    from ..bench.log import BenchStream
     from ..bench.procedures import run_procedure
-    from ..io.logs import write_log
 
     params = load_params(args.params, args.pwm_hz)
-    log = run_procedure(args.procedure, params, valve=args.valve, offset_psi=args.offset_psi,
-                        amplitude_psi=args.amplitude_psi, seed=args.seed, quick=args.quick)
-    log.metadata["software"] = f"pneuhaptic {__version__}"
-    write_log(log.frame, args.out, metadata=log.metadata)
+    start = {"software": f"pneuhaptic {__version__}", "procedure": args.procedure}
+    with BenchStream(args.out, start) as stream:
+        log = run_procedure(args.procedure, params, valve=args.valve, offset_psi=args.offset_psi,
+                            amplitude_psi=args.amplitude_psi, seed=args.seed, quick=args.quick,
+                            sink=stream)
+        stream.finish({**log.metadata, "software": start["software"]})
     info(f"wrote {args.out} ({len(log.frame)} samples, {args.procedure} procedure)")
     return 0

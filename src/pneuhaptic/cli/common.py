@@ -1,21 +1,203 @@
-"""Helpers shared by the command modules: parameter files, argument types, JSON output."""
+"""Helpers shared by the command modules: the parser class (defaults in every ``--help``,
+global options anywhere, one-line usage errors), argument types that range-check, parameter
+files and JSON output."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
-import numpy as np
-
+from ..errors import PneuhapticError
 from ..io.logs import json_default
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from ..sim.params import TwinParams
+
+#: Highest sample or resampling rate a flag accepts [Hz] (the twin's sensors: 20 kHz).
+MAX_RATE_HZ = 20000.0
+#: Values of the global options when they are not given (``--debug``, ``--max-memory-gb``).
+GLOBAL_DEFAULTS: dict[str, Any] = {"debug": False, "max_memory_gb": 4.0}
+
+
+class UsageError(PneuhapticError):
+    """A flag is missing, unknown or out of range (argparse's errors, as one line)."""
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` with ``(default: X)`` after every option that has a default.
+
+    Options without a default (None), switches (False) and empty lists show none.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (default is None or default is False or default == [] or default is argparse.SUPPRESS
+                or "%(default)" in text or not (action.option_strings or action.nargs == "?")):
+            return text
+        return text + " (default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and whose help shows defaults.
+
+    Every parser (the top level and each command) accepts the global options
+    ``--debug`` and ``--max-memory-gb``, so they work before or after the command.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As :class:`argparse.ArgumentParser`; ``formatter_class`` defaults to
+        :class:`HelpFormatter`.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+        global_options(self)
+
+    def error(self, message: str) -> NoReturn:
+        """Raise :class:`UsageError` (printed as one line by :func:`~pneuhaptic.cli.main`).
+
+        Parameters
+        ----------
+        message : str
+            argparse's message (names the flag).
+        """
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+def global_options(p: argparse.ArgumentParser, *, top: bool = False) -> None:
+    """Add ``--debug`` and ``--max-memory-gb`` (only where given do they override the default).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        A parser (the top level or a command).
+    top : bool
+        Only record the defaults (the options are added by :class:`Parser` itself).
+    """
+    if top:
+        p.set_defaults(**GLOBAL_DEFAULTS)
+        return
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors (anywhere on the command line)")
+    p.add_argument("--max-memory-gb", type=number(unit="GB", lo=0.01), metavar="GB",
+                   default=argparse.SUPPRESS,
+                   help="memory budget of a run [GB]; larger runs are refused before they "
+                        f"start (default: {GLOBAL_DEFAULTS['max_memory_gb']:g})")
+
+
+def number(*, unit: str = "", lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False, integer: bool = False) -> Callable[[str], float]:
+    """An argparse type accepting a finite number in a range.
+
+    Parameters
+    ----------
+    unit : str
+        Unit named in the error message (e.g. ``"s"``, ``"psi"``).
+    lo, hi : float, optional
+        Inclusive bounds (``lo`` exclusive with ``lo_open``).
+    lo_open : bool
+        Require a value strictly above ``lo``.
+    integer : bool
+        Accept integers only (the value is returned as ``int``).
+
+    Returns
+    -------
+    callable
+        ``parse(text) -> float`` raising :class:`argparse.ArgumentTypeError` with
+        ``expected ..., found ...``.
+    """
+    u = f" {unit}" if unit else ""
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}{u}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}{u}")
+    kind = "an integer" if integer else "a finite number"
+    want = f"{kind} {' and '.join(parts)}".strip()
+
+    def parse(text: str) -> float:
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {want}, found {text!r}") from None
+        if not math.isfinite(v) or (lo is not None and (v <= lo if lo_open else v < lo)) or (
+                hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"expected {want}, found {text!r}")
+        return v
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def positive(name: str = "", *, unit: str = "", hi: float | None = None) -> Callable[[str], float]:
+    """An argparse type accepting a finite number > 0 (at most ``hi``).
+
+    Parameters
+    ----------
+    name : str
+        Flag (kept for compatibility; argparse names it in the message).
+    unit : str
+        Unit named in the message.
+    hi : float, optional
+        Upper bound.
+
+    Returns
+    -------
+    callable
+    """
+    return number(unit=unit, lo=0.0, lo_open=True, hi=hi)
+
+
+def percent(name: str = "") -> Callable[[str], float]:
+    """An argparse type accepting a duty of 0-100 [%].
+
+    Parameters
+    ----------
+    name : str
+        Flag (kept for compatibility; argparse names it in the message).
+
+    Returns
+    -------
+    callable
+    """
+    return number(unit="%", lo=0.0, hi=100.0)
+
+
+def add_jobs_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--jobs`` with the one default of every command: all cores (0).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--jobs", type=number(lo=0, hi=1024, integer=True), default=0, metavar="N",
+                   help="parallel processes; 0: one per core")
+
+
+def jobs(args: argparse.Namespace) -> int:
+    """``--jobs`` resolved: 0 means one process per core.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``jobs``.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    return int(args.jobs) or (os.cpu_count() or 1)
 
 
 def load_params(path: str | None, pwm_hz: float | None = None) -> TwinParams:
@@ -32,10 +214,18 @@ def load_params(path: str | None, pwm_hz: float | None = None) -> TwinParams:
     -------
     pneuhaptic.sim.params.TwinParams
     """
+    from ..errors import ParameterError
     from ..sim.params import TwinParams
+    from .checks import check_sample_rate
 
     params = TwinParams() if path is None else TwinParams.load(path)
-    return params if pwm_hz is None else params.replace(pwm_hz=pwm_hz)
+    check_sample_rate(str(path or "the default parameters"), params.sensors.sample_rate_hz)
+    if pwm_hz is None:
+        return params
+    try:
+        return params.replace(pwm_hz=pwm_hz)
+    except ParameterError as exc:
+        raise ParameterError(f"--pwm-hz {pwm_hz:g}: {exc}") from None
 
 
 def emit_json(obj: Any) -> None:
@@ -60,52 +250,6 @@ def info(msg: str) -> None:
     sys.stderr.write(msg + "\n")
 
 
-def positive(name: str) -> Callable[[str], float]:
-    """An argparse type accepting a finite number > 0.
-
-    Parameters
-    ----------
-    name : str
-        Flag named in the error message.
-
-    Returns
-    -------
-    callable
-    """
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, found {text!r}") from None
-        if not (np.isfinite(v) and v > 0):
-            raise argparse.ArgumentTypeError(f"{name}: expected a number > 0, found {text!r}")
-        return v
-    return parse
-
-
-def percent(name: str) -> Callable[[str], float]:
-    """An argparse type accepting a duty of 0-100 [%].
-
-    Parameters
-    ----------
-    name : str
-        Flag named in the error message.
-
-    Returns
-    -------
-    callable
-    """
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a duty in %, found {text!r}") from None
-        if not 0 <= v <= 100:
-            raise argparse.ArgumentTypeError(f"{name}: expected 0-100 %, found {text!r}")
-        return v
-    return parse
-
-
 def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     """Add the log-reading arguments (LOG..., --columns, --resample-hz, --p-atm-psia, --json).
 
@@ -116,19 +260,24 @@ def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     many : bool
         Accept several logs (pooled) rather than one.
     """
+    what = ("CSV, Parquet or MAT logs, pooled" if many else "one CSV, Parquet or MAT log")
     p.add_argument("logs", nargs="+" if many else 1, metavar="LOG",
-                   help="CSV, Parquet or MAT log(s); columns with unit suffixes (time_s, z_mm, "
-                        "pressure_psi gauge, force_N, flow_lpm, duty_in_pct, ...)")
+                   help=f"{what}; columns with unit suffixes (time_s, z_mm, pressure_psi gauge, "
+                        "force_N, flow_lpm, duty_in_pct, ...)")
     p.add_argument("--columns", metavar="OLD=NEW,...", help="rename columns before reading units")
-    p.add_argument("--resample-hz", type=positive("--resample-hz"), metavar="HZ",
+    p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
+                   metavar="HZ",
                    help="align channels recorded at different rates onto one clock [Hz]")
-    p.add_argument("--p-atm-psia", type=positive("--p-atm-psia"), default=14.696,
-                   metavar="PSIA", help="local atmospheric pressure [psia] (default 14.696)")
+    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0), default=14.696,
+                   metavar="PSIA", help="local atmospheric pressure [psia]")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
 def read_logs(args: argparse.Namespace, required: list[str]) -> pd.DataFrame:
     """Read the command's logs with its column map, resampling and atmosphere.
+
+    With ``--resample-hz`` the logs are read once as recorded, the resampled size is
+    checked against the memory budget (``--max-memory-gb``), then they are resampled.
 
     Parameters
     ----------
@@ -142,8 +291,17 @@ def read_logs(args: argparse.Namespace, required: list[str]) -> pd.DataFrame:
     pandas.DataFrame
     """
     from ..io.logs import parse_column_map, read_log
+    from .checks import check_memory
 
-    return read_log(args.logs, required=required, columns=parse_column_map(args.columns),
+    columns = parse_column_map(args.columns)
+    if args.resample_hz is not None:
+        raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
+                       atmosphere_psia=args.p_atm_psia)
+        span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
+        rows = float((span * args.resample_hz + 1).sum())
+        check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
+                     f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
+    return read_log(args.logs, required=required, columns=columns,
                     resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia)
 
 

@@ -3,13 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from ..errors import PneuhapticError
-from .common import emit_json, info, load_params, outside_text, positive
+from .checks import (
+    BYTES_PER_SAMPLE_IN_MEMORY,
+    PRESSURE_RANGE_PSIG,
+    afs_duration_s,
+    check_duration,
+    check_faults,
+    check_memory,
+    check_out,
+    check_pressure,
+    load_model,
+)
+from .common import add_jobs_arg, emit_json, info, jobs, load_params, number, outside_text
+
+P_SENSOR_MAX = PRESSURE_RANGE_PSIG[1]
 
 
 def add_parser(sub: Any) -> None:
@@ -27,26 +39,33 @@ def add_parser(sub: Any) -> None:
                                    "|F - F_des| [N] inside the workspace.")
     p.add_argument("--curves", default="C1,C2,C3,C4",
                    help="curves: C1-C4, library names or CSV files (z_mm, force_N)")
-    p.add_argument("--rates", default="2,4,8,20", help="compression rates [mm/s]")
-    p.add_argument("--controller", choices=["smc", "pd"], default="smc")
-    p.add_argument("--cycles", type=int, default=3, help="compression cycles (default 3)")
-    p.add_argument("--hold-s", type=float, default=1.0, help="holds [s] (default 1)")
-    p.add_argument("--force-model", metavar="FORCE.json", help="identified force model")
+    p.add_argument("--rates", default="2,4,8,20", help="compression rates [mm/s], each 0-200")
+    p.add_argument("--controller", choices=["smc", "pd"], default="smc",
+                   help="control law: smc, the paper's sliding-mode force controller (eqs. "
+                        "9-13), or pd, the proportional-derivative baseline")
+    p.add_argument("--cycles", type=number(lo=1, hi=1000, integer=True), default=3,
+                   help="compression cycles")
+    p.add_argument("--hold-s", type=number(unit="s", lo=0.0, hi=3600.0), default=1.0,
+                   metavar="S", help="holds before, at the bottom of and after each compression [s]")
+    p.add_argument("--force-model", metavar="FORCE.json", help="identified force model (default eq. 4)")
     p.add_argument("--flow-in", metavar="FLOW.json", help="identified inlet map (default eq. 7)")
     p.add_argument("--flow-out", metavar="FLOW.json", help="identified outlet map (default eq. 6)")
-    p.add_argument("--volume-model", metavar="VOLUME.json", help="identified volume bounds")
-    p.add_argument("--supply-psi", type=positive("--supply-psi"), default=10.0,
-                   help="supply gauge pressure the controller assumes [psi]")
-    p.add_argument("--pwm-hz", type=positive("--pwm-hz"), help="PWM frequency [Hz] (default 40)")
+    p.add_argument("--volume-model", metavar="VOLUME.json",
+                   help="identified volume bounds (default: the paper's)")
+    p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True), metavar="PSI",
+                   help="supply gauge pressure the controller assumes [psi], at most the twin's "
+                        "(default: the twin's supply, 10)")
+    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
+                   help="PWM frequency [Hz] (default: the parameters', 40)")
     p.add_argument("--params", metavar="TOML", help="twin parameters")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    add_jobs_arg(p)
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
                    help="inject a fault (repeatable; times in s; list: pneuhaptic faults)")
     p.add_argument("--safe-state", choices=["vent", "hold"], default="vent",
-                   help="valve state on invalid, stale or implausible readings (default vent)")
+                   help="valve state on invalid, stale or implausible readings")
     p.add_argument("--out", metavar="DIR", help="write logs, Figs. 12-14 and table1.json")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
 
 
 def parse_rates(text: str) -> list[float]:
@@ -71,6 +90,44 @@ def parse_rates(text: str) -> list[float]:
     return rates
 
 
+def check(args: argparse.Namespace) -> None:
+    """Check flags and files before any case runs: rates, memory, supply, faults, models, out.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    from ..models.flow import FlowMap
+    from ..models.force import ForceModel
+    from ..models.volume import VolumeFit
+    from ..sim.faults import Fault
+
+    params = load_params(args.params, args.pwm_hz)
+    rates = parse_rates(args.rates)
+    n_curves = len([c for c in args.curves.split(",") if c.strip()])
+    if n_curves == 0:
+        raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
+    durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
+    fs = params.sensors.sample_rate_hz
+    samples = n_curves * sum(durations) * fs
+    check_memory(args, "--rates/--cycles/--hold-s", samples * BYTES_PER_SAMPLE_IN_MEMORY,
+                 f"--rates {args.rates} makes {n_curves} x {len(rates)} runs of up to "
+                 f"{max(durations):.3g} s ({samples:.3g} samples kept for Table 1 and the figures)")
+    check_duration("--rates/--cycles/--hold-s", max(durations), "the slowest run lasts")
+    twin_supply = params.environment.supply_psig
+    if args.supply_psi is not None:
+        check_pressure("--supply-psi", args.supply_psi, lo=0.0, hi=min(twin_supply, P_SENSOR_MAX),
+                       why=f"above 0, at most the twin's supply of {twin_supply:g} psig, which "
+                           "sets the controller's inflow limit")
+    check_faults("--fault", [Fault.parse(f) for f in args.fault], min(durations))
+    check_out("--out", args.out, folder=True)
+    load_model("--force-model", args.force_model, ForceModel.load)
+    load_model("--flow-in", args.flow_in, lambda p: FlowMap.load(p, valve="in"))
+    load_model("--flow-out", args.flow_out, lambda p: FlowMap.load(p, valve="out"))
+    load_model("--volume-model", args.volume_model, VolumeFit.load)
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate the curves at the rates and print Table 1.
 
@@ -90,8 +147,9 @@ def run(args: argparse.Namespace) -> int:
     from ..sim.faults import Fault
 
     params = load_params(args.params, args.pwm_hz)
+    supply = params.environment.supply_psig if args.supply_psi is None else args.supply_psi
     models = ev.controller_models(args.force_model, args.flow_in, args.flow_out, args.volume_model,
-                                  supply_psi=args.supply_psi)
+                                  supply_psi=supply)
     curves = [c.strip() for c in args.curves.split(",") if c.strip()]
     rates = parse_rates(args.rates)
     for c, ranges in ev.workspace_outside(models, curves).items():
@@ -104,15 +162,17 @@ def run(args: argparse.Namespace) -> int:
         return progress(it, label="evaluate", total=total)
 
     evaluation = ev.run(curves, rates, law=args.controller, params=params, models=models,
-                        cycles=args.cycles, hold_s=args.hold_s, jobs=args.jobs, faults=faults,
+                        cycles=args.cycles, hold_s=args.hold_s, jobs=jobs(args), faults=faults,
                         gains={"safe_state": args.safe_state}, out=args.out, progress=bar)
     tab = evaluation.table1
     if args.out:
+        from ..io.writers import write_json_atomic
+        from ..provenance import collect
         from ..report.figures import evaluation_figures
 
         out = Path(args.out)
         evaluation_figures(evaluation.workspace, evaluation.results, out / "figures")
-        (out / "table1.json").write_text(json.dumps({"table1": tab}, indent=2))
+        write_json_atomic(out / "table1.json", {"table1": tab, "provenance": collect()})
         info(f"wrote logs, figures and table1.json to {out}")
     if args.json:
         emit_json({"table1": tab})

@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PneuhapticError
-from .common import add_log_args, emit_json, positive, read_logs, source
+from .checks import check_out, load_model
+from .common import add_log_args, emit_json, number, read_logs, source
 
 
 def add_parser(sub: Any) -> Any:
@@ -23,8 +24,11 @@ def add_parser(sub: Any) -> Any:
     argparse._SubParsersAction
         The group's subparsers.
     """
-    return sub.add_parser("identify", help="fit models to bench logs").add_subparsers(
-        dest="model", required=True)
+    p = sub.add_parser("identify", help="fit models to bench logs",
+                       description="Fit eq. 4 (force), eqs. 6-7 (flow), eq. 8 (bandwidth) or the "
+                                   "volume to bench logs; --save writes the model JSON that "
+                                   "evaluate and workspace read.")
+    return p.add_subparsers(dest="model", required=True, metavar="MODEL")
 
 
 def add_models(ident: Any) -> None:
@@ -37,27 +41,34 @@ def add_models(ident: Any) -> None:
     """
     p = ident.add_parser("force", help="force polynomial F(z, P) (eq. 4)")
     add_log_args(p)
-    p.add_argument("--z-order", type=int, default=3, help="polynomial order in z (default 3)")
-    p.add_argument("--p-order", type=int, default=1, help="polynomial order in P (default 1)")
+    p.add_argument("--z-order", type=number(lo=1, hi=6, integer=True), default=3,
+                   help="polynomial order in z")
+    p.add_argument("--p-order", type=number(lo=1, hi=3, integer=True), default=1,
+                   help="polynomial order in P")
     p.add_argument("--plot", metavar="PNG", help="write Fig. 5")
     p.add_argument("--save", metavar="MODEL.json", help="save the fitted model")
-    p.set_defaults(func=run_force)
+    p.set_defaults(func=run_force, check=check_outputs)
 
     p = ident.add_parser("flow", help="duty-cycle flow map DC = a L^-b + c (eqs. 6-7)")
     add_log_args(p)
-    p.add_argument("--valve", choices=["in", "out"], required=True)
-    p.add_argument("--supply-psi", type=positive("--supply-psi"), default=10.0,
+    p.add_argument("--valve", choices=["in", "out"], required=True,
+                   help="the valve the log tested: in (inlet fills, eq. 7) or out (outlet duty "
+                        "ramps, eq. 6)")
+    p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True, hi=60.0),
+                   default=10.0,
                    help="supply gauge pressure [psi] if the log has no supply_psi column")
-    p.add_argument("--pwm-hz", type=positive("--pwm-hz"), help="PWM frequency of the test [Hz] "
-                   "(recorded with the model)")
-    p.add_argument("--temperature-f", type=float, default=70.0, help="gas temperature [degF] for f_T")
-    p.add_argument("--flow-floor-lpm", type=float, default=0.4,
-                   help="meter noise floor [L/min] (default 0.4)")
-    p.add_argument("--flow-full-scale-lpm", type=positive("--flow-full-scale-lpm"), default=20.0,
-                   help="meter full scale [L/min] (default 20, Omron D6F-20A6)")
+    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
+                   help="PWM frequency of the test [Hz] (recorded with the model)")
+    p.add_argument("--temperature-f", type=number(unit="degF", lo=-40.0, hi=200.0), default=70.0,
+                   help="gas temperature [degF] for f_T")
+    p.add_argument("--flow-floor-lpm", type=number(unit="L/min", lo=0.0, hi=100.0), default=0.4,
+                   help="meter noise floor [L/min]")
+    p.add_argument("--flow-full-scale-lpm", type=number(unit="L/min", lo=0.0, lo_open=True,
+                                                        hi=10000.0), default=20.0,
+                   help="meter full scale [L/min] (Omron D6F-20A6: 20)")
     p.add_argument("--plot", metavar="PNG", help="write Fig. 6 (out) or Fig. 7 (in)")
     p.add_argument("--save", metavar="MODEL.json", help="save the fitted map")
-    p.set_defaults(func=run_flow)
+    p.set_defaults(func=run_flow, check=check_outputs)
 
     p = ident.add_parser("bandwidth", help="closed-loop bandwidth, eq. 8 fit (Fig. 8)")
     add_log_args(p, many=False)
@@ -65,16 +76,42 @@ def add_models(ident: Any) -> None:
                    help="stepped sine or chirp estimate (default: detect)")
     p.add_argument("--plot", metavar="PNG", help="write Fig. 8")
     p.add_argument("--save", metavar="FIT.json", help="save the fit")
-    p.set_defaults(func=run_bandwidth)
+    p.set_defaults(func=run_bandwidth, check=check_outputs)
 
     p = ident.add_parser("volume", help="V(z), V0, V_min, V_max and A(z) from a sealed compression")
     add_log_args(p, many=False)
     p.add_argument("--force-model", metavar="FORCE.json",
                    help="force model whose dF/dP gives the contact area (default: eq. 4)")
-    p.add_argument("--polytropic-exponent", type=float, default=1.4,
+    p.add_argument("--polytropic-exponent", type=number(lo=1.0, hi=1.67), default=1.4,
                    help="n of the compression (1.4 adiabatic, 1.0 isothermal)")
     p.add_argument("--save", metavar="MODEL.json", help="save the fit")
-    p.set_defaults(func=run_volume)
+    p.set_defaults(func=run_volume, check=check_volume)
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Check that ``--save`` and ``--plot`` can be written, before the fit.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    check_out("--save", getattr(args, "save", None))
+    check_out("--plot", getattr(args, "plot", None))
+
+
+def check_volume(args: argparse.Namespace) -> None:
+    """Check ``--save`` and the ``--force-model`` file before the fit.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    from ..models.force import ForceModel
+
+    check_outputs(args)
+    load_model("--force-model", args.force_model, ForceModel.load)
 
 
 def run_force(args: argparse.Namespace) -> int:
@@ -199,7 +236,7 @@ def run_volume(args: argparse.Namespace) -> int:
     from ..models.force import ForceModel
 
     frame = read_logs(args, ["z_mm", "pressure_psi"])
-    fm = ForceModel.load(args.force_model) if args.force_model else None
+    fm = load_model("--force-model", args.force_model, ForceModel.load)
     model = VolumeModel(polytropic_exponent=args.polytropic_exponent,
                         atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
         frame["z_mm"], frame["pressure_psi"], source=source(args))

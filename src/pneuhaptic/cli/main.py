@@ -1,13 +1,17 @@
+# PYTHON_ARGCOMPLETE_OK
 """Command-line interface: ``pneuhaptic <command> ...`` (also ``python -m pneuhaptic``).
 
 Units at this edge are the paper's: mm, mm/s, psi gauge (psia where named), standard L/min,
 percent duty, Hz. With ``--json`` standard output carries only the JSON object; progress
-and warnings go to standard error. User mistakes end with a one-line error and exit code 2
-(``--debug`` shows the traceback).
+and warnings go to standard error. User mistakes, in flags or files, are found before any
+work starts and end with a one-line error naming the flag or file and exit code 2
+(``--debug``, accepted before or after the command, shows the traceback).
 
 Each command lives in its own module (``cli/<command>.py``: ``add_parser`` and ``run``),
 parsing and printing only; the work is done by :mod:`pneuhaptic.experiments` and
-:mod:`pneuhaptic.report`.
+:mod:`pneuhaptic.report`. Every ``--help`` shows the defaults. Shell completion works
+when the optional ``argcomplete`` package is installed:
+``eval "$(register-python-argcomplete pneuhaptic)"``.
 """
 
 from __future__ import annotations
@@ -15,11 +19,18 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from .. import __version__
 from ..errors import PneuhapticError, PneuhapticWarning
 from . import bench, evaluate, faults, identify, params, reproduce, simulate, workspace
+from .common import GLOBAL_DEFAULTS, Parser, global_options
+
+EPILOG = ("--debug and --max-memory-gb are accepted before or after the command. Shell "
+          "completion (with the argcomplete package): eval \"$(register-python-argcomplete "
+          "pneuhaptic)\"")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,14 +39,16 @@ def build_parser() -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
+        Every (sub)parser shows defaults in ``--help`` and accepts the global options
+        (``--debug``, ``--max-memory-gb``) wherever they appear.
     """
-    parser = argparse.ArgumentParser(
-        prog="pneuhaptic",
+    parser = Parser(
+        prog="pneuhaptic", epilog=EPILOG,
         description="Identify, simulate and control soft pneumatic bladder actuators (the "
-                    "Smart Shoe bench). Units: mm, psi gauge, standard L/min, %% duty.")
+                    "Smart Shoe bench). Units: mm, psi gauge, standard L/min, % duty.")
     parser.add_argument("--version", action="version", version=f"pneuhaptic {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    sub = parser.add_subparsers(dest="command", required=True)
+    global_options(parser, top=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     params.add_parser(sub)
     simulate.add_parser(sub)
     bench.add_parser(sub)
@@ -46,6 +59,31 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_parser(sub)
     identify.add_models(models)
     return parser
+
+
+def _enable_completion(parser: argparse.ArgumentParser) -> None:
+    try:
+        import argcomplete
+    except ImportError:  # optional: completion only where it is installed
+        return
+    argcomplete.autocomplete(parser)
+
+
+@contextmanager
+def _warnings_to_stderr(debug: bool) -> Iterator[None]:
+    def show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                     file: Any = None, line: str | None = None) -> None:
+        if issubclass(category, PneuhapticWarning):
+            sys.stderr.write(f"warning: {message}\n")
+        elif debug:
+            sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+    previous = warnings.showwarning
+    warnings.showwarning = show_warning
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,29 +100,26 @@ def main(argv: list[str] | None = None) -> int:
         Exit code: 0 on success, 2 on a user mistake (one line on stderr), 130 when
         interrupted.
     """
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    debug = "--debug" in argv
     parser = build_parser()
-    args = parser.parse_args(None if argv is None else [str(a) for a in argv])
-    if isinstance(getattr(args, "logs", None), list) and args.command == "identify":
-        args.logs = [str(x) for x in args.logs]
-
-    def show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
-                     file: Any = None, line: str | None = None) -> None:
-        if issubclass(category, PneuhapticWarning):
-            sys.stderr.write(f"warning: {message}\n")
-        elif args.debug:
-            sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
-
-    previous = warnings.showwarning
-    warnings.showwarning = show_warning
+    _enable_completion(parser)
     try:
-        return int(args.func(args) or 0)
+        args = parser.parse_args(argv)
+        for key, value in GLOBAL_DEFAULTS.items():
+            if not hasattr(args, key):
+                setattr(args, key, value)
+        debug = bool(args.debug)
+        with _warnings_to_stderr(debug):
+            check = getattr(args, "check", None)
+            if check is not None:
+                check(args)  # every flag and file checked before work starts
+            return int(args.func(args) or 0)
     except PneuhapticError as exc:
-        if args.debug:
+        if debug:
             raise
         sys.stderr.write(f"error: {exc}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
-    finally:
-        warnings.showwarning = previous

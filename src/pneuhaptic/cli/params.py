@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from ..errors import PneuhapticError
+from .checks import check_out
 from .common import info, load_params
 
 
@@ -18,8 +19,10 @@ def add_parser(sub: Any) -> None:
     sub : argparse._SubParsersAction
         The top-level subparsers.
     """
-    p = sub.add_parser("params", help="print or write the twin's default parameters (TOML)")
-    p.add_argument("action", choices=["show", "write"])
+    p = sub.add_parser("params", help="print or write the twin's default parameters (TOML)",
+                       description="show prints the parameters as TOML; write saves them to FILE "
+                                   "to edit and pass as --params anywhere.")
+    p.add_argument("action", choices=["show", "write"], help="show (print) or write (to FILE)")
     p.add_argument("file", nargs="?", help="TOML file to write (params write)")
     p.add_argument("--params", metavar="TOML", help="start from these parameters")
     p.set_defaults(func=run)
@@ -44,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.file is None:
             raise PneuhapticError("params write: give the FILE to write")
+        check_out("FILE", args.file)
         params.save(args.file)
         info(f"wrote {args.file}")
     return 0

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from typing import Any
 
-from .common import emit_json, load_params
+from .checks import afs_duration_s, check_faults, check_out
+from .common import add_jobs_arg, emit_json, jobs, load_params
 
 
 def add_parser(sub: Any) -> None:
@@ -25,16 +25,32 @@ def add_parser(sub: Any) -> None:
                                    "controllers built from those models, and writes report.html, "
                                    "results.json, logs/ and figures/ into --out. Reuses up-to-date "
                                    "logs unless --force.")
-    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true", help="shortened protocols (about 20 s)")
     p.add_argument("--params", metavar="TOML", help="twin parameters (default: the calibrated bench)")
-    p.add_argument("--jobs", type=int, default=0, help="parallel processes (default: all cores)")
+    add_jobs_arg(p)
     p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
                    help="inject a fault into every sliding-mode evaluation run (repeatable)")
     p.add_argument("--json", action="store_true", help="print results.json on stdout")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
+
+
+def check(args: argparse.Namespace) -> None:
+    """Check the parameters, faults and output folder before the bench starts.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    from ..sim.faults import Fault
+
+    load_params(args.params)
+    shortest = afs_duration_s(20.0, 1 if args.quick else 3, 1.0)
+    check_faults("--fault", [Fault.parse(f) for f in args.fault], shortest)
+    check_out("--out", args.out, folder=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
     faults = tuple(Fault.parse(f) for f in args.fault)
     result = reproduce.run(args.out, quick=args.quick, params=load_params(args.params),
-                           jobs=args.jobs or (os.cpu_count() or 1), force=args.force,
+                           jobs=jobs(args), force=args.force,
                            show=not args.no_progress, faults=faults)
     t0 = time.perf_counter()
     report = write_report(result)

@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import emit_json, outside_text, positive
+from .checks import check_out, load_model
+from .common import emit_json, number, outside_text
+
+#: Most grid points ``--points`` accepts (the band's arrays then take a few MB).
+MAX_POINTS = 100_000
 
 
 def add_parser(sub: Any) -> None:
@@ -16,15 +20,32 @@ def add_parser(sub: Any) -> None:
     sub : argparse._SubParsersAction
         The top-level subparsers.
     """
-    p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)")
+    p = sub.add_parser("workspace", help="haptic workspace: force band at 0 psi .. supply (Fig. 11)",
+                       description="The force band a force model reaches between 0 psi and the "
+                                   "supply over 0-20 mm, and where terrain curves leave it.")
     p.add_argument("--model", metavar="FORCE.json", help="force model (default: the paper's eq. 4)")
-    p.add_argument("--supply-psi", type=positive("--supply-psi"), default=10.0,
-                   help="supply gauge pressure [psi] (default 10)")
-    p.add_argument("--points", type=int, default=41, help="grid points over 0-20 mm (>= 41)")
+    p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True, hi=60.0),
+                   default=10.0, metavar="PSI", help="supply gauge pressure [psi]")
+    p.add_argument("--points", type=number(lo=41, hi=MAX_POINTS, integer=True), default=41,
+                   help="grid points over 0-20 mm")
     p.add_argument("--curve", metavar="C1,C3,...", help="report where these curves leave the band")
     p.add_argument("--plot", metavar="PNG", help="write Fig. 11")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
+
+
+def check(args: argparse.Namespace) -> None:
+    """Check the model file and the outputs before the band is computed.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    from ..models.force import ForceModel
+
+    load_model("--model", args.model, ForceModel.load)
+    check_out("--plot", args.plot)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from ..models.workspace import Workspace
     from ..terrain.curves import get_curve
 
-    model = ForceModel.load(args.model) if args.model else None
+    model = load_model("--model", args.model, ForceModel.load)
     ws = Workspace.from_model(model, supply_psi=args.supply_psi, n_points=args.points)
     out = ws.to_json_dict()
     if args.curve:

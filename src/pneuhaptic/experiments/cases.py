@@ -11,9 +11,8 @@ is reported with them.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -26,6 +25,7 @@ from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.simulate import BenchSetup, simulate
 from ..terrain.curves import TerrainCurve, get_curve
+from .pool import process_pool
 
 CURVES = ("C1", "C2", "C3", "C4")
 Law = Literal["smc", "pd"]
@@ -129,7 +129,7 @@ def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, fl
 
 
 def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
-             gains: dict | None = None) -> CaseResult:
+             gains: dict | None = None, log_path: str | Path | None = None) -> CaseResult:
     """Simulate one case with the paper's gains for its curve and rate (or ``gains``).
 
     Parameters
@@ -143,6 +143,9 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
     gains : dict, optional
         Controller keyword arguments overriding the paper's ``beta0_m3_s`` [m^3/s] and
         ``mu_n`` [N] (e.g. ``safe_state``).
+    log_path : str or pathlib.Path, optional
+        Stream the run's log here while it runs (``.parquet`` or ``.csv``; a killed run
+        leaves ``<log>.partial.csv``, readable and flagged truncated).
 
     Returns
     -------
@@ -158,7 +161,8 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
                       seed=case.seed, setup=BenchSetup(faults=tuple(case.faults)),
                       metadata={"experiment": "evaluate", "curve": case.curve.name,
                                 "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
-                                "hold_s": case.hold_s})
+                                "hold_s": case.hold_s},
+                      stream_to=log_path, keep_log=True)
     frame = result.to_frame()
     ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
     mean, std, n = tracking_stats(frame, ws)
@@ -169,12 +173,19 @@ def _run_star(args: tuple) -> CaseResult:
     return run_case(*args)
 
 
+def _path(log_dir: str | Path | None, prefix: str, case: EvaluationCase) -> Path | None:
+    if log_dir is None:
+        return None
+    return Path(log_dir) / f"{prefix}_{case.curve.name}_{case.rate_mm_s:g}mms.parquet"
+
+
 def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4, 8, 20), *,
              law: Law = "smc", params: TwinParams | None = None,
              models: ControllerModels | None = None, cycles: int = 3, hold_s: float = 1.0,
              jobs: int = 1, seed: int = 0, progress: Progress | None = None,
              on_result: Callable[[CaseResult], object] | None = None, faults: Sequence[Any] = (),
-             gains: dict | None = None) -> list[CaseResult]:
+             gains: dict | None = None, log_dir: str | Path | None = None,
+             log_prefix: str = "evaluate") -> list[CaseResult]:
     """Run every curve at every rate; ``jobs`` processes in parallel.
 
     Parameters
@@ -206,6 +217,11 @@ def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4
         Faults injected into every run.
     gains : dict, optional
         Controller keyword arguments overriding the paper's gains.
+    log_dir : str or pathlib.Path, optional
+        Stream each run's log to ``log_dir/<log_prefix>_<curve>_<rate>mms.parquet`` while
+        it runs (the final file appears when the run completes).
+    log_prefix : str
+        Start of the log names.
 
     Returns
     -------
@@ -217,12 +233,12 @@ def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4
     cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
                             faults=tuple(faults))
              for c in curves for r in rates_mm_s]
-    work = [(c, params, models, gains) for c in cases]
+    work = [(c, params, models, gains, _path(log_dir, log_prefix, c)) for c in cases]
     if jobs > 1 and len(cases) > 1:
         from ..sim.simulate import warm_up
 
         warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
-        with ProcessPoolExecutor(jobs, mp_context=get_context("fork")) as pool:
+        with process_pool(jobs) as pool:
             it = pool.map(_run_star, work)
             results = _collect(progress(it, total=len(work)) if progress else it, on_result)
     else:

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..io.logs import write_log
 from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
 from ..paper import heldout
@@ -170,8 +169,9 @@ def run(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S
     gains : dict, optional
         Controller keyword arguments overriding the paper's gains.
     out : str or pathlib.Path, optional
-        Folder; each run's log goes to ``out/logs/<log_prefix>_<curve>_<rate>mms.parquet``
-        as it finishes.
+        Folder; each run's log is streamed to
+        ``out/logs/<log_prefix>_<curve>_<rate>mms.parquet`` while it runs (a killed case
+        keeps ``<log>.partial.csv``; the next run removes it).
     log_prefix : str
         Start of the log names.
     progress : callable, optional
@@ -183,17 +183,12 @@ def run(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S
     """
     models = ControllerModels() if models is None else models
     cycles = (1 if quick else 3) if cycles is None else cycles
-    written: list[Path] = []
-
-    def save(r: CaseResult) -> None:
-        if out is not None:
-            path = Path(out) / "logs" / f"{log_prefix}_{r.curve}_{r.rate_mm_s:g}mms.parquet"
-            write_log(r.frame, path, metadata=r.metadata)
-            written.append(path)
-
+    log_dir = None if out is None else Path(out) / "logs"
     results = evaluate(curves, rates_mm_s, law=law, params=params, models=models, cycles=cycles,
-                       hold_s=hold_s, jobs=jobs, progress=progress, on_result=save, faults=faults,
-                       gains=gains)
+                       hold_s=hold_s, jobs=jobs, progress=progress, faults=faults, gains=gains,
+                       log_dir=log_dir, log_prefix=log_prefix)
+    written = [] if log_dir is None else [
+        log_dir / f"{log_prefix}_{r.curve}_{r.rate_mm_s:g}mms.parquet" for r in results]
     ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
     return EvaluationRun(results, table1(results), ws, written)
 

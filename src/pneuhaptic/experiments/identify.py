@@ -14,9 +14,7 @@ import hashlib
 import json
 import warnings
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -24,16 +22,18 @@ import numpy as np
 
 from .. import __version__, paper
 from ..bench import procedures as pr
+from ..bench.log import BenchStream
 from ..errors import PneuhapticWarning
 from ..ident.flow import PowerFlowModel
 from ..ident.force import PolynomialForceModel
 from ..ident.sweep import SecondOrderFit
 from ..ident.volume import VolumeModel
-from ..io.logs import read_log, read_metadata, write_log
+from ..io.logs import read_log, read_metadata
 from ..models.controller import ControllerModels
 from ..models.flow import AllocationParams
 from ..progress import progress
 from ..sim.params import TwinParams
+from .pool import process_pool
 
 SWEEP_PWM_HZ = paper.SWEEP_PWM_HZ
 #: Saved model files: (file stem in the output folder, attribute path in IdentifiedModels).
@@ -74,11 +74,12 @@ def bench_jobs(params: TwinParams, quick: bool) -> dict[str, tuple[Callable[...,
 
 def _run_bench_job(item: tuple) -> str:
     name, (fn, params, kw), path, h = item
+    start = {"input_hash": h, "software": f"pneuhaptic {__version__}", "bench_job": name}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
-        log = fn(params, **kw)
-    log.metadata.update({"input_hash": h, "software": f"pneuhaptic {__version__}"})
-    write_log(log.frame, path, metadata=log.metadata)
+        with BenchStream(path, start) as stream:  # written as each segment finishes
+            log = fn(params, **kw, sink=stream)
+            stream.finish({**log.metadata, **start})
     return name
 
 
@@ -122,7 +123,7 @@ def run_bench(out: str | Path, params: TwinParams, *, quick: bool, jobs: int = 1
             from ..sim.simulate import warm_up
 
             warm_up(OpenLoop().build(1000.0, 1), PressureController(np.zeros(1), 1.0).build(1000.0))
-            with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=get_context("fork")) as pool:
+            with process_pool(min(jobs, len(todo))) as pool:
                 list(progress(pool.map(_run_bench_job, todo), label="bench", total=len(todo),
                               enabled=show))
         else:

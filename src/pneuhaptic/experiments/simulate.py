@@ -92,12 +92,14 @@ def run(profile: Profile, *, duty_in_pct: float = 0.0, duty_out_pct: float = 0.0
     seed : int
         Sensor noise seed.
     out : str or pathlib.Path, optional
-        Log to stream to (.csv or .parquet, with a .json sidecar).
+        Log to stream to (.csv or .parquet, with a .json sidecar); memory then stays
+        bounded (one chunk) however long the run.
 
     Returns
     -------
     pneuhaptic.sim.result.SimulationResult
-        The run (``summary()``, ``to_frame()``, ``len()``).
+        The run (``summary()``, ``to_frame()``, ``n_samples``); streamed, it holds the last
+        chunk and per-channel statistics, and reads the log back on ``to_frame()``.
     """
     from ..control.openloop import OpenLoop
     from ..sim.simulate import BenchSetup, simulate
@@ -105,8 +107,7 @@ def run(profile: Profile, *, duty_in_pct: float = 0.0, duty_out_pct: float = 0.0
     params = TwinParams() if params is None else params
     fs = params.sensors.sample_rate_hz
     duration = duration_s or profile.duration_s
-    n = int(round(duration * fs))
-    ctrl = OpenLoop(duty_in_pct, duty_out_pct).build(fs, n)
+    ctrl = OpenLoop(duty_in_pct, duty_out_pct).build(fs, 1)  # constant duties: one sample holds
     return simulate(profile, ctrl, params=params, setup=BenchSetup(initial_psig=initial_psig),
                     duration_s=duration, seed=seed, metadata={"command": "simulate"},
                     stream_to=out)

@@ -1,9 +1,25 @@
-"""Writing logs: atomic files with a JSON metadata sidecar, and streaming (crash-safe) CSV."""
+"""Writing logs: atomic files with a JSON metadata sidecar, and streaming (crash-safe) logs.
+
+Crash safety, for every log the package writes:
+
+* a log is written under a temporary name (or as ``<log>.partial.csv`` while it is
+  recorded) and only renamed to its final name when complete, so the final name never
+  holds a half-written file;
+* the sidecar ``<log>.json`` says ``"status": "complete"`` only after the final file exists
+  (an older sidecar of the same name is removed before the rename);
+* a run that starts writing a log first removes what a killed run left for the same log
+  (its ``.partial.csv`` and sidecar) and any hidden temporary file in the folder whose
+  writing process is gone, with a warning naming them;
+* every sidecar carries ``"provenance"`` (:func:`pneuhaptic.provenance.collect`).
+"""
 
 from __future__ import annotations
 
+import copy
 import json
 import os
+import re
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -11,7 +27,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import LogFormatError
+from ..errors import LogFormatError, PneuhapticWarning
+
+FORMATS = (".csv", ".parquet")
+_TEMP = re.compile(r"^\..+\.tmp(\d+)(\.[a-z]+)?$")
+_PROVENANCE: dict[str, Any] = {}
 
 
 def json_default(obj: Any) -> Any:
@@ -34,10 +54,129 @@ def json_default(obj: Any) -> Any:
     return str(obj)
 
 
-def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
+def provenance() -> dict[str, Any]:
+    """:func:`pneuhaptic.provenance.collect`, with the git lookup done once per process.
+
+    Returns
+    -------
+    dict
+        Version, commit, date (now), command line, Python and NumPy versions.
+    """
+    import datetime as dt
+
+    from ..provenance import collect
+
+    if not _PROVENANCE:
+        _PROVENANCE.update(collect())
+    return dict(_PROVENANCE, date_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
+
+
+def write_json_atomic(path: str | Path, data: dict[str, Any]) -> Path:
+    """Write JSON under a temporary name, flush it to disk, then rename it.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination.
+    data : dict
+        JSON-serialisable (NumPy values allowed).
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, default=json_default))
+    with open(tmp, "w") as fh:
+        fh.write(json.dumps(data, indent=2, default=json_default))
+        fh.flush()
+        os.fsync(fh.fileno())
     os.replace(tmp, path)
+    return path
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(path: str | Path) -> list[Path]:
+    """Remove what a killed run left for the log ``path``, and dead temporary files beside it.
+
+    Parameters
+    ----------
+    path : str or Path
+        A log about to be written.
+
+    Returns
+    -------
+    list of Path
+        The files removed (a warning names them).
+    """
+    final = Path(path)
+    removed = []
+    partial = final.with_name(final.name + ".partial.csv")
+    side = partial.with_name(partial.name + ".json")
+    pid = None
+    if side.exists():
+        try:
+            pid = int(json.loads(side.read_text()).get("writer_pid", 0)) or None
+        except (ValueError, TypeError, AttributeError, OSError):
+            pid = None
+    if pid is None or not _alive(pid):
+        for p in (partial, side):
+            if p.exists():
+                p.unlink(missing_ok=True)
+                removed.append(p)
+    if final.parent.is_dir():
+        for p in final.parent.iterdir():
+            m = _TEMP.match(p.name)
+            if m and not _alive(int(m.group(1))):
+                p.unlink(missing_ok=True)
+                removed.append(p)
+    if removed:
+        warnings.warn(f"removed {len(removed)} file(s) left by an interrupted run: "
+                      f"{', '.join(p.name for p in removed)}", PneuhapticWarning, stacklevel=3)
+    return removed
+
+
+def _check_format(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise LogFormatError(f"{path}: unknown log format {suffix!r}; use .csv or .parquet")
+    return suffix
+
+
+def _finish(tmp: Path, final: Path, metadata: dict[str, Any] | None) -> None:
+    """Rename a complete log into place, then write its sidecar (status complete)."""
+    side = final.with_name(final.name + ".json")
+    side.unlink(missing_ok=True)  # never an old sidecar beside the new file
+    os.replace(tmp, final)
+    _fsync_dir(final.parent)
+    if metadata is not None:
+        meta = dict(metadata, status="complete")
+        meta.setdefault("provenance", provenance())
+        write_json_atomic(side, meta)
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_log(frame: pd.DataFrame, path: str | Path, *,
@@ -51,7 +190,8 @@ def write_log(frame: pd.DataFrame, path: str | Path, *,
     path : str or Path
         Destination; the format follows the suffix, ``.csv`` or ``.parquet``.
     metadata : dict, optional
-        Written as the sidecar ``<path>.json`` (also atomically).
+        Written as the sidecar ``<path>.json`` after the log, with ``"status": "complete"``
+        and ``"provenance"``.
 
     Returns
     -------
@@ -59,38 +199,44 @@ def write_log(frame: pd.DataFrame, path: str | Path, *,
         The written log.
     """
     path = Path(path)
+    suffix = _check_format(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        frame.to_csv(tmp, index=False, float_format="%.9g")
-    elif suffix == ".parquet":
-        frame.to_parquet(tmp, index=False)
-    else:
-        raise LogFormatError(f"{path}: unknown log format {suffix!r}; use .csv or .parquet")
-    os.replace(tmp, path)
-    if metadata is not None:
-        _write_json_atomic(path.with_name(path.name + ".json"), metadata)
+    try:
+        if suffix == ".csv":
+            frame.to_csv(tmp, index=False, float_format="%.9g")
+        else:
+            frame.to_parquet(tmp, index=False)
+        _finish(tmp, path, metadata)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
 class StreamingLog:
-    """A CSV log that grows on disk while it is recorded (readable after a crash).
+    """A log that grows on disk while it is recorded (readable after a crash).
 
     Samples go to ``<path>.partial.csv``: a header row, then rows appended and flushed to
-    disk (``fsync``) with every :meth:`append`. The metadata sidecar
-    ``<path>.partial.csv.json`` is written at the start with ``"status": "recording"`` and
-    updated by :meth:`close`. :func:`~pneuhaptic.io.readers.read_log` reads such a file and
-    warns that it was truncated.
+    disk (``fsync``) with every :meth:`append`. Its sidecar ``<path>.partial.csv.json`` is
+    written at the start with ``"status": "recording"`` and the writer's process id.
+    :meth:`finish` makes the final log from the stream, never from memory: a CSV log is the
+    partial file renamed; a Parquet log is written row group by row group alongside (a
+    hidden temporary file) and renamed. Then the sidecar ``<path>.json`` is written with
+    ``"status": "complete"`` and the partial files are removed.
+    :func:`~pneuhaptic.io.readers.read_log` reads a partial file and warns that it was
+    truncated. Starting a log removes what a killed run left for it (:func:`remove_stale`).
 
     Parameters
     ----------
     path : str or Path
-        The final log's path (the caller writes it when the run ends).
+        The final log's path (``.csv`` or ``.parquet``).
     channels : sequence of str, length n_channels
         Column names of the header row.
     metadata : dict
-        Sidecar content; ``status`` and ``final_log`` are added.
+        Sidecar content; ``status``, ``final_log``, ``writer_pid`` and ``provenance`` are
+        added.
 
     Attributes
     ----------
@@ -99,21 +245,31 @@ class StreamingLog:
     path : Path
         The partial CSV being written.
     metadata : dict
-        The sidecar content.
+        The sidecar content (update it before :meth:`finish`).
+    n_rows : int
+        Rows written so far.
     """
 
     def __init__(self, path: str | Path, channels: Sequence[str], metadata: dict[str, Any]) -> None:
         self.final = Path(path)
+        self._suffix = _check_format(self.final)
         self.path = self.final.with_name(self.final.name + ".partial.csv")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.metadata = dict(metadata, status="recording", final_log=self.final.name)
+        remove_stale(self.final)
+        self.channels = tuple(channels)
+        self.n_rows = 0
+        self.metadata = dict(copy.deepcopy(metadata), status="recording",
+                             final_log=self.final.name, writer_pid=os.getpid())
+        self.metadata.setdefault("provenance", provenance())
         self._write_sidecar()
         self._fh = open(self.path, "w", newline="")  # noqa: SIM115 (kept open while recording)
-        self._fh.write(",".join(channels) + "\n")
+        self._fh.write(",".join(self.channels) + "\n")
         self._flush()
+        self._tmp = self.final.with_name(f".{self.final.name}.tmp{os.getpid()}")
+        self._pq: Any = None
 
     def _write_sidecar(self) -> None:
-        _write_json_atomic(self.path.with_name(self.path.name + ".json"), self.metadata)
+        write_json_atomic(self.path.with_name(self.path.name + ".json"), self.metadata)
 
     def _flush(self) -> None:
         self._fh.flush()
@@ -127,24 +283,75 @@ class StreamingLog:
         rows : ndarray, shape (n_samples, n_channels)
             Samples in the header's channel order.
         """
+        rows = np.asarray(rows, dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != len(self.channels):
+            raise ValueError(f"rows of shape {rows.shape}; expected (n, {len(self.channels)})")
         np.savetxt(self._fh, rows, delimiter=",", fmt="%.9g")
         self._flush()
+        if self._suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.table({c: rows[:, i] for i, c in enumerate(self.channels)})
+            if self._pq is None:
+                self._pq = pq.ParquetWriter(self._tmp, table.schema)
+            self._pq.write_table(table)
+        self.n_rows += rows.shape[0]
+
+    def append_frame(self, frame: pd.DataFrame) -> None:
+        """Append a frame's rows (its columns in the header's order).
+
+        Parameters
+        ----------
+        frame : DataFrame, shape (n_samples, n_channels)
+            Samples with (at least) the header's columns.
+        """
+        self.append(frame[list(self.channels)].to_numpy(dtype=float))
+
+    def finish(self) -> Path:
+        """Make the final log from the stream and write its sidecar (status complete).
+
+        Returns
+        -------
+        Path
+            The final log.
+        """
+        self._close_files()
+        meta = {k: v for k, v in self.metadata.items() if k not in ("final_log", "writer_pid")}
+        meta["n_samples"] = self.n_rows
+        if self._suffix == ".csv":
+            _finish(self.path, self.final, meta)
+        else:
+            if self._pq is None:  # no rows: an empty table with the header's columns
+                pd.DataFrame(columns=list(self.channels), dtype=float).to_parquet(self._tmp)
+            _finish(self._tmp, self.final, meta)
+            self.path.unlink(missing_ok=True)
+        self.path.with_name(self.path.name + ".json").unlink(missing_ok=True)
+        return self.final
+
+    def _close_files(self) -> None:
+        if not self._fh.closed:
+            self._flush()
+            self._fh.close()
+        if self._pq is not None:
+            self._pq.close()
 
     def close(self, *, complete: bool) -> None:
-        """Close the file and record the outcome in the sidecar.
+        """Close the files and record the outcome in the partial sidecar.
 
         Parameters
         ----------
         complete : bool
-            True when the recording ended normally; False marks it ``interrupted``.
+            True when the recording ended normally; False marks it ``interrupted`` (the
+            partial CSV stays, readable and flagged truncated).
         """
-        if not self._fh.closed:
-            self._flush()
-            self._fh.close()
+        self._close_files()
+        if not complete:
+            self._tmp.unlink(missing_ok=True)
         self.metadata["status"] = "complete" if complete else "interrupted"
         self._write_sidecar()
 
     def remove_partial(self) -> None:
-        """Delete the partial file and its sidecar once the final log is written."""
+        """Delete the partial file and its sidecar."""
         for p in (self.path, self.path.with_name(self.path.name + ".json")):
             p.unlink(missing_ok=True)

@@ -1,4 +1,11 @@
-"""Simulation results: unit-suffixed channels, a DataFrame view, CSV and Parquet logs."""
+"""Simulation results: unit-suffixed channels, a DataFrame view, CSV and Parquet logs.
+
+A run kept in memory holds every sample. A streamed run (``simulate(...,
+stream_to=LOG)``) holds only its last chunk (``data``), the per-channel minimum, maximum
+and sum over the whole run (``channel_stats``, enough for :meth:`SimulationResult.summary`)
+and the path of the log on disk; reading a channel or :meth:`~SimulationResult.to_frame`
+reads that log back.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +17,40 @@ import numpy as np
 import pandas as pd
 
 
+class ChannelStats:
+    """Running minimum, maximum and sum of every channel, updated chunk by chunk.
+
+    Parameters
+    ----------
+    n_channels : int
+        Channels per row.
+    """
+
+    def __init__(self, n_channels: int) -> None:
+        self.min = np.full(n_channels, np.inf)
+        self.max = np.full(n_channels, -np.inf)
+        self.sum = np.zeros(n_channels)
+        self.n = 0
+        self.first_dt = 0.0
+
+    def update(self, rows: np.ndarray) -> None:
+        """Fold a chunk in.
+
+        Parameters
+        ----------
+        rows : ndarray, shape (n, n_channels)
+            Samples, time first.
+        """
+        if rows.shape[0] == 0:
+            return
+        if self.n == 0 and rows.shape[0] > 1:
+            self.first_dt = float(rows[1, 0] - rows[0, 0])
+        np.minimum(self.min, rows.min(axis=0), out=self.min)
+        np.maximum(self.max, rows.max(axis=0), out=self.max)
+        self.sum += rows.sum(axis=0)
+        self.n += rows.shape[0]
+
+
 @dataclass
 class SimulationResult:
     """Channels of one run sampled at the controller rate.
@@ -17,7 +58,8 @@ class SimulationResult:
     Attributes
     ----------
     data : ndarray, shape (n_samples, n_channels)
-        Time first, one column per channel.
+        Time first, one column per channel: every sample, or for a streamed run only the
+        last chunk (see ``path``).
     channels : tuple of str
         Column names with unit suffixes (``time_s``, ``z_mm``, ``force_N``,
         ``pressure_psi`` gauge, ``flow_lpm`` standard L/min, ``duty_in_pct``, ...). Channels
@@ -26,28 +68,53 @@ class SimulationResult:
         sample period.
     metadata : dict
         Parameters, controller and protocol settings of the run (JSON-serialisable).
+    path : Path or None
+        The log on disk of a streamed run whose samples are not all in ``data``.
+    stats : ChannelStats or None
+        Minimum, maximum and sum per channel over the whole streamed run.
     """
 
     data: np.ndarray
     channels: tuple[str, ...]
     metadata: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+    stats: ChannelStats | None = None
 
     def __post_init__(self) -> None:
         if self.data.ndim != 2 or self.data.shape[1] != len(self.channels):
             raise ValueError(f"data shape {self.data.shape} does not match {len(self.channels)} channels")
 
+    @property
+    def in_memory(self) -> bool:
+        """Whether ``data`` holds every sample of the run."""
+        return self.path is None
+
+    @property
+    def n_samples(self) -> int:
+        """Samples of the whole run."""
+        return self.data.shape[0] if self.stats is None else self.stats.n
+
+    def _all(self) -> np.ndarray:
+        if self.path is None:
+            return self.data
+        from ..io.logs import read_log
+
+        return read_log(self.path)[list(self.channels)].to_numpy()
+
     def __getitem__(self, name: str) -> np.ndarray:
         try:
-            return self.data[:, self.channels.index(name)]
+            i = self.channels.index(name)
         except ValueError:
             raise KeyError(f"no channel {name!r}; channels are {list(self.channels)}") from None
+        return self._all()[:, i]
 
     def __len__(self) -> int:
-        return self.data.shape[0]
+        return self.n_samples
 
     def to_frame(self) -> pd.DataFrame:
-        """The channels as a DataFrame (one column per channel)."""
-        return pd.DataFrame(self.data, columns=list(self.channels))
+        """The channels as a DataFrame (one column per channel; a streamed run's is read from
+        its log)."""
+        return pd.DataFrame(self._all(), columns=list(self.channels))
 
     def to_csv(self, path: str | Path) -> Path:
         """Write a CSV log (one header row) and a JSON metadata sidecar ``<path>.json``."""
@@ -62,12 +129,18 @@ class SimulationResult:
         return self.to_csv(path)  # write_log picks the format from the suffix
 
     def summary(self) -> dict[str, float]:
-        """A few headline numbers of the run."""
+        """A few headline numbers of the run (from ``stats`` for a streamed run)."""
+        st = self.stats
+        if st is None:
+            st = ChannelStats(len(self.channels))
+            st.update(self.data)
+        if st.n == 0:
+            return {"duration_s": 0.0}
+        idx = self.channels.index
         return {
-            "duration_s": float(self["time_s"][-1] + (self["time_s"][1] - self["time_s"][0])
-                                if len(self) > 1 else 0.0),
-            "max_force_N": float(np.max(self["force_true_N"])),
-            "max_pressure_psi": float(np.max(self["pressure_true_psi"])),
-            "mean_duty_in_pct": float(np.mean(self["duty_in_pct"])),
-            "mean_duty_out_pct": float(np.mean(self["duty_out_pct"])),
+            "duration_s": float(st.max[0] + st.first_dt if st.n > 1 else 0.0),
+            "max_force_N": float(st.max[idx("force_true_N")]),
+            "max_pressure_psi": float(st.max[idx("pressure_true_psi")]),
+            "mean_duty_in_pct": float(st.sum[idx("duty_in_pct")] / st.n),
+            "mean_duty_out_pct": float(st.sum[idx("duty_out_pct")] / st.n),
         }

@@ -20,7 +20,7 @@ from .layouts import CHANNELS, LOG, L
 from .loops import batch_for, loop_for
 from .params import TwinParams
 from .profiles import Profile
-from .result import SimulationResult
+from .result import ChannelStats, SimulationResult
 from .sensors import seed_rng
 
 __all__ = ["BatchResult", "BenchSetup", "simulate", "simulate_batch", "simulate_python",
@@ -44,11 +44,42 @@ def _metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed
     return meta
 
 
+class _StatusMarks:
+    """The status channel of a streamed run, compressed to what fault events need: the
+    samples where the status changes and the first sample at or after each fault's start
+    and end (every "first sample at or after T with status bits X" is exact on them)."""
+
+    def __init__(self, faults: tuple) -> None:
+        self._bounds = sorted({f.start_s for f in faults} | {f.end_s for f in faults
+                                                             if np.isfinite(f.end_s)})
+        self._t: list[np.ndarray] = []
+        self._s: list[np.ndarray] = []
+        self._last = np.nan
+        self._last_t = -np.inf
+
+    def update(self, t: np.ndarray, status: np.ndarray) -> None:
+        if t.size == 0:
+            return
+        keep = status != np.concatenate([[self._last], status[:-1]])
+        for b in self._bounds:
+            i = int(np.searchsorted(t, b - 1e-9))
+            if i < t.size and self._last_t < b - 1e-9:
+                keep[i] = True
+        self._t.append(t[keep].copy())
+        self._s.append(status[keep].copy())
+        self._last, self._last_t = float(status[-1]), float(t[-1])
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        if not self._t:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(self._t), np.concatenate(self._s)
+
+
 def simulate(profile: Profile, controller: CompiledController, *,
              params: TwinParams | None = None, setup: BenchSetup | None = None,
              duration_s: float | None = None, seed: int = 0,
              metadata: dict | None = None, stream_to: str | Path | None = None,
-             chunk_s: float = 1.0) -> SimulationResult:
+             chunk_s: float = 1.0, keep_log: bool | None = None) -> SimulationResult:
     """Run the compiled closed loop of one bladder.
 
     Parameters
@@ -66,13 +97,18 @@ def simulate(profile: Profile, controller: CompiledController, *,
     seed : int
         Seed of the sensor noise.
     stream_to : path, optional
-        Record the log to this file while the run goes: every ``chunk_s`` of simulated time
-        the new samples are appended (and flushed to disk) to ``<name>.partial.csv``, so a
+        Record the log to this file while the run goes (:class:`~pneuhaptic.io.writers.StreamingLog`):
+        the kernel loop runs ``chunk_s`` of simulated time at a time into one fixed buffer,
+        and each chunk is appended (and flushed to disk) to ``<name>.partial.csv``, so a
         crash, kill or Ctrl-C keeps everything up to the last chunk; at the end the final
-        log is written atomically (CSV or Parquet by suffix) with its JSON sidecar and the
-        partial file is removed.
+        log (CSV or Parquet by suffix) is made from the stream by a rename and its JSON
+        sidecar says complete. Memory stays bounded however long the run.
     chunk_s : float
         Streaming chunk [s of simulated time].
+    keep_log : bool, optional
+        Keep every sample in memory as well (default: only when not streaming). A streamed
+        run without it returns a result holding the last chunk, the per-channel
+        min/max/sum and the log's path (:class:`~pneuhaptic.sim.result.SimulationResult`).
 
     Returns
     -------
@@ -82,35 +118,45 @@ def simulate(profile: Profile, controller: CompiledController, *,
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = prepare(params, profile, setup, duration_s)
     meta = _metadata(params, controller.metadata, setup, seed, profile, metadata)
-    log = np.zeros((n_ticks, LOG.size))
+    keep = stream_to is None if keep_log is None else bool(keep_log) or stream_to is None
+    chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
+    # a kept log is one array written in place; a streamed one reuses a single chunk buffer
+    log = np.zeros((n_ticks if keep else min(chunk, n_ticks), LOG.size))
     state = controller.state0.copy()
     rng = seed_rng(seed)
     aprm = default_actuator()
-    chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
     writer = None if stream_to is None else StreamingLog(stream_to, CHANNELS, meta)
+    stats = None if keep else ChannelStats(LOG.size)
+    marks = _StatusMarks(setup.faults) if (setup.faults and not keep) else None
     loop = loop_for(controller.kernel)
-    k0 = 0
+    k0 = n = 0
     try:
         while k0 < n_ticks:
             n = min(chunk, n_ticks - k0)
-            part = log[k0:k0 + n]
+            part = log[k0:k0 + n] if keep else log[:n]
             loop(prm, st, aprm, profile.t_s, profile.z_m, y, vs, pwm, controller.params, state,
                  k0, n, rng, part)
             if writer is not None:
                 writer.append(part)
+            if stats is not None:
+                stats.update(part)
+            if marks is not None:
+                marks.update(part[:, L.TIME_S], part[:, L.STATUS])
             k0 += n
+        if setup.faults:
+            t_s, status = (log[:, L.TIME_S], log[:, L.STATUS]) if marks is None else marks.arrays()
+            meta["events"] = fault_events(t_s, status, setup.faults)
+        if writer is not None:
+            writer.metadata.update(meta)
+            writer.finish()
     except BaseException:
         if writer is not None:
             writer.close(complete=False)
         raise
-    if setup.faults:
-        meta["events"] = fault_events(log[:, L.TIME_S], log[:, L.STATUS], setup.faults)
-    result = SimulationResult(log, CHANNELS, meta)
-    if writer is not None and stream_to is not None:
-        writer.close(complete=True)
-        result.to_csv(stream_to)  # write_log picks CSV or Parquet by the suffix
-        writer.remove_partial()
-    return result
+    if keep:
+        return SimulationResult(log, CHANNELS, meta)
+    return SimulationResult(log[:n].copy(), CHANNELS, meta, path=Path(stream_to) if stream_to
+                            else None, stats=stats)
 
 
 def simulate_python(profile: Profile,
