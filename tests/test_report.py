@@ -26,6 +26,10 @@ def test_plot_force_draws_on_the_given_axes(force_fit):
     assert plots.plot_force(ax, frame, model) is ax
     levels = len(np.unique(np.round(frame["pressure_psi"])))
     assert len(ax.lines) == 2 * levels  # data and fit per pressure level
+    data, fit = ax.lines[0], ax.lines[1]
+    assert data.get_linestyle() == "None" and data.get_marker() == "o"
+    assert fit.get_linestyle() == "--" and fit.get_color() != data.get_color()  # distinguishable
+    assert [t.get_text() for t in ax.get_legend().get_texts()][-1] == "eq. 4 fit"
     assert ax.get_xlabel() == "compression z [mm]" and "R$^2$" in ax.get_title()
 
 
@@ -47,18 +51,80 @@ def test_save_figure_writes_png_and_svg(tmp_path):
     assert path.with_suffix(".svg").read_text().lstrip().startswith("<?xml")
 
 
-def test_time_response_figures_follow_the_experiments_choice(tmp_path):
+def _runs(curves, rates, n=50):
     import pandas as pd
 
-    t = np.linspace(0, 1, 50)
+    t = np.linspace(0, 1, n)
     frame = pd.DataFrame({"time_s": t, "q_des_lpm": t, "force_des_N": t, "force_N": t, "z_mm": t})
-    results = [CaseResult(c, r, 1.0, 0.5, 50, frame, {}) for c in ("C1", "C3") for r in (2.0, 20.0)]
+    return [CaseResult(c, r, 1.0, 0.5, n, frame, {"controller": {"kind": "smc"}})
+            for c in curves for r in rates]
+
+
+def test_time_responses_for_every_evaluated_curve(tmp_path):
+    results = _runs(("C1", "C3", "my curve"), (2.0, 8.0, 20.0))
     made = figures.time_response_figures(results, tmp_path)
-    assert {k: p.name for k, (p, _) in made.items()} == {"13": "fig13_c3_2mms.png",
-                                                          "14": "fig14_c3_20mms.png"}
+    assert {k: p.name for k, (p, _) in made.items()} == {
+        "C1 at 2 mm/s": "time_c1_2mms.png", "C1 at 20 mm/s": "time_c1_20mms.png",
+        "13": "fig13_c3_2mms.png", "14": "fig14_c3_20mms.png",  # the paper's, as experiments pick
+        "my curve at 2 mm/s": "time_my_curve_2mms.png", "my curve at 20 mm/s": "time_my_curve_20mms.png"}
+    assert made["13"][1].startswith("Fig. 13: ") and "C3 at 2 mm/s" in made["13"][1]
+    chosen = figures.time_response_figures(results, tmp_path / "one", curves=["my curve"])
+    assert list(chosen) == ["13", "14", "my curve at 2 mm/s", "my curve at 20 mm/s"]
+    single = figures.time_response_figures(_runs(["C2"], [4.0]), tmp_path / "single")
+    assert list(single) == ["C2 at 4 mm/s"]
     a1, a2 = Figure().subplots(2, 1)
     assert plots.plot_time_response(a1, a2, results[0], title="x") == (a1, a2)
     assert isinstance(a1, Axes) and a1.get_title() == "x" and len(a2.lines) == 2
+
+
+def test_fig12_says_what_was_evaluated(tmp_path):
+    assert figures.describe_runs(_runs(["C1", "C2", "C3", "C4"], [2.0, 4.0, 8.0, 20.0])) == \
+        "sliding-mode control of C1-C4 at 2, 4, 8 and 20 mm/s"
+    assert figures.describe_runs(_runs(["C3", "dry_sand"], [20.0])) == \
+        "sliding-mode control of C3 and dry_sand at 20 mm/s"
+    ws = Workspace.from_model(None, supply_psi=10.0)
+    two = figures.evaluation_figures(ws, _runs(["C3", "dry_sand"], [2.0, 20.0]), tmp_path / "two",
+                                    time_curves=[])
+    assert "C3 and dry_sand at 2 and 20 mm/s" in two["12"][1] and "12-narrow" not in two
+    made = figures.evaluation_figures(ws, _runs(["C1", "C2"], [2.0, 4.0, 8.0, 20.0]), tmp_path)
+    assert made["12-narrow"][0].name == "fig12_tracking_narrow.png"
+    assert not made["12-narrow"][0].with_suffix(".svg").exists()  # the phone layout is PNG only
+    from PIL import Image
+
+    wide, narrow = (Image.open(made[k][0]).size for k in ("12", "12-narrow"))
+    assert narrow[0] < 0.8 * wide[0] and narrow[1] > wide[1]  # two columns, more rows
+
+
+def test_table1_colours_are_explained():
+    from pneuhaptic.report.sections import table1_html
+
+    cell = {"mean_N": 2.0, "std_N": 1.0}
+    doc = {"table1": {"C1": {"2": cell, "4": cell}, "mine": {"2": cell}},
+           "paper": {"table1": {"C1": {"2": {"mean_N": 1.0, "std_N": 0.5},
+                                       "4": {"mean_N": 8.0, "std_N": 1.0}}}}}
+    page = table1_html(doc)
+    assert "<span class='swatch ok'>green</span> within a factor of two" in page
+    assert "<td class='ok' " in page and "<td class='bad' " in page  # 2.00 and 0.25
+    assert "nan" not in page and page.count("<td>-</td>") >= 4  # no paper value, no PD run
+
+
+def test_provenance_is_rendered_from_the_results_or_collected(monkeypatch):
+    from pneuhaptic.report import sections
+
+    rec = {"software": "pneuhaptic", "version": "9.9", "commit": "abcdef1234567+dirty",
+           "date_utc": "2026-01-02T03:04:05+00:00", "command": "pneuhaptic reproduce --quick <x>"}
+    prov, recorded = sections.provenance_of({"provenance": rec})
+    assert recorded and prov == rec
+    line = sections.provenance_line(prov)
+    assert "pneuhaptic 9.9" in line and "commit abcdef1234 (modified)" in line
+    assert "2026-01-02 03:04 UTC" in line and "--quick &lt;x&gt;" in line
+    block = sections.provenance_html(prov, recorded=True, timing_s={"bench": 1.25, "total": 2.0})
+    assert "bench 1.2, total 2.0" in block and "Not recorded" not in block
+    monkeypatch.setattr(sections._provenance, "collect", lambda: {"version": "now", "commit": None})
+    prov, recorded = sections.provenance_of({})
+    assert not recorded and prov["version"] == "now"
+    assert "not a git checkout" in sections.provenance_line(prov)
+    assert "Not recorded with these results" in sections.provenance_html(prov, recorded=False)
 
 
 def test_tables_of_the_reproduction(reproduced):

@@ -5,6 +5,7 @@ as PNG and, beside it, SVG.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,9 +19,12 @@ from ..terrain.curves import TerrainCurve
 from . import plots
 
 DPI = 110
+#: Width of the single-panel figures [in]: 616 px at :data:`DPI`, so their text stays
+#: legible when a phone scales them to its width.
+WIDTH_IN = 5.6
 
 
-def save_figure(fig: Figure, path: str | Path) -> Path:
+def save_figure(fig: Figure, path: str | Path, *, layout: bool = True, svg: bool = True) -> Path:
     """Write ``fig`` as PNG (or the suffix's format) and, beside a PNG, SVG.
 
     Dense data layers drawn with ``rasterized=True`` stay bitmaps in the SVG.
@@ -28,9 +32,13 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     Parameters
     ----------
     fig : matplotlib.figure.Figure
-        The figure (laid out with ``tight_layout`` before writing).
+        The figure.
     path : str or pathlib.Path
         File to write; parent folders are created.
+    layout : bool, optional
+        Lay the figure out with ``tight_layout`` first (``False`` when the caller did).
+    svg : bool, optional
+        Also write the SVG beside a PNG.
 
     Returns
     -------
@@ -39,9 +47,10 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if layout:
+        fig.tight_layout()
     fig.savefig(path, dpi=DPI)
-    if path.suffix.lower() == ".png":
+    if svg and path.suffix.lower() == ".png":
         fig.savefig(path.with_suffix(".svg"), dpi=DPI)
     return path
 
@@ -66,7 +75,7 @@ def force_figure(frame: pd.DataFrame, model: Any, path: str | Path, *,
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(WIDTH_IN, 4.0))
     plots.plot_force(fig.subplots(), frame, model, title=title)
     return save_figure(fig, path)
 
@@ -91,7 +100,7 @@ def flow_figure(model: Any, path: str | Path, *, paper_map: Any = None,
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(WIDTH_IN, 3.8))
     plots.plot_flow(fig.subplots(), model, paper_map=paper_map, title=title)
     return save_figure(fig, path)
 
@@ -114,7 +123,7 @@ def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(WIDTH_IN, 3.8))
     plots.plot_bandwidth(fig.subplots(), fits, title=title)
     return save_figure(fig, path)
 
@@ -139,15 +148,44 @@ def workspace_figure(workspace: Workspace, curves: Mapping[str, TerrainCurve], p
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(WIDTH_IN, 3.8))
     plots.plot_workspace(fig.subplots(), workspace, curves, title=title)
     return save_figure(fig, path)
 
 
+_LAW_NAMES = {"smc": "sliding-mode", "pd": "PD"}
+
+
+def _join(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def describe_runs(results: Sequence[CaseResult]) -> str:
+    """What was evaluated, in words: ``"sliding-mode control of C1-C4 at 2, 4, 8 and 20 mm/s"``.
+
+    Parameters
+    ----------
+    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+        The evaluation runs (curves and rates in the order evaluated).
+
+    Returns
+    -------
+    str
+        The controller (from the runs' metadata, when recorded), the curves and the rates.
+    """
+    curves = list(dict.fromkeys(r.curve for r in results))
+    rates = sorted({r.rate_mm_s for r in results})
+    laws = {str(r.metadata.get("controller", {}).get("kind", "")) for r in results}
+    law = _LAW_NAMES.get(laws.pop(), "") if len(laws) == 1 else ""
+    names = "C1-C4" if curves == ["C1", "C2", "C3", "C4"] else _join(curves) if curves else "no curve"
+    what = f"{names} at {_join([f'{r:g}' for r in rates])} mm/s" if rates else names
+    return f"{law} control of {what}" if law else what
+
+
 def tracking_grid_figure(workspace: Workspace, results: Sequence[CaseResult], path: str | Path, *,
-                         title: str = "Fig. 12: force tracking on the four curves") -> Path:
+                         title: str | None = None, columns: int | None = None) -> Path:
     """Fig. 12 as a file: one :func:`~pneuhaptic.report.plots.plot_tracking` panel per curve
-    (rows) and rate (columns).
+    and rate, with a legend of the colours.
 
     Parameters
     ----------
@@ -158,24 +196,52 @@ def tracking_grid_figure(workspace: Workspace, results: Sequence[CaseResult], pa
     path : str or pathlib.Path
         PNG to write (SVG beside it).
     title : str, optional
-        Figure title (the colour legend is appended).
+        Figure title (default: ``"Fig. 12: "`` and :func:`describe_runs` of ``results``).
+    columns : int, optional
+        Panels per row, filled curve by curve (a narrow layout for phones); default: the
+        paper's grid, one row per curve and one column per rate. The narrow layout has
+        smaller panels, a wrapped title and no SVG.
 
     Returns
     -------
     pathlib.Path
         ``path``.
     """
-    curves = sorted({r.curve for r in results})
+    curves = list(dict.fromkeys(r.curve for r in results))
     rates = sorted({r.rate_mm_s for r in results})
-    fig = Figure(figsize=(2.6 * len(rates), 2.2 * len(curves)))
-    axes = fig.subplots(len(curves), len(rates), squeeze=False, sharex=True, sharey=True)
+    cells = [(c, rate) for c in curves for rate in rates]
+    ncol = len(rates) if columns is None else max(1, min(columns, len(cells)))
+    nrow = max(1, -(-len(cells) // ncol))
+    narrow = columns is not None
+    heading = title or f"Fig. 12: {describe_runs(results)}"
+    if narrow:
+        heading = "\n".join(textwrap.wrap(heading, 22 * ncol))
+    legend_rows = 3 if narrow else 1
+    # fixed margins [in] instead of tight_layout (which costs a second on a 4 x 4 grid)
+    pw, ph = (1.85, 1.55) if narrow else (2.6, 2.2)
+    left, right, gap_w, gap_h = 0.5, 0.12, 0.12, 0.32
+    top = 0.25 + 0.17 * (heading.count("\n") + 1) + 0.12
+    bottom = 0.55 + 0.17 * legend_rows  # tick labels and x label, then the legend
+    width = left + right + ncol * pw + (ncol - 1) * gap_w
+    height = top + bottom + nrow * ph + (nrow - 1) * gap_h
+    fig = Figure(figsize=(width, height))
+    axes = fig.subplots(nrow, ncol, squeeze=False, sharex=True, sharey=True, gridspec_kw={
+        "left": left / width, "right": 1 - right / width, "top": 1 - top / height,
+        "bottom": bottom / height, "wspace": gap_w / pw, "hspace": gap_h / ph})
     by = {(r.curve, r.rate_mm_s): r for r in results}
-    for i, c in enumerate(curves):
-        for j, rate in enumerate(rates):
-            plots.plot_tracking(axes[i][j], workspace, by.get((c, rate)), curve=c, rate_mm_s=rate,
-                                xlabel=i == len(curves) - 1, ylabel=j == 0)
-    fig.suptitle(title + " (green: workspace, black: desired, orange: measured)", fontsize=9)
-    return save_figure(fig, path)
+    for k, (c, rate) in enumerate(cells):
+        i, j = divmod(k, ncol)
+        last = i == nrow - 1 or k + ncol >= len(cells)
+        plots.plot_tracking(axes[i][j], workspace, by.get((c, rate)), curve=c, rate_mm_s=rate,
+                            xlabel=last, ylabel=j == 0, title_size=7.5 if narrow else 8.0)
+        if last:  # also above an empty cell of the last row
+            axes[i][j].xaxis.set_tick_params(labelbottom=True)
+    for k in range(len(cells), nrow * ncol):
+        axes[k // ncol][k % ncol].set_visible(False)
+    fig.suptitle(heading, fontsize=9 if narrow else 10, y=1 - 0.12 / height, va="top")
+    fig.legend(handles=plots.tracking_legend_handles(), loc="lower center", fontsize=8,
+               ncol=1 if narrow else 3, frameon=False, bbox_to_anchor=(0.5, 0.04 / height))
+    return save_figure(fig, path, layout=False, svg=not narrow)
 
 
 def time_response_figure(result: CaseResult, path: str | Path, *, title: str) -> Path:
@@ -195,41 +261,71 @@ def time_response_figure(result: CaseResult, path: str | Path, *, title: str) ->
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(6.4, 4.6))
+    fig = Figure(figsize=(WIDTH_IN, 4.2))
     a1, a2 = fig.subplots(2, 1, sharex=True)
     plots.plot_time_response(a1, a2, result, title=title)
     return save_figure(fig, path)
 
 
-def time_response_figures(results: Sequence[CaseResult], folder: str | Path) -> dict[str, tuple[Path, str]]:
-    """Figs. 13 and 14 for the runs :func:`~pneuhaptic.experiments.evaluate.time_response_runs`
-    picks (C3 at 2 and 20 mm/s), those present in ``results``.
+def _time_caption(r: CaseResult) -> str:
+    return (f"desired flow, desired and measured force against time for {r.curve} at "
+            f"{r.rate_mm_s:g} mm/s (mean error {r.mean_n:.1f} N).")
+
+
+def time_response_figures(results: Sequence[CaseResult], folder: str | Path, *,
+                          curves: Sequence[str] | None = None) -> dict[str, tuple[Path, str]]:
+    """Time responses: the paper's Figs. 13 and 14 and the same plot for the other curves.
+
+    Figs. 13 and 14 are the runs :func:`~pneuhaptic.experiments.evaluate.time_response_runs`
+    picks (C3 at 2 and 20 mm/s), those present in ``results``. Every other chosen curve gets
+    the same plot at its slowest and its fastest evaluated rate.
 
     Parameters
     ----------
     results : sequence of pneuhaptic.experiments.evaluate.CaseResult
         The sliding-mode evaluation runs.
     folder : str or pathlib.Path
-        Folder for ``fig13_c3_2mms.png`` and ``fig14_c3_20mms.png`` (SVG beside).
+        Folder for ``fig13_c3_2mms.png``, ``fig14_c3_20mms.png`` and
+        ``time_<curve>_<rate>mms.png`` (SVG beside each).
+    curves : sequence of str, optional
+        Curves that get time responses (default: every evaluated curve); the paper's
+        Figs. 13 and 14 are drawn whenever their runs were evaluated.
 
     Returns
     -------
     dict
-        ``{"13": (path, caption), "14": (path, caption)}`` for the figures written.
+        ``"13"`` and ``"14"`` for the paper's figures, ``"<curve> at <rate> mm/s"`` for the
+        others, each ``(path, caption)``, in the order curve by curve, slow before fast.
     """
+    folder = Path(folder)
+    paper = {id(r): no for no, r in time_response_runs(results)}
+    chosen = list(dict.fromkeys(r.curve for r in results)) if curves is None else list(curves)
+    picked = {id(r): r for r in results if id(r) in paper}
+    for c in chosen:
+        runs = sorted((r for r in results if r.curve == c), key=lambda r: r.rate_mm_s)
+        picked.update((id(r), r) for r in runs[:1] + runs[-1:])
+    order = {c: k for k, c in enumerate(dict.fromkeys(r.curve for r in results))}
     made: dict[str, tuple[Path, str]] = {}
-    for no, r in time_response_runs(results):
-        name = f"fig{no}_{r.curve.lower()}_{r.rate_mm_s:g}mms.png"
-        path = time_response_figure(r, Path(folder) / name,
-                                    title=f"Fig. {no}: {r.curve} at {r.rate_mm_s:g} mm/s")
-        made[str(no)] = (path, f"Fig. {no}: desired flow, desired and measured force against "
-                               f"time for {r.curve} at {r.rate_mm_s:g} mm/s.")
+    for r in sorted(picked.values(), key=lambda r: (order[r.curve], r.rate_mm_s)):
+        slug = f"{r.curve.lower()}_{r.rate_mm_s:g}mms"
+        if id(r) in paper:
+            no = paper[id(r)]
+            path = time_response_figure(r, folder / f"fig{no}_{slug}.png",
+                                        title=f"Fig. {no}: {r.curve} at {r.rate_mm_s:g} mm/s")
+            made[str(no)] = (path, f"Fig. {no}: " + _time_caption(r))
+        else:
+            safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in slug)
+            path = time_response_figure(r, folder / f"time_{safe}.png",
+                                        title=f"{r.curve} at {r.rate_mm_s:g} mm/s")
+            made[f"{r.curve} at {r.rate_mm_s:g} mm/s"] = (path, "Time response: " + _time_caption(r))
     return made
 
 
-def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult],
-                       folder: str | Path) -> dict[str, tuple[Path, str]]:
-    """Fig. 12 and, where their runs were evaluated, Figs. 13 and 14.
+def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult], folder: str | Path, *,
+                       time_curves: Sequence[str] | None = None) -> dict[str, tuple[Path, str]]:
+    """Fig. 12 (the paper's grid and, when it has more than two rates, as ``"12-narrow"`` a
+    two-column layout for narrow screens) and the time responses of
+    :func:`time_response_figures`.
 
     Parameters
     ----------
@@ -239,17 +335,27 @@ def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult],
         Sliding-mode evaluation runs.
     folder : str or pathlib.Path
         Folder for the PNG and SVG files.
+    time_curves : sequence of str, optional
+        Curves that get time responses (default: every evaluated curve).
 
     Returns
     -------
     dict
-        Figure number -> (path, caption).
+        Figure key -> (path, caption).
     """
-    made = {"12": (tracking_grid_figure(workspace, results, Path(folder) / "fig12_tracking.png"),
-                   "Fig. 12: sliding-mode tracking of C1-C4 at 2, 4, 8 and 20 mm/s.")}
-    made.update(time_response_figures(results, folder))
+    folder = Path(folder)
+    what = describe_runs(results)
+    caption = (f"Fig. 12: {what}; each panel gives the mean |F - F_des| inside the workspace. "
+               "Green: workspace of the identified force model; black: desired force; "
+               "orange: measured force.")
+    made = {"12": (tracking_grid_figure(workspace, results, folder / "fig12_tracking.png"), caption)}
+    if len({r.rate_mm_s for r in results}) > 2:  # wider than two columns: a phone layout too
+        made["12-narrow"] = (tracking_grid_figure(workspace, results, folder / "fig12_tracking_narrow.png",
+                                                  columns=2), caption)
+    made.update(time_response_figures(results, folder, curves=time_curves))
     return made
 
 
-__all__ = ["bandwidth_figure", "evaluation_figures", "flow_figure", "force_figure", "save_figure",
-           "time_response_figure", "time_response_figures", "tracking_grid_figure", "workspace_figure"]
+__all__ = ["bandwidth_figure", "describe_runs", "evaluation_figures", "flow_figure", "force_figure",
+           "save_figure", "time_response_figure", "time_response_figures", "tracking_grid_figure",
+           "workspace_figure"]

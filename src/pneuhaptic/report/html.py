@@ -1,13 +1,15 @@
-"""The reproduction report: one self-contained HTML page (figures embedded) plus files."""
+"""The reproduction report: one self-contained HTML page (figures embedded) plus files.
+
+The page reads on any screen: the viewport follows the device, wide tables scroll inside
+their box (Table 1 keeps its rate column in view), figures scale to the width (Fig. 12 has
+a two-column layout for phones) and link to their SVG, colours are explained where they
+are used, and the run's provenance is shown at the top and in full at the end.
+"""
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 from pathlib import Path
-
-import numpy as np
 
 from ..experiments.cases import CURVES
 from ..experiments.reproduce import ReproduceResult
@@ -16,23 +18,8 @@ from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from . import figures as F
+from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
 from .tables import summary_rows
-
-CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
-padding:0 1em;color:#222;line-height:1.45}
-h1{font-size:1.6em}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
-table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
-th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}th{background:#f3f3f3}
-td.l,th.l{text-align:left}figure{margin:1em 0}figcaption{font-size:.9em;color:#444}
-img{max-width:100%;border:1px solid #eee}.bad{color:#b00}.ok{color:#070}
-pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.8em;max-height:24em}
-.wide{overflow-x:auto;max-width:100%}
-"""
-
-
-def _png_b64(path: Path) -> str:
-    return base64.b64encode(path.read_bytes()).decode()
 
 
 def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
@@ -41,21 +28,24 @@ def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
     made: dict[str, tuple[Path, str]] = {}
     force_frame = read_log(ident.paths["force"], required=["z_mm", "pressure_psi", "force_N"])
     made["5"] = (F.force_figure(force_frame, ident.force, figs / "fig05_force.png"),
-                 "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi.")
+                 "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi "
+                 "(dots: measured, one colour per pressure level; dashed: the fitted eq. 4).")
     made["6"] = (F.flow_figure(ident.flows["out"], figs / "fig06_outlet_flow.png",
                                paper_map=PAPER_OUTLET_MAP),
-                 "Fig. 6: outlet flow model, duty against effective Lohm (dashed: the paper's eq. 6).")
+                 "Fig. 6: outlet flow model, duty against effective Lohm (dots: bench data; red: "
+                 "the fit; dashed: the paper's eq. 6).")
     made["7"] = (F.flow_figure(ident.flows["in"], figs / "fig07_inlet_flow.png",
                                paper_map=PAPER_INLET_MAP),
-                 "Fig. 7: inlet flow model (dashed: the paper's eq. 7).")
+                 "Fig. 7: inlet flow model (dots: bench data; red: the fit; dashed: the paper's eq. 7).")
     made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
                                     figs / "fig08_bandwidth.png"),
-                 "Fig. 8: closed-loop pressure response at 10, 25 and 40 Hz PWM with the fitted "
-                 "second-order model (eq. 8); dotted lines mark the -3 dB bandwidth.")
+                 "Fig. 8: closed-loop pressure response at "
+                 + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM (dots: measured gain) with "
+                 "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth.")
     curves = {c: get_curve(c) for c in CURVES}
     made["11"] = (F.workspace_figure(ws, curves, figs / "fig11_workspace.png"),
-                  "Fig. 11: haptic workspace of the identified force model (green) and the curves "
-                  "C1-C4.")
+                  "Fig. 11: haptic workspace of the identified force model (green band: the forces "
+                  "reachable between 0 psi and the supply) and the curves C1-C4.")
     made.update(F.evaluation_figures(ws, result.results["smc"], figs))
     return made
 
@@ -67,8 +57,40 @@ def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
     return f"<td>{fmt.format(ours)}</td><td>{fmt.format(paper)}</td><td>{rel:+.1f} %</td>"
 
 
+def _fig(made: dict[str, tuple[Path, str]], key: str) -> str:
+    if key not in made:
+        return ""
+    path, caption = made[key]
+    narrow = made.get(f"{key}-narrow")
+    return figure_html(path, caption, alt=f"Fig. {key}", narrow=narrow[0] if narrow else None,
+                       anchor=f"fig{key}")
+
+
+def _time_responses(made: dict[str, tuple[Path, str]]) -> list[str]:
+    """Figs. 13-14 shown, the other curves' time responses folded, one fold per curve."""
+    parts = [_fig(made, "13"), _fig(made, "14")]
+    per_curve: dict[str, list[tuple[str, str]]] = {}
+    for key, (path, caption) in made.items():
+        if " at " in key:
+            curve, rate = key.split(" at ", 1)
+            per_curve.setdefault(curve, []).append(
+                (rate, figure_html(path, caption, alt=f"Time response: {key}")))
+    if per_curve:
+        parts.append("<p>The same plot for " + ("the other evaluated curves" if parts != ["", ""]
+                     else "the evaluated curves") + ", at the slowest and fastest rate (click to "
+                     "open):</p>")
+    for curve, figs in per_curve.items():
+        rates = " and ".join(r.removesuffix(" mm/s") for r, _ in figs) + " mm/s"
+        parts.append(f"<details><summary>{html.escape(curve)} at {html.escape(rates)}</summary>"
+                     + "".join(f for _, f in figs) + "</details>")
+    return parts
+
+
 def write_report(result: ReproduceResult) -> Path:
     """Write the figures (``figures/``, PNG and SVG) and ``report.html`` into the run's folder.
+
+    The provenance shown is ``result.doc["provenance"]`` when the results carry it, else
+    :func:`pneuhaptic.provenance.collect` of this process (and the page says so).
 
     Parameters
     ----------
@@ -82,13 +104,14 @@ def write_report(result: ReproduceResult) -> Path:
     """
     out, doc = result.out, result.doc
     made = _make_figures(result)
-    parts = ["<!doctype html><html><head><meta charset='utf-8'>"
+    prov, recorded = provenance_of(doc)
+    parts = ["<!doctype html><html lang='en'><head><meta charset='utf-8'>"
              "<meta name='viewport' content='width=device-width, initial-scale=1'>"
              f"<title>pneuhaptic reproduction</title><style>{CSS}</style></head><body>",
              "<h1>Smart Shoe bladder: the paper reproduced on the digital twin</h1>",
-             f"<p>{html.escape(doc['software'])}. Bench procedures run on the twin, models "
-             "identified from the logs they wrote, and the closed-loop evaluation run with "
-             "controllers built from those identified models."
+             provenance_line(prov),
+             "<p>Bench procedures run on the twin, models identified from the logs they wrote, and "
+             "the closed-loop evaluation run with controllers built from those identified models."
              + (" <b>Quick mode</b>: shortened protocols." if doc.get("quick") else "") + "</p>",
              "<h2>Identified models against the paper</h2><table><tr><th class='l'>quantity</th>"
              "<th>twin</th><th>paper</th><th>difference</th></tr>"]
@@ -98,14 +121,12 @@ def write_report(result: ReproduceResult) -> Path:
     vm = doc["volume_model"]
     parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
                  f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")
+    parts += [_fig(made, k) for k in ("5", "6", "7", "8")]
     parts.append("<h2>Table 1: tracking error [N], mean (std)</h2>")
-    parts.append(_table1_html(doc))
-    for key in ("5", "6", "7", "8", "11", "12", "13", "14"):
-        if key in made:
-            path, caption = made[key]
-            parts.append(f"<figure><img alt='Fig. {key}' src='data:image/png;base64,"
-                         f"{_png_b64(path)}'><figcaption>{html.escape(caption)} "
-                         f"(<a href='figures/{path.name}'>{path.name}</a>)</figcaption></figure>")
+    parts.append(table1_html(doc))
+    parts += [_fig(made, "11"), _fig(made, "12")]
+    parts.append("<h2>Time responses</h2>")
+    parts += _time_responses(made)
     events = [(c, r, e) for c, row in doc["table1"].items() for r, cell in row.items()
               for e in cell.get("events", [])]
     if events:
@@ -128,36 +149,15 @@ def write_report(result: ReproduceResult) -> Path:
             parts.append(f"<li>{c}: {html.escape(text or 'inside throughout')}</li>")
         parts.append("</ul>")
     toml = TwinParams.from_dict(doc["params"]).to_toml()
-    parts.append(f"<h2>Twin parameters</h2><pre>{html.escape(toml)}</pre>")
+    parts.append("<h2>Twin parameters</h2><details><summary>the twin's parameters as TOML (pass "
+                 f"to <code>--params</code>)</summary><pre>{html.escape(toml)}</pre></details>")
+    parts.append(provenance_html(prov, recorded=recorded, timing_s=doc.get("timing_s")))
     parts.append("</body></html>")
     path = out / "report.html"
-    page = "\n".join(parts)  # wide tables scroll inside their box, not the page (phones)
-    path.write_text(page.replace("<table>", "<div class='wide'><table>").replace(
+    page = "\n".join(p for p in parts if p)  # wide tables scroll inside their box, not the page
+    path.write_text(page.replace("<table", "<div class='wide'><table").replace(
         "</table>", "</table></div>"))
     return path
 
 
-def _table1_html(doc: dict) -> str:
-    ours, pd_, paper = doc["table1"], doc.get("table1_pd", {}), doc["paper"]["table1"]
-    curves = list(ours)
-    rates = sorted({r for c in curves for r in ours[c]}, key=float)
-    buf = io.StringIO()
-    buf.write("<table><tr><th>rate [mm/s]</th>")
-    for c in curves:
-        buf.write(f"<th colspan='4'>{c}</th>")
-    buf.write("</tr><tr><th></th>" + "<th>twin SMC</th><th>paper</th><th>ratio</th><th>twin PD</th>"
-              * len(curves) + "</tr>")
-    for r in rates:
-        buf.write(f"<tr><td>{r}</td>")
-        for c in curves:
-            o, p, q = ours[c].get(r), paper.get(c, {}).get(r), pd_.get(c, {}).get(r)
-            ratio = o["mean_N"] / p["mean_N"] if o and p else np.nan
-            cls = "ok" if 0.5 <= ratio <= 2 else "bad"
-            buf.write(f"<td>{o['mean_N']:.1f} ({o['std_N']:.1f})</td>" if o else "<td>-</td>")
-            buf.write(f"<td>{p['mean_N']:.1f} ({p['std_N']:.1f})</td>" if p else "<td>-</td>")
-            buf.write(f"<td class='{cls}'>{ratio:.2f}</td>")
-            buf.write(f"<td>{q['mean_N']:.1f} ({q['std_N']:.1f})</td>" if q else "<td>-</td>")
-        buf.write("</tr>")
-    buf.write("</table><p>Samples are counted where (z, F_des) lies inside the workspace of the "
-              "identified force model, as in the paper; ratio = twin / paper mean.</p>")
-    return buf.getvalue()
+__all__ = ["write_report"]

@@ -14,6 +14,7 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
 
 from ..errors import PneuhapticError
 from ..models.workspace import Workspace
@@ -21,11 +22,27 @@ from ..terrain.curves import TerrainCurve, get_curve
 
 WORKSPACE_COLOR = "#b7e4b0"
 MEASURED_COLOR = "#ff8c1a"
+DESIRED_COLOR = "k"
+FIT_COLOR = "#222222"
+
+
+def tracking_legend_handles() -> list[Line2D]:
+    """Legend entries of the Fig. 12 panels (workspace band, desired curve, measured force).
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+        Proxy artists for ``Figure.legend(handles=...)``.
+    """
+    return [Line2D([], [], color=WORKSPACE_COLOR, lw=6, label="workspace of the force model"),
+            Line2D([], [], color=DESIRED_COLOR, lw=1.0, label="desired F(z)"),
+            Line2D([], [], color=MEASURED_COLOR, lw=1.2, label="measured F")]
 
 
 def plot_force(ax: Axes, frame: pd.DataFrame, model: Any, *,
                title: str = "Fig. 5: force model F(z, P)") -> Axes:
-    """Fig. 5: measured force against compression at each pressure level, and the fit.
+    """Fig. 5: measured force against compression at each pressure level (dots, one colour per
+    level) and the fitted eq. 4 at each level (dark dashed lines).
 
     Parameters
     ----------
@@ -47,17 +64,20 @@ def plot_force(ax: Axes, frame: pd.DataFrame, model: Any, *,
     cmap = matplotlib.colormaps["viridis"]
     z = np.linspace(0, float(frame["z_mm"].max()), 100)
     step = max(1, len(frame) // 20000)
+    handles: list[Any] = []
     for k, lvl in enumerate(levels):
         sel = np.abs(frame["pressure_psi"].to_numpy() - lvl) < 0.5
-        color = cmap(k / max(1, len(levels) - 1))
+        color = cmap(0.9 * k / max(1, len(levels) - 1))  # the top of viridis is too pale on white
         sub = frame.loc[sel].iloc[::step]
-        ax.plot(sub["z_mm"], sub["force_N"], ".", ms=1.2, color=color, alpha=0.5, rasterized=True)
-        ax.plot(z, model.predict(z, np.full_like(z, lvl)), "-", color=color, lw=1.4,
-                label=f"{lvl:.0f} psi")
+        (data,) = ax.plot(sub["z_mm"], sub["force_N"], "o", ms=1.0, mew=0, color=color, alpha=0.35,
+                          rasterized=True, label=f"{lvl:.0f} psi")
+        ax.plot(z, model.predict(z, np.full_like(z, lvl)), "--", color=FIT_COLOR, lw=1.1, zorder=3)
+        handles.append(Line2D([], [], ls="", marker="o", ms=5, color=color, label=data.get_label()))
+    handles.append(Line2D([], [], ls="--", color=FIT_COLOR, lw=1.1, label="eq. 4 fit"))
     ax.set_xlabel("compression z [mm]")
     ax.set_ylabel("force F [N]")
     ax.set_title(f"{title}  (R$^2$ = {model.r2_:.3f})")
-    ax.legend(fontsize=7, ncol=2, title="pressure", title_fontsize=7)
+    ax.legend(handles=handles, fontsize=7, ncol=2, title="measured at (dots)", title_fontsize=7)
     ax.grid(alpha=0.3)
     return ax
 
@@ -173,7 +193,8 @@ def plot_workspace(ax: Axes, workspace: Workspace, curves: Mapping[str, TerrainC
 
 
 def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: str = "",
-                  rate_mm_s: float = 0.0, xlabel: bool = True, ylabel: bool = True) -> Axes:
+                  rate_mm_s: float = 0.0, xlabel: bool = True, ylabel: bool = True,
+                  title_size: float = 8.0) -> Axes:
     """One panel of Fig. 12: workspace band, desired curve and measured force of one run.
 
     Parameters
@@ -191,6 +212,8 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
         Compression rate of the run [mm/s] (the title).
     xlabel, ylabel : bool, optional
         Whether to label the x and y axes (bottom row and left column of the grid).
+    title_size : float, optional
+        Font size of the panel title (curve, rate, mean error) [pt].
 
     Returns
     -------
@@ -204,10 +227,10 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
         zz = np.linspace(0, 20, 200)
         ax.plot(f["z_mm"], f["force_N"], color=MEASURED_COLOR, lw=0.6, rasterized=True)
         try:
-            ax.plot(zz, get_curve(curve).force_at(zz), "k-", lw=1.0)
+            ax.plot(zz, get_curve(curve).force_at(zz), "-", color=DESIRED_COLOR, lw=1.0)
         except PneuhapticError:  # a user's curve known only by its log
-            ax.plot(f["z_mm"], f["force_des_N"], "k.", ms=0.5)
-        ax.set_title(f"{curve}, {rate_mm_s:g} mm/s: {result.mean_n:.1f} N", fontsize=8)
+            ax.plot(f["z_mm"], f["force_des_N"], ".", color=DESIRED_COLOR, ms=0.5)
+        ax.set_title(f"{curve}, {rate_mm_s:g} mm/s: {result.mean_n:.1f} N", fontsize=title_size)
     ax.set_ylim(0, 320)
     ax.grid(alpha=0.3)
     if xlabel:
@@ -253,4 +276,4 @@ def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str
 
 
 __all__ = ["plot_bandwidth", "plot_flow", "plot_force", "plot_time_response", "plot_tracking",
-           "plot_workspace"]
+           "plot_workspace", "tracking_legend_handles"]
