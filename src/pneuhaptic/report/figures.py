@@ -17,6 +17,7 @@ from ..experiments.evaluate import CaseResult, time_response_runs
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
 from . import plots
+from .sections import describe_runs
 
 DPI = 110
 #: Width of the single-panel figures [in]: 616 px at :data:`DPI`, so their text stays
@@ -151,35 +152,6 @@ def workspace_figure(workspace: Workspace, curves: Mapping[str, TerrainCurve], p
     fig = Figure(figsize=(WIDTH_IN, 3.8))
     plots.plot_workspace(fig.subplots(), workspace, curves, title=title)
     return save_figure(fig, path)
-
-
-_LAW_NAMES = {"smc": "sliding-mode", "pd": "PD"}
-
-
-def _join(items: Sequence[str]) -> str:
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
-
-
-def describe_runs(results: Sequence[CaseResult]) -> str:
-    """What was evaluated, in words: ``"sliding-mode control of C1-C4 at 2, 4, 8 and 20 mm/s"``.
-
-    Parameters
-    ----------
-    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
-        The evaluation runs (curves and rates in the order evaluated).
-
-    Returns
-    -------
-    str
-        The controller (from the runs' metadata, when recorded), the curves and the rates.
-    """
-    curves = list(dict.fromkeys(r.curve for r in results))
-    rates = sorted({r.rate_mm_s for r in results})
-    laws = {str(r.metadata.get("controller", {}).get("kind", "")) for r in results}
-    law = _LAW_NAMES.get(laws.pop(), "") if len(laws) == 1 else ""
-    names = "C1-C4" if curves == ["C1", "C2", "C3", "C4"] else _join(curves) if curves else "no curve"
-    what = f"{names} at {_join([f'{r:g}' for r in rates])} mm/s" if rates else names
-    return f"{law} control of {what}" if law else what
 
 
 def tracking_grid_figure(workspace: Workspace, results: Sequence[CaseResult], path: str | Path, *,

@@ -1,16 +1,18 @@
-"""HTML blocks of the report page: style sheet, figures, Table 1 with its colour legend, and
-the provenance of the run. Each function returns an HTML fragment (text, escaped)."""
+"""Text of the report: what was evaluated, in words (figure titles and captions), and the
+HTML blocks of the page (style sheet, figures, Table 1 with its colour legend, the
+provenance of the run), each an escaped fragment."""
 
 from __future__ import annotations
 
 import base64
 import datetime as _dt
 import html
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from .. import provenance as _provenance
+from ..experiments.cases import CaseResult
 
 #: Ratio (twin / paper mean error) inside which a Table 1 cell counts as reproduced.
 RATIO_BAND = (0.5, 2.0)
@@ -38,6 +40,35 @@ details{{margin:.6em 0}}summary{{cursor:pointer;font-weight:600}}
 @media (max-width:{NARROW_PX}px){{body{{margin:1em auto;padding:0 .7em}}h1{{font-size:1.35em}}
 th,td{{padding:.2em .35em}}table{{font-size:.85em}}}}
 """
+
+
+_LAW_NAMES = {"smc": "sliding-mode", "pd": "PD"}
+
+
+def _join(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def describe_runs(results: Sequence[CaseResult]) -> str:
+    """What was evaluated, in words: ``"sliding-mode control of C1-C4 at 2, 4, 8 and 20 mm/s"``.
+
+    Parameters
+    ----------
+    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+        The evaluation runs (curves and rates in the order evaluated).
+
+    Returns
+    -------
+    str
+        The controller (from the runs' metadata, when recorded), the curves and the rates.
+    """
+    curves = list(dict.fromkeys(r.curve for r in results))
+    rates = sorted({r.rate_mm_s for r in results})
+    laws = {str(r.metadata.get("controller", {}).get("kind", "")) for r in results}
+    law = _LAW_NAMES.get(laws.pop(), "") if len(laws) == 1 else ""
+    names = "C1-C4" if curves == ["C1", "C2", "C3", "C4"] else _join(curves) if curves else "no curve"
+    what = f"{names} at {_join([f'{r:g}' for r in rates])} mm/s" if rates else names
+    return f"{law} control of {what}" if law else what
 
 
 def _png_b64(path: Path) -> str:
@@ -208,5 +239,5 @@ def provenance_html(prov: Mapping[str, Any], *, recorded: bool,
             f"</p><table>{body}</table></section>")
 
 
-__all__ = ["CSS", "NARROW_PX", "RATIO_BAND", "figure_html", "provenance_html", "provenance_line",
-           "provenance_of", "table1_html"]
+__all__ = ["CSS", "NARROW_PX", "RATIO_BAND", "describe_runs", "figure_html", "provenance_html",
+           "provenance_line", "provenance_of", "table1_html"]
