@@ -199,3 +199,104 @@ def test_reproduce_reuses_current_bench_logs(reproduced):
     paths = run_bench(out, TwinParams(), quick=True, jobs=1, show=False)
     assert set(paths.values()) == set(stamps)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+
+
+def _help(capsys, *args):
+    with pytest.raises(SystemExit) as info:
+        main([*args, "--help"])
+    assert info.value.code == 0
+    return " ".join(capsys.readouterr().out.split())  # wrapping undone
+
+
+def _all_commands():
+    from pneuhaptic.cli import build_parser
+
+    def walk(parser, path):
+        yield path
+        for action in parser._actions:
+            if action.__class__.__name__ == "_SubParsersAction":
+                for name, sub in action.choices.items():
+                    yield from walk(sub, [*path, name])
+    return list(walk(build_parser(), []))
+
+
+def test_every_help_shows_defaults_and_no_literal_percent(capsys):
+    commands = _all_commands()
+    assert ["identify", "bandwidth"] in commands and ["faults"] in commands
+    for cmd in commands:
+        text = _help(capsys, *cmd)
+        assert "%%" not in text and "%(" not in text, cmd
+        assert "--debug" in text, cmd  # accepted after every command
+    ev = _help(capsys, "evaluate")
+    assert "(default: C1,C2,C3,C4)" in ev and "(default: 2,4,8,20)" in ev
+    assert "(default: smc)" in ev and "sliding-mode" in ev  # --controller has help text
+    assert "(default: 3)" in ev and "(default: 1.0)" in ev
+    assert "% duty" in _help(capsys)
+    assert "(default: out)" in _help(capsys, "bench") and "outlet" in _help(capsys, "bench")
+    assert "eq. 7" in _help(capsys, "identify", "flow")  # --valve has help text
+    assert "(default: 20.0)" in _help(capsys, "simulate")
+
+
+def test_faults_help_and_bandwidth_help_say_what_they_take(capsys):
+    text = _help(capsys, "faults")
+    assert "KIND@START[:DURATION][=VALUE]" in text and "pneuhaptic evaluate --fault" in text
+    bw = _help(capsys, "identify", "bandwidth")
+    assert "one CSV, Parquet or MAT log" in bw and "log(s)" not in bw
+    assert "logs, pooled" in _help(capsys, "identify", "force")
+
+
+def test_one_jobs_default_across_commands(capsys):
+    from pneuhaptic.cli import build_parser
+
+    parser = build_parser()
+    defaults = {cmd: parser.parse_args([cmd] if cmd != "evaluate" else [cmd]).jobs
+                for cmd in ("evaluate", "reproduce")}
+    assert set(defaults.values()) == {0}  # 0: one process per core
+    assert "0: one per core (default: 0)" in _help(capsys, "reproduce")
+
+
+def test_debug_is_accepted_after_the_subcommand(capsys):
+    from pneuhaptic.data import sample_rig  # noqa: F401  (the shipped sample logs)
+
+    log = os.path.join(os.path.dirname(__import__("pneuhaptic").__file__), "data", "sample_rig",
+                       "force.csv")
+    code, out, _ = run(capsys, "identify", "force", log, "--debug", "--json")
+    assert code == 0 and json.loads(out)["n_samples"] > 1000
+    code, out, _ = run(capsys, "--debug", "identify", "force", log, "--json")
+    assert json.loads(out)["n_samples"] > 1000
+
+
+def test_usage_errors_are_one_line(capsys):
+    code, _, err = run(capsys, "bench", "force", ok=False)
+    assert code == 2 and err.count("\n") == 1 and "--out" in err and "usage:" not in err
+    code, _, err = run(capsys, "simulate", "--no-such-flag", ok=False)
+    assert code == 2 and "--no-such-flag" in err and err.count("\n") == 1
+
+
+def test_main_turns_on_argcomplete_when_installed(monkeypatch):
+    import types
+
+    calls = []
+    fake = types.ModuleType("argcomplete")
+    fake.autocomplete = lambda parser, **kw: calls.append(parser)  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "argcomplete", fake)
+    assert main(["params", "show"]) == 0
+    assert len(calls) == 1 and calls[0].prog == "pneuhaptic"
+    monkeypatch.setitem(sys.modules, "argcomplete", None)  # not installed: still works
+    assert main(["params", "show"]) == 0
+
+
+def test_shell_completion_completes_commands_and_flags(tmp_path):
+    pytest.importorskip("argcomplete")
+
+    def complete(line):
+        out = tmp_path / "completions.txt"
+        env = {**os.environ, "_ARGCOMPLETE": "1", "COMP_LINE": line, "COMP_POINT": str(len(line)),
+               "_ARGCOMPLETE_IFS": "\n", "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
+        proc = subprocess.run([sys.executable, "-m", "pneuhaptic"], env=env, capture_output=True,
+                              text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        return out.read_text().split()
+
+    assert "evaluate" in complete("pneuhaptic eva")
+    assert "--rates" in complete("pneuhaptic evaluate --ra")

@@ -89,7 +89,7 @@ def global_options(p: argparse.ArgumentParser, *, top: bool = False) -> None:
         return
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors (anywhere on the command line)")
-    p.add_argument("--max-memory-gb", type=number(unit="GB", lo=0.01), metavar="GB",
+    p.add_argument("--max-memory-gb", type=number(unit="GB", lo=0.0, lo_open=True), metavar="GB",
                    default=argparse.SUPPRESS,
                    help="memory budget of a run [GB]; larger runs are refused before they "
                         f"start (default: {GLOBAL_DEFAULTS['max_memory_gb']:g})")

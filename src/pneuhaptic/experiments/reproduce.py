@@ -17,7 +17,6 @@ The report (``report.html``, ``figures/``) is drawn from the returned
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__, paper
-from ..io.logs import json_default
+from ..io.writers import provenance, write_json_atomic
 from ..models.controller import ControllerModels
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..models.workspace import Workspace
@@ -86,8 +85,7 @@ class ReproduceResult:
         pathlib.Path
         """
         path = self.out / "results.json" if path is None else Path(path)
-        path.write_text(json.dumps(self.doc, indent=2, default=json_default))
-        return path
+        return write_json_atomic(path, self.doc)
 
     def record_timing(self, stage: str, seconds: float) -> None:
         """Add a later stage's wall time (e.g. the report) to ``timing_s`` and its total,
@@ -169,6 +167,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "paper": {**PAPER_VALUES, "table1": heldout.table1_json()},
         "params": params.to_dict(),
         "software": f"pneuhaptic {__version__}",
+        "provenance": provenance(),
         "quick": quick,
         "faults": [f.to_dict() for f in faults],
     }
