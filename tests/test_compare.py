@@ -72,7 +72,7 @@ def test_flow_map_predicts_the_duty_of_a_held_out_flow_log(tmp_path):
 
 def test_sweep_model_simulates_a_held_out_sweep(tmp_path):
     t, ref, out = chirp_log(seed=0, fs=200.0)
-    SecondOrderFit(pwm_hz=40.0, n_resamples=0).fit(t, ref, out).save(tmp_path / "s.json")
+    SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0).fit(t, ref, out).save(tmp_path / "s.json")
     kind, model, raw = load_model(tmp_path / "s.json")
     t, ref, out = chirp_log(seed=1, fs=200.0, duration_s=20.0, method="linear")
     r = compare(kind, model, raw, pd.DataFrame({"time_s": t, "pressure_des_psi": ref, "pressure_psi": out}))

@@ -45,7 +45,7 @@ TRUE_BW_HZ = float(bandwidth_rad_s(ZETA, WN)) / (2 * np.pi)
 def test_chirp_through_a_40hz_hold_gives_zeta_wn_and_bandwidth_within_5_percent(method, duration_s,
                                                                                  delay_s):
     t, ref, out = chirp_log(method=method, duration_s=duration_s, delay_s=delay_s, seed=3)
-    fit = SecondOrderFit(pwm_hz=40.0, n_resamples=0).fit(t, ref, out)
+    fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0).fit(t, ref, out)
     assert fit.method_ == "chirp"
     # the acceptance: the underlying second order within 5 % (measured: within ~1 %)
     assert fit.zeta_ == pytest.approx(ZETA, rel=0.05)
@@ -59,6 +59,14 @@ def test_chirp_through_a_40hz_hold_gives_zeta_wn_and_bandwidth_within_5_percent(
     assert len(fit.points_) >= 12
 
 
+def test_without_the_hold_modelled_its_lag_goes_into_the_delay():
+    # the hold's half period (12.5 ms) is then part of the fitted delay
+    t, ref, out = chirp_log(seed=3, delay_s=0.02)
+    fit = SecondOrderFit(pwm_hz=40.0, n_resamples=0).fit(t, ref, out)
+    assert fit.model_.hold_hz == 0.0
+    assert fit.delay_s_ == pytest.approx(0.02 + 0.0125, abs=0.003)
+
+
 def test_the_papers_magnitude_fit_stays_an_option_and_is_biased_by_the_hold():
     t, ref, out = chirp_log(seed=1)
     mag = SecondOrderFit(fit="magnitude", pwm_hz=40.0, n_resamples=0).fit(t, ref, out)
@@ -70,7 +78,7 @@ def test_the_papers_magnitude_fit_stays_an_option_and_is_biased_by_the_hold():
 
 def test_frd_and_transfer_function_work_with_python_control():
     t, ref, out = chirp_log(seed=2)
-    fit = SecondOrderFit(pwm_hz=40.0, n_resamples=0).fit(t, ref, out)
+    fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0).fit(t, ref, out)
     frd = fit.frd()
     assert isinstance(frd, control.FrequencyResponseData)
     tf = fit.transfer_function()
@@ -114,10 +122,10 @@ def test_a_chirp_that_stops_below_the_resonance_is_refused_or_marked():
     # 0.2-1.5 Hz against wn = 5 Hz: nothing pins wn or zeta
     t, ref, out = chirp_log(f1=1.5, duration_s=30.0, wn=2 * np.pi * 15.0, seed=4, output_noise=0.01)
     with pytest.raises(IdentificationError, match=r"degenerate eq. 8 fit: .*(wn_rad_s|zeta).*record"):
-        SecondOrderFit(pwm_hz=40.0, n_resamples=0).fit(t, ref, out, source="short.csv")
+        SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0).fit(t, ref, out, source="short.csv")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fit = SecondOrderFit(pwm_hz=40.0, n_resamples=0, allow_degenerate=True).fit(t, ref, out)
+        fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0, allow_degenerate=True).fit(t, ref, out)
     assert any(issubclass(w.category, PneuhapticWarning) and "degenerate" in str(w.message)
                for w in caught)
     assert fit.degenerate_ and fit.to_json_dict()["degenerate"] == list(fit.degenerate_)
@@ -126,7 +134,7 @@ def test_a_chirp_that_stops_below_the_resonance_is_refused_or_marked():
 
 def test_sweep_model_json_keeps_gain_delay_intervals_and_flags(tmp_path):
     t, ref, out = chirp_log(seed=5, duration_s=20.0, fs=200.0)
-    fit = SecondOrderFit(pwm_hz=40.0, n_resamples=100).fit(t, ref, out)
+    fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=100).fit(t, ref, out)
     d = fit.to_json_dict()
     assert set(d["ci95"]) == {"zeta", "wn_rad_s", "bandwidth_hz", "gain", "delay_s"}
     for k, (lo, hi) in d["ci95"].items():
@@ -152,7 +160,7 @@ def test_eq8_interval_covers_the_truth_in_90_percent_of_50_repetitions():
     hits = dict.fromkeys(truth, 0)
     for seed in range(50):
         t, ref, out = chirp_log(seed=seed, fs=200.0, f1=19.0, output_noise=0.05)
-        fit = SecondOrderFit(pwm_hz=40.0, n_resamples=200, seed=seed).fit(t, ref, out)
+        fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=200, seed=seed).fit(t, ref, out)
         for k, v in truth.items():
             lo, hi = fit.ci95_[k]
             hits[k] += lo <= v <= hi
@@ -163,3 +171,22 @@ def test_second_order_closed_form_bandwidth_matches_python_control():
     for zeta in (0.2, 0.7, 1.0, 2.0):
         assert float(bandwidth_rad_s(zeta, 30.0)) == pytest.approx(
             control.bandwidth(second_order(zeta, 30.0)), rel=1e-5)
+
+
+def test_auto_fit_falls_back_to_the_magnitude_when_the_phase_leads():
+    # a closed-loop zero leads the phase (as on the twin's 10 Hz PWM loop): eq. 8 with a
+    # delay would need a negative, non-causal delay, which the complex fit refuses; "auto"
+    # then fits the gain in dB, as the paper does
+    from pneuhaptic.models.second_order import ResponsePoint
+
+    f = np.geomspace(0.5, 12.0, 14)
+    s = 2j * np.pi * f
+    h = WN**2 * (1 + s / 100.0) / (s**2 + 2 * ZETA * WN * s + WN**2) / (1 + s / 300.0)
+    pts = [ResponsePoint(fi, 20 * np.log10(abs(hi)), np.degrees(np.angle(hi)), 0.99)
+           for fi, hi in zip(f, h, strict=True)]
+    with pytest.raises(IdentificationError, match="non-causal"):
+        SecondOrderFit(n_resamples=0).fit_points(pts)
+    with pytest.warns(PneuhapticWarning, match="the phase leads eq. 8"):
+        fit = SecondOrderFit(fit="auto", n_resamples=0).fit_points(pts)
+    assert fit.model_.fit == "magnitude" and fit.delay_s_ == 0.0
+    assert fit.rmse_db_ < 0.3

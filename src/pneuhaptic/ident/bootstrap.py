@@ -86,8 +86,8 @@ def bootstrap(n_blocks: int, refit: Callable[[np.ndarray], np.ndarray | None], *
 
 
 def percentile_intervals(names: Sequence[str], samples: np.ndarray, *, level: float = 0.95,
-                         inflation: float = 1.0, center: np.ndarray | None = None
-                         ) -> dict[str, tuple[float, float]]:
+                         inflation: float = 1.0, center: np.ndarray | None = None,
+                         positive: Sequence[bool] | None = None) -> dict[str, tuple[float, float]]:
     """Percentile intervals of bootstrap samples, by name.
 
     Parameters
@@ -103,6 +103,9 @@ def percentile_intervals(names: Sequence[str], samples: np.ndarray, *, level: fl
         percentile bootstrap's small-sample narrowness for ``k`` blocks) [-].
     center : ndarray, shape (p,), optional
         The full-data fit; the interval is widened about it (default: the median).
+    positive : sequence of bool, length p, optional
+        Columns that are positive by nature (a damping, a frequency): widened on a log
+        scale, so the interval stays above 0.
 
     Returns
     -------
@@ -115,7 +118,10 @@ def percentile_intervals(names: Sequence[str], samples: np.ndarray, *, level: fl
     a = (1.0 - level) / 2.0
     lo, hi = np.percentile(s, [100 * a, 100 * (1 - a)], axis=0)
     c = np.median(s, axis=0) if center is None else np.asarray(center, float)
-    lo = c - inflation * (c - lo)
-    hi = c + inflation * (hi - c)
+    pos = np.zeros(len(names), bool) if positive is None else np.asarray(positive, bool)
+    pos &= (c > 0) & (lo > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(pos, c * (np.abs(lo) / np.abs(c)) ** inflation, c - inflation * (c - lo))
+        hi = np.where(pos, c * (np.abs(hi) / np.abs(c)) ** inflation, c + inflation * (hi - c))
     return {n: (float(min(lo_, hi_)), float(max(lo_, hi_)))
             for n, lo_, hi_ in zip(names, lo, hi, strict=True)}

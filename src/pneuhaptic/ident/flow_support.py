@@ -192,7 +192,8 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     names = ["a", "b", "c"] + [f"duty_pct@{v:.4g}Lohm" for v in at]
     ci: dict[str, Any] = percentile_intervals(names, np.column_stack([samples, duties]),
                                               center=np.r_[center, center_d],
-                                              inflation=float(np.sqrt(k / (k - 1))))
+                                              inflation=float(np.sqrt(k / (k - 1))),
+                                              positive=[True, True, False, True, True, True])
     if "c" in ci:  # within the fit's bounds: a dead band of 0-99 %, an exponent of 0.05-3
         ci["c"] = (max(ci["c"][0], LOWER[2]), min(ci["c"][1], UPPER[2]))
         ci["b"] = (max(ci["b"][0], LOWER[1]), min(ci["b"][1], UPPER[1]))

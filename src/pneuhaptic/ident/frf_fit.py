@@ -35,8 +35,9 @@ from .guards import at_bounds, rank_deficient
 __all__ = ["BOUNDS", "FitKind", "ResponseFit", "bandwidth_rad_s", "fit_response", "model_response",
            "response_guards", "response_intervals"]
 
-FitKind = Literal["complex", "magnitude"]
-"""The eq. 8 fit: complex response with gain and delay, or the paper's dB magnitude."""
+FitKind = Literal["complex", "magnitude", "auto"]
+"""The eq. 8 fit: complex response with gain and delay, the paper's dB magnitude, or the
+complex fit unless the phase leads (then the magnitude fit, with a warning)."""
 
 BOUNDS: dict[str, tuple[float, float]] = {
     "gain": (0.1, 10.0), "zeta": (0.02, 10.0), "wn_rad_s": (0.1, 1e4), "delay_s": (-0.05, 0.25)}
@@ -179,7 +180,7 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
     coherence : ndarray, shape (m,)
         Coherence of each point, 0-1 [-].
     kind : {"complex", "magnitude"}
-        The fit.
+        The fit ("auto" is resolved by the estimator).
     hold_hz : float, optional
         Known zero-order hold in the path [Hz] (complex fit only).
     start : tuple of float, optional
@@ -273,7 +274,8 @@ def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
         reasons.append(f"wn_rad_s = {r.wn_rad_s:.4g} rad/s lies beyond three times the highest "
                        f"measured frequency ({float(np.max(freq_hz)):.3g} Hz); {HINTS['wn_rad_s']}")
     if r.delay_s < -0.002:
-        reasons.append(f"delay_s = {1e3 * r.delay_s:.3g} ms is negative (non-causal); {HINTS['delay_s']}")
+        reasons.append(f"delay_s = {1e3 * r.delay_s:.3g} ms is negative (non-causal: the phase leads eq. 8, "
+                       "as a closed-loop zero makes it; fit='magnitude' or 'auto' fits the gain only)")
     return reasons
 
 
@@ -295,7 +297,8 @@ def response_intervals(freq_hz: np.ndarray, r: ResponseFit, *, kind: FitKind, n_
     fit with the full fit's Jacobian and residuals, the rows of each point counted as often
     as it is drawn. The percentile intervals are widened by ``sqrt(m / (m - p))`` for
     ``m`` points and ``p`` parameters (the HC1 small-sample correction: a fit's residuals
-    are smaller than its errors).
+    are smaller than its errors), on a log scale for the positive zeta, wn, bandwidth
+    and K.
 
     Parameters
     ----------
@@ -338,4 +341,5 @@ def response_intervals(freq_hz: np.ndarray, r: ResponseFit, *, kind: FitKind, n_
         return {}
     p = len(names)
     return percentile_intervals(names, samples[:, :p], center=_values(kind, r.x)[:p],
-                                inflation=float(np.sqrt(m / (m - r.x.size))))
+                                inflation=float(np.sqrt(m / (m - r.x.size))),
+                                positive=[True, True, True, True, False][:p])

@@ -14,7 +14,7 @@ Only points below half the PWM frequency (``pwm_hz``; above it the sample-and-ho
 the reference) and with coherence at or above ``min_coherence`` (0.6 by default) are
 kept. Eq. 8 is then fitted (:mod:`pneuhaptic.ident.frf_fit`): by default to the complex
 response with the DC gain K and the delay tau fitted, the known PWM sample-and-hold
-modelled when ``pwm_hz`` is given, and the points weighted by their coherence; or, with
+modelled when asked (``model_hold``), and the points weighted by their coherence; or, with
 ``fit="magnitude"``, as the paper fits Fig. 8 (gain in dB, K = 1, no delay). The result
 is a python-control transfer function ``K G(s)`` (the delay separate, or as a Pade
 approximant) and the measured points as ``control.FrequencyResponseData``; the bandwidth
@@ -27,13 +27,14 @@ giving 95 % intervals of zeta, wn, the bandwidth, K and tau (``ci95_``). Degener
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
 import control
 import numpy as np
 
-from ..errors import IdentificationError, NotFittedError, ParameterError
+from ..errors import IdentificationError, NotFittedError, ParameterError, PneuhapticWarning
 from ..models.second_order import ResponsePoint, SecondOrderModel, second_order
 from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
@@ -67,13 +68,19 @@ class SecondOrderFit(Estimator):
         when the reference has at least ``MIN_FREQUENCIES`` constant-frequency segments.
     min_coherence : float
         Points (chirp bands, stepped-sine segments) below this coherence are dropped [-].
-    fit : {"complex", "magnitude"}
-        Complex fit with gain and delay (default) or the paper's dB-magnitude fit.
+    fit : {"complex", "magnitude", "auto"}
+        Complex fit with gain and delay (default), the paper's dB-magnitude fit, or the
+        complex fit unless it needs a negative delay (a phase lead, as a closed-loop zero
+        gives, that eq. 8 cannot carry): then the magnitude fit, with a warning.
     pwm_hz : float, optional
         PWM frequency of the loop [Hz]: points at or above ``pwm_hz / 2`` are dropped and
         (with ``model_hold``) its sample-and-hold is part of the fitted response.
     model_hold : bool
-        Model the PWM sample-and-hold ``(1 - exp(-s T)) / (s T)`` in the complex fit.
+        Model the PWM sample-and-hold ``(1 - exp(-s T)) / (s T)`` in the complex fit. Right
+        when the hold acts on the path from the logged reference to the output (a
+        reference sampled at the PWM rate); inside a closed pressure loop it is not a
+        factor of the closed-loop response (the fitted delay absorbs its lag), so the
+        default is False.
     n_resamples : int
         Bootstrap resamples for ``ci95_`` (0: no intervals).
     allow_degenerate : bool
@@ -108,7 +115,7 @@ class SecondOrderFit(Estimator):
     """
 
     def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = CHIRP_MIN_COHERENCE,
-                 fit: FitKind = "complex", pwm_hz: float | None = None, model_hold: bool = True,
+                 fit: FitKind = "complex", pwm_hz: float | None = None, model_hold: bool = False,
                  n_resamples: int = DEFAULT_RESAMPLES, allow_degenerate: bool = False,
                  seed: int = 0) -> None:
         _check_method(method)
@@ -131,7 +138,7 @@ class SecondOrderFit(Estimator):
 
     @property
     def _hold(self) -> float | None:
-        return self.pwm_hz if (self.model_hold and self.fit_kind == "complex") else None
+        return self.pwm_hz if (self.model_hold and self.fit_kind != "magnitude") else None
 
     def fit_points(self, points: list[ResponsePoint], *, source: str = "points") -> SecondOrderFit:
         """Fit eq. 8 to measured response points (``method_`` is ``"points"``).
@@ -167,15 +174,24 @@ class SecondOrderFit(Estimator):
         f, h, coh = point_response(points)
         if not np.all(np.isfinite(h)) or np.any(h == 0):
             raise IdentificationError(f"{source}: the measured gain is not finite (no output motion?)")
-        r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold, start=start)
-        degenerate = resolve(response_guards(r, f), source=source, what="eq. 8 fit",
+        kind: FitKind = "complex" if self.fit_kind == "auto" else self.fit_kind
+        r = fit_response(f, h, coh, kind=kind, hold_hz=self._hold, start=start)
+        reasons = response_guards(r, f)
+        if self.fit_kind == "auto" and any("non-causal" in x for x in reasons):
+            mag = fit_response(f, h, coh, kind="magnitude")
+            if not response_guards(mag, f):
+                warnings.warn(f"{source}: the phase leads eq. 8 (delay {1e3 * r.delay_s:.3g} ms); fitted "
+                              "the gain in dB as the paper does", PneuhapticWarning, stacklevel=3)
+                kind, r, reasons = "magnitude", mag, []
+        degenerate = resolve(reasons, source=source, what="eq. 8 fit",
                              allow_degenerate=self.allow_degenerate, stacklevel=4)
-        ci = response_intervals(f, r, kind=self.fit_kind, n_resamples=self.n_resamples, seed=self.seed)
+        ci = response_intervals(f, r, kind=kind, n_resamples=self.n_resamples, seed=self.seed)
         try:
             bw = float(control.bandwidth(second_order(r.zeta, r.wn_rad_s)) / (2 * np.pi))
             self._model = SecondOrderModel(
                 r.zeta, r.wn_rad_s, bw, tuple(points), method, r.rmse_db, gain=r.gain,
-                delay_s=r.delay_s, fit=self.fit_kind, hold_hz=float(self._hold or 0.0), ci95=ci,
+                delay_s=r.delay_s, fit=kind, hold_hz=float(self._hold or 0.0) if kind == "complex" else 0.0,
+                ci95=ci,
                 degenerate=degenerate)
         except ParameterError as exc:
             raise IdentificationError(f"{source}: the fitted eq. 8 is not usable ({exc})") from None
@@ -221,7 +237,8 @@ class SecondOrderFit(Estimator):
         start = None
         if len(sel) >= MIN_FREQUENCIES:  # second pass: bins divided by the first fit
             f, h, coh = point_response(sel)
-            r = fit_response(f, h, coh, kind=self.fit_kind, hold_hz=self._hold)
+            r = fit_response(f, h, coh, kind="magnitude" if self.fit_kind == "magnitude" else "complex",
+                             hold_hz=self._hold)
             hold, start = self._hold, (r.gain, r.zeta, r.wn_rad_s, r.delay_s)
 
             def prior(ff: np.ndarray) -> np.ndarray:
