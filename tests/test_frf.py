@@ -125,7 +125,8 @@ def test_a_chirp_that_stops_below_the_resonance_is_refused_or_marked():
         SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0).fit(t, ref, out, source="short.csv")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0, allow_degenerate=True).fit(t, ref, out)
+        fit = SecondOrderFit(pwm_hz=40.0, model_hold=True, n_resamples=0,
+                             allow_degenerate=True).fit(t, ref, out)
     assert any(issubclass(w.category, PneuhapticWarning) and "degenerate" in str(w.message)
                for w in caught)
     assert fit.degenerate_ and fit.to_json_dict()["degenerate"] == list(fit.degenerate_)
