@@ -186,8 +186,8 @@ def test_auto_fit_falls_back_to_the_magnitude_when_the_phase_leads():
     pts = [ResponsePoint(fi, 20 * np.log10(abs(hi)), np.degrees(np.angle(hi)), 0.99)
            for fi, hi in zip(f, h, strict=True)]
     with pytest.raises(IdentificationError, match="non-causal"):
-        SecondOrderFit(n_resamples=0).fit_points(pts)
+        SecondOrderFit(fit="complex", n_resamples=0).fit_points(pts)
     with pytest.warns(PneuhapticWarning, match="the phase leads eq. 8"):
-        fit = SecondOrderFit(fit="auto", n_resamples=0).fit_points(pts)
+        fit = SecondOrderFit(n_resamples=0).fit_points(pts)  # "auto" is the default
     assert fit.model_.fit == "magnitude" and fit.delay_s_ == 0.0
     assert fit.rmse_db_ < 0.3

@@ -12,7 +12,7 @@ Frequency response estimation from ``pressure_des_psi`` (input) and ``pressure_p
 
 Only points below half the PWM frequency (``pwm_hz``; above it the sample-and-hold folds
 the reference) and with coherence at or above ``min_coherence`` (0.6 by default) are
-kept. Eq. 8 is then fitted (:mod:`pneuhaptic.ident.frf_fit`): by default to the complex
+kept. Eq. 8 is then fitted (:mod:`pneuhaptic.ident.frf_fit`): by default (``"auto"``) to the complex
 response with the DC gain K and the delay tau fitted, the known PWM sample-and-hold
 modelled when asked (``model_hold``), and the points weighted by their coherence; or, with
 ``fit="magnitude"``, as the paper fits Fig. 8 (gain in dB, K = 1, no delay). The result
@@ -20,9 +20,8 @@ is a python-control transfer function ``K G(s)`` (the delay separate, or as a Pa
 approximant) and the measured points as ``control.FrequencyResponseData``; the bandwidth
 is ``control.bandwidth`` of the transfer function.
 
-Uncertainty: the frequencies are resampled (:func:`~pneuhaptic.ident.frf_fit.response_intervals`),
-giving 95 % intervals of zeta, wn, the bandwidth, K and tau (``ci95_``). Degenerate fits
-(:func:`~pneuhaptic.ident.frf_fit.response_guards`) are refused unless ``allow_degenerate``.
+Uncertainty: :func:`~pneuhaptic.ident.frf_fit.response_intervals` (``ci95_``); degenerate
+fits (:func:`~pneuhaptic.ident.frf_fit.response_guards`) are refused unless allowed.
 """
 
 from __future__ import annotations
@@ -68,10 +67,11 @@ class SecondOrderFit(Estimator):
         when the reference has at least ``MIN_FREQUENCIES`` constant-frequency segments.
     min_coherence : float
         Points (chirp bands, stepped-sine segments) below this coherence are dropped [-].
-    fit : {"complex", "magnitude", "auto"}
-        Complex fit with gain and delay (default), the paper's dB-magnitude fit, or the
-        complex fit unless it needs a negative delay (a phase lead, as a closed-loop zero
-        gives, that eq. 8 cannot carry): then the magnitude fit, with a warning.
+    fit : {"auto", "complex", "magnitude"}
+        "complex": the complex fit with gain and delay; "magnitude": the paper's dB fit;
+        "auto" (default): the complex fit unless its only fault is a negative delay (a phase
+        lead, as a closed-loop zero gives, that eq. 8 cannot carry), then the magnitude fit
+        with a warning.
     pwm_hz : float, optional
         PWM frequency of the loop [Hz]: points at or above ``pwm_hz / 2`` are dropped and
         (with ``model_hold``) its sample-and-hold is part of the fitted response.
@@ -115,7 +115,7 @@ class SecondOrderFit(Estimator):
     """
 
     def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = CHIRP_MIN_COHERENCE,
-                 fit: FitKind = "complex", pwm_hz: float | None = None, model_hold: bool = False,
+                 fit: FitKind = "auto", pwm_hz: float | None = None, model_hold: bool = False,
                  n_resamples: int = DEFAULT_RESAMPLES, allow_degenerate: bool = False,
                  seed: int = 0) -> None:
         _check_method(method)
@@ -177,7 +177,7 @@ class SecondOrderFit(Estimator):
         kind: FitKind = "complex" if self.fit_kind == "auto" else self.fit_kind
         r = fit_response(f, h, coh, kind=kind, hold_hz=self._hold, start=start)
         reasons = response_guards(r, f)
-        if self.fit_kind == "auto" and any("non-causal" in x for x in reasons):
+        if self.fit_kind == "auto" and reasons and all(x.startswith("delay_s") for x in reasons):
             mag = fit_response(f, h, coh, kind="magnitude")
             if not response_guards(mag, f):
                 warnings.warn(f"{source}: the phase leads eq. 8 (delay {1e3 * r.delay_s:.3g} ms); fitted "
