@@ -241,7 +241,7 @@ def time_response_figure(result: CaseResult, path: str | Path, *, title: str) ->
 
 def _time_caption(r: CaseResult) -> str:
     return (f"desired flow, desired and measured force against time for {r.curve} at "
-            f"{r.rate_mm_s:g} mm/s (mean error {r.mean_n:.1f} N).")
+            f"{r.rate_mm_s:g} mm/s (mean |F - F_des| inside the workspace {r.mean_n:.1f} N).")
 
 
 def time_response_figures(results: Sequence[CaseResult], folder: str | Path, *,
