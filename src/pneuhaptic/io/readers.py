@@ -1,15 +1,17 @@
 """Reading logs: CSV, Parquet and MATLAB files into one frame in canonical units.
 
+Long module: three formats (with ControlDesk's MAT layouts) and the curve table share one
+path of renaming, unit conversion, range checks and cleaning.
+
 Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 and v7.3, both through
 ``pymatreader``) holding flat variables named like the columns (1xN or Nx1) or a
 ControlDesk export at any nesting: a struct with ``X`` (the time base, ``Data``) and ``Y``
 an array of signals with ``Name`` (the block path; its last part is the column) and
 ``Data``; in v7.3 files the struct array is one of references, which the reader follows.
-Columns are converted to canonical units (:mod:`pneuhaptic.io.columns`); ``columns=``
-renames are checked against the columns found; impossible readings are refused naming
-the unit mistake (:func:`~pneuhaptic.io.columns.check_ranges`); NaN rows and backwards
-timestamps are dropped with a warning that counts them; channels recorded at different
-rates can be aligned. :func:`read_curve_table` reads a terrain curve the same way.
+Columns are converted to canonical units (:mod:`pneuhaptic.io.columns`); ``columns=`` is
+checked against the columns found; impossible readings are refused naming the unit
+mistake; NaN rows and backwards timestamps are dropped with a count; channels recorded
+at different rates can be aligned. :func:`read_curve_table` reads a terrain curve.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
         raise LogFormatError(f"{side}: metadata sidecar is not valid JSON ({exc})") from None
 
 
-def _read_raw(path: Path) -> pd.DataFrame:
+def _read_raw(path: Path, comment: str | None = None) -> pd.DataFrame:
     if not path.exists():
         raise LogFormatError(f"{path}: no such file")
     if path.stat().st_size == 0:
@@ -62,7 +64,7 @@ def _read_raw(path: Path) -> pd.DataFrame:
     try:
         if suffix in (".csv", ".txt", ".tsv"):
             frame = pd.read_csv(path, sep=None if suffix != ".csv" else ",", engine="python"
-                                if suffix != ".csv" else "c")
+                                if suffix != ".csv" else "c", comment=comment)
         elif suffix in (".parquet", ".pq"):
             frame = pd.read_parquet(path)
         elif suffix == ".mat":
@@ -326,11 +328,11 @@ def _resample(frame: pd.DataFrame, path: Path, rate_hz: float) -> pd.DataFrame:
 
 def read_curve_table(path: str | Path, columns: dict[str, str] | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """A terrain curve (force over compression) from a CSV, by the log column convention.
+    """A terrain curve (force over compression) by the log column convention.
 
-    Any understood unit suffix is converted (``z_m``, ``force_kN``, case-insensitive);
-    ``columns`` renames other names (checked as in :func:`read_log`); rows with NaN are
-    dropped with a warning.
+    Unit suffixes are converted (``z_m``, ``Force_kN``), ``columns`` renames other names
+    (checked as in :func:`read_log`), ``#`` lines of a CSV are comments, and a value that
+    is not a number is refused naming its line.
 
     Parameters
     ----------
@@ -346,5 +348,17 @@ def read_curve_table(path: str | Path, columns: dict[str, str] | None = None
     force_n : ndarray, shape (n,)
         Force [N].
     """
-    frame = read_log(path, required=["z_mm", "force_N"], columns=columns)
-    return frame["z_mm"].to_numpy(dtype=float), frame["force_N"].to_numpy(dtype=float)
+    p = Path(path)
+    raw = _read_raw(p, comment="#")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)  # non-numeric values: refused below
+        frame = _canonicalise(raw, p, DEFAULT_ATMOSPHERE_PSIA, columns or {})
+    missing = [c for c in ("z_mm", "force_N") if c not in frame.columns]
+    if missing:
+        raise LogFormatError(f"{p}: missing column(s) {missing}; a curve needs z_mm (compression, mm) and "
+                             f"force_N (force, N). Found columns {list(frame.columns)}")
+    z, f = frame["z_mm"].to_numpy(dtype=float), frame["force_N"].to_numpy(dtype=float)
+    bad = ~(np.isfinite(z) & np.isfinite(f))
+    if bad.any():
+        raise LogFormatError(f"{p}: row {int(np.argmax(bad)) + 1} of the table: z and force must be numbers")
+    return z, f
