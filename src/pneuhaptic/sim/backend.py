@@ -277,7 +277,7 @@ class TwinBackend:
         empty = np.zeros(0)
         tick.py_func(self.k, self.n_ticks - self.k, self.prm, self.setup, self.aprm, self.kt,
                      self.kz, self.y, self.vs, self.pwm, step, empty, empty, self.rng, self.work,
-                     self.log, self.k)
+                     self.log, self.k, 1)
         self.k = self.n_ticks
         return self.log
 

@@ -1,7 +1,7 @@
 """Compiled loops per controller kernel, produced here so that no controller builds its own.
 
-Every loop runs :func:`pneuhaptic.sim.tick.tick`: the single loop a chunk of ticks at once, the
-batch loop one tick at a time per bladder. numba caches a function on
+Every loop runs :func:`pneuhaptic.sim.tick.tick` over chunks of ticks (the batch loop per
+bladder into a small scratch log it copies the recorded channels from). numba caches a function on
 disk only if every function it calls is a module-level global, so a loop that takes the
 controller kernel as an argument cannot be cached, and compiling the twin costs seconds
 per process. For each kernel that is importable by ``kernel.py_func.__module__`` and
@@ -34,12 +34,12 @@ import numpy as np
 from numba import njit, prange
 
 from .layouts import N_VALVES, VS, L, W
-from .tick import NO_ROW, scratch, tick
+from .tick import scratch, tick
 from .valves import reset_valves
 
 _N_VS, _N_PWM, _N_LOG = int(VS.SIZE), int(W.SIZE), int(L.SIZE)
-LOG_ROW = 0
-"""The one row of the batch loop's scratch log."""
+BATCH_CHUNK = 64
+"""Rows of the batch loop's per-bladder scratch log (ticks run per call: this x decimate)."""
 
 
 @njit(cache=True, inline="always")
@@ -67,7 +67,7 @@ def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n
     log : ndarray, shape (n_ticks, LOG.size)
     """
     tick(k0, n_ticks, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, scratch(),
-         log, 0)
+         log, 0, 1)
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -103,14 +103,19 @@ def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks,
         cstate = cstate2[b].copy()
         cparams = cparams2[b]
         work = scratch()
-        row = np.zeros((1, _N_LOG))
-        for k in range(n_ticks):
-            rec = k % decimate == 0
-            tick(k, 1, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
-                 row, LOG_ROW if rec else NO_ROW)
-            if rec:
-                force_out[b, k // decimate] = row[LOG_ROW, L.FORCE_N]
-                pressure_out[b, k // decimate] = row[LOG_ROW, L.PRESSURE_TRUE_PSI]
+        chunk = np.zeros((BATCH_CHUNK, _N_LOG))
+        k = 0
+        j = 0
+        while k < n_ticks:
+            n = min(BATCH_CHUNK * decimate, n_ticks - k)
+            tick(k, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
+                 chunk, 0, decimate)
+            n_rec = (n + decimate - 1) // decimate
+            for r in range(n_rec):
+                force_out[b, j + r] = chunk[r, L.FORCE_N]
+                pressure_out[b, j + r] = chunk[r, L.PRESSURE_TRUE_PSI]
+            j += n_rec
+            k += n
 
 
 _TEMPLATE = """\

@@ -2,8 +2,8 @@
 
 Each tick: sample the sensors -> call the controller kernel -> the actuator layer
 (:func:`pneuhaptic.control.actuator.actuate`) -> integrate to the next tick -> record the
-log row. :mod:`pneuhaptic.sim.loops` compiles it per controller kernel (the single loop
-runs a chunk of ticks per call, the batch loop one tick at a time per bladder), and
+log row. :mod:`pneuhaptic.sim.loops` compiles it per controller kernel (both loops run
+chunks of ticks per call), and
 :func:`pneuhaptic.sim.simulate.simulate_python` calls its ``py_func`` with a Python
 controller (the pieces it calls stay compiled). No other copy of the tick body exists.
 
@@ -93,11 +93,11 @@ def scratch():
 
 @njit(cache=True, inline="always")
 def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log,
-         row0):
+         row0, decimate):
     """Control periods ``k0 .. k0 + n - 1``, each: sense, control, actuate, integrate, record.
 
-    The one tick of the twin; ``n`` runs that many in a row (the single loop runs a whole
-    chunk, the batch loop one at a time). The loop over ticks lives here rather than in the
+    The one tick of the twin; ``n`` runs that many in a row (the single loop and the batch
+    loop each run chunks of ticks). The loop over ticks lives here rather than in the
     callers because inlining a one-tick function into their loops costs about 20 % of the
     single-run speed (numba reference-counts each array argument per inlined call).
 
@@ -130,11 +130,14 @@ def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng
     log : ndarray, shape (n_rows, LOG.size)
         The log.
     row0 : int
-        Row of ``log`` for tick ``k0`` (tick ``k`` goes to ``row0 + k - k0``), or
-        :data:`NO_ROW` to record nothing.
+        Row of ``log`` for tick ``k0``, or :data:`NO_ROW` to record nothing.
+    decimate : int
+        Record ticks ``k0, k0 + decimate, ...`` in consecutive rows (1: every tick).
     """
     meas, truth, out, drive, seg, seg_s, rates = work
     dt = prm[P.CTRL_DT]
+    row = row0
+    skip = 0
     for k in range(k0, k0 + n):
         t = k * dt
         sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
@@ -146,4 +149,8 @@ def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng
         m_out0 = y[Y.MASS_OUT_KG]
         advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)
         if row0 >= 0:
-            record(log, row0 + k - k0, t, meas, truth, out, m_in0, m_out0, y, dt)
+            if skip == 0:
+                record(log, row, t, meas, truth, out, m_in0, m_out0, y, dt)
+                row += 1
+                skip = decimate
+            skip -= 1
