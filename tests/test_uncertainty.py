@@ -23,7 +23,7 @@ from pneuhaptic.ident.flow_support import flow_guards
 from pneuhaptic.ident.force import PolynomialForceModel, contact_cycles
 from pneuhaptic.io.readers import read_log
 from pneuhaptic.models.flow import PAPER_INLET_MAP
-from pneuhaptic.models.force import PAPER_EQ4
+from pneuhaptic.models.force import PAPER_EQ4, ForceModel
 from pneuhaptic.physics.lee import lohm_drive
 from pneuhaptic.units import STANDARD_ATMOSPHERE_PSIA as ATM
 
@@ -61,7 +61,7 @@ def test_force_interval_covers_the_truth_in_90_percent_of_50_repetitions():
     assert sum(ols_hits.values()) < sum(hits.values()), (ols_hits, hits)
 
 
-def test_force_prediction_band_holds_95_percent_of_new_measurements():
+def test_force_prediction_band_holds_95_percent_of_new_measurements(tmp_path):
     z, p, f, g = force_experiment(0)
     m = PolynomialForceModel().fit(z, p, f, groups=g)
     z2, p2, f2, _ = force_experiment(99)
@@ -72,6 +72,8 @@ def test_force_prediction_band_holds_95_percent_of_new_measurements():
     d = m.to_json_dict()
     assert d["ci95_method"] == "block-bootstrap" and d["prediction_fraction"] == m.prediction_fraction_
     assert set(d["ci95"]) == set(PAPER_EQ4.coefficients)
+    m.save(tmp_path / "f.json")  # the frozen model keeps the band's fraction for controllers
+    assert ForceModel.load(tmp_path / "f.json").prediction_fraction == pytest.approx(m.prediction_fraction_)
 
 
 def test_compression_cycles_are_not_split_by_noise_about_zero():

@@ -208,7 +208,8 @@ class PolynomialForceModel(Estimator):
                 ci95=ci,
                 residual_p95_n=r95,
                 z_range_mm=(float(z.min()), float(z.max())),
-                p_range_psi=(float(p.min()), float(p.max())))
+                p_range_psi=(float(p.min()), float(p.max())),
+                prediction_fraction=self.prediction_fraction_)
         except ParameterError as exc:  # e.g. residuals too large for the bounds' delta
             raise IdentificationError(f"{source}: the fitted model is not usable ({exc})") from None
         self.terms_ = terms
@@ -292,7 +293,6 @@ class PolynomialForceModel(Estimator):
         the prediction band's fraction and the degenerate flags)."""
         d = self._fitted().to_json_dict()
         d.update({"ci95_method": self.ci95_method_, "n_blocks": self.n_blocks_,
-                  "prediction_fraction": self.prediction_fraction_,
                   "degenerate": list(self.degenerate_),
                   "tare": {"force_N": {**self.tare_.to_json_dict(), "subtracted": self.subtract_tare}}})
         return d

@@ -108,6 +108,10 @@ class ForceModel:
         95th percentile of the absolute residual [N] (NaN if unknown).
     z_range_mm, p_range_psi : tuple of float
         Range of the fitting data [mm], [psi gauge].
+    prediction_fraction : float
+        Half-width of the 95 % prediction band relative to max(F_hat, 10 N) (95th
+        percentile on the fitting data): ``bound_fraction`` widened by the coefficients'
+        bootstrap uncertainty, the delta robustness bounds should use [-] (NaN if unknown).
     """
 
     coefficients: dict[str, float]
@@ -119,6 +123,7 @@ class ForceModel:
     residual_p95_n: float = math.nan
     z_range_mm: tuple[float, float] = (0.0, 20.0)
     p_range_psi: tuple[float, float] = (0.0, 10.0)
+    prediction_fraction: float = math.nan
 
     def __post_init__(self) -> None:
         if not isinstance(self.coefficients, dict) or not self.coefficients:
@@ -218,6 +223,8 @@ class ForceModel:
                 "bound_fraction": self.bound_fraction,
                 "residual_p95_N": self.residual_p95_n,
                 "z_range_mm": list(self.z_range_mm), "p_range_psi": list(self.p_range_psi),
+                "prediction_fraction": None if math.isnan(self.prediction_fraction)
+                else self.prediction_fraction,
                 "units": {"z": "mm", "P": "psi gauge", "F": "N"}}
 
     def save(self, path: str | Path) -> None:
@@ -269,7 +276,8 @@ class ForceModel:
                        ci95={str(k): pair(f"ci95.{k}", v) for k, v in ci.items()},
                        residual_p95_n=num("residual_p95_N", math.nan),
                        z_range_mm=pair("z_range_mm", d.get("z_range_mm", (0.0, 20.0))),
-                       p_range_psi=pair("p_range_psi", d.get("p_range_psi", (0.0, 10.0))))
+                       p_range_psi=pair("p_range_psi", d.get("p_range_psi", (0.0, 10.0))),
+                       prediction_fraction=num("prediction_fraction", math.nan))
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
 
