@@ -137,3 +137,14 @@ def test_tables_of_the_reproduction(reproduced):
     assert text.splitlines()[0].split() == ["quantity", "twin", "paper", "diff"]
     assert format_table1(doc["table1"]) in text
     assert text.count("\n") == len(rows) + 2 + format_table1(doc["table1"]).count("\n") + 1
+
+
+def test_long_time_responses_are_drawn_through_their_envelope():
+    t = np.linspace(0, 10, 100_001)
+    y = np.sin(40 * t)
+    y[55_555] = 9.0  # a spike must survive
+    tt, yy = plots._envelope(t, y)
+    assert tt.size <= 2 * 1500 + 1500 and np.all(np.diff(tt) >= 0)
+    assert yy.max() == 9.0 and yy.min() == pytest.approx(y.min(), abs=1e-6)
+    short = np.arange(100.0)
+    assert plots._envelope(short, short)[0] is not None and plots._envelope(short, short)[0].size == 100

@@ -39,6 +39,24 @@ def tracking_legend_handles() -> list[Line2D]:
             Line2D([], [], color=MEASURED_COLOR, lw=1.2, label="measured F")]
 
 
+def _envelope(t: Any, y: Any, buckets: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``2 * buckets`` points that draw like ``(t, y)``: each bucket's minimum and
+    maximum, in time order (chatter and spikes stay visible, drawing gets fast)."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    k = t.size // buckets
+    if k < 3:
+        return t, y
+    n = k * buckets
+    tb, yb = t[:n].reshape(buckets, k), y[:n].reshape(buckets, k)
+    lo, hi = np.nanargmin(np.where(np.isnan(yb), np.inf, yb), 1), np.nanargmax(
+        np.where(np.isnan(yb), -np.inf, yb), 1)
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    rows = np.arange(buckets)
+    tt = np.column_stack([tb[rows, first], tb[rows, second]]).ravel()
+    yy = np.column_stack([yb[rows, first], yb[rows, second]]).ravel()
+    return np.concatenate([tt, t[n:]]), np.concatenate([yy, y[n:]])
+
+
 def plot_force(ax: Axes, frame: pd.DataFrame, model: Any, *,
                title: str = "Fig. 5: force model F(z, P)") -> Axes:
     """Fig. 5: measured force against compression at each pressure level (dots, one colour per
@@ -244,6 +262,9 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
 def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str) -> tuple[Axes, Axes]:
     """Figs. 13-14: desired flow, desired and measured force against time.
 
+    Long logs are drawn through their per-bucket minimum and maximum (about 3,000 points a
+    line), which looks the same at figure resolution.
+
     Parameters
     ----------
     ax_flow : matplotlib.axes.Axes
@@ -261,11 +282,12 @@ def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str
         ``(ax_flow, ax_force)``.
     """
     f = result.frame
-    ax_flow.plot(f["time_s"], f["q_des_lpm"], color="C0", lw=0.8, rasterized=True)
+    t = f["time_s"].to_numpy()
+    ax_flow.plot(*_envelope(t, f["q_des_lpm"]), color="C0", lw=0.8, rasterized=True)
     ax_flow.set_ylabel("Q_des [L/min]")
     ax_flow.grid(alpha=0.3)
-    ax_force.plot(f["time_s"], f["force_des_N"], "k-", lw=1.0, label="F_des")
-    ax_force.plot(f["time_s"], f["force_N"], color=MEASURED_COLOR, lw=0.7, label="F measured",
+    ax_force.plot(*_envelope(t, f["force_des_N"]), "-", color=DESIRED_COLOR, lw=1.0, label="F_des")
+    ax_force.plot(*_envelope(t, f["force_N"]), color=MEASURED_COLOR, lw=0.7, label="F measured",
                   rasterized=True)
     ax_force.set_ylabel("force [N]")
     ax_force.set_xlabel("time [s]")
