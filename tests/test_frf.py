@@ -191,3 +191,36 @@ def test_auto_fit_falls_back_to_the_magnitude_when_the_phase_leads():
         fit = SecondOrderFit(n_resamples=0).fit_points(pts)  # "auto" is the default
     assert fit.model_.fit == "magnitude" and fit.delay_s_ == 0.0
     assert fit.rmse_db_ < 0.3
+
+
+@pytest.mark.slow
+def test_a_60s_log_chirp_on_the_twin_agrees_with_the_stepped_sine():
+    """The issue's case: a 60 s 0.5-20 Hz log chirp through the twin's 40 Hz PWM pressure
+    loop returned zeta = 10, wn = 866 rad/s. Measured now: zeta 0.81, wn 58 rad/s,
+    bandwidth 7.9 Hz (stepped sine on the twin: 0.80, 54, 7.4; the paper: 0.86, 58.5, 7.3)."""
+    from pneuhaptic.bench.sweep import identified_allocation
+    from pneuhaptic.control.pressure import PressureController, tune_crossover
+    from pneuhaptic.sim.params import TwinParams
+    from pneuhaptic.sim.profiles import Profile
+    from pneuhaptic.sim.simulate import BenchSetup, simulate
+
+    params = TwinParams()
+    fs = params.sensors.sample_rate_hz
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        alloc = identified_allocation(params)
+    t = np.arange(0, 60.0, 1 / fs)
+    ref = 5.0 + signal.chirp(t, 0.5, 60.0, 20.0, method="logarithmic", phi=-90)
+    ctrl = PressureController(ref, tune_crossover(params.pwm_hz, params.inlet.pull_in_delay_s),
+                              volume_m3=params.bladder.volume_uncompressed_m3, allocation=alloc)
+    frame = simulate(Profile.hold(ref.size / fs), ctrl.build(fs), params=params,
+                     setup=BenchSetup(initial_psig=5.0), seed=0).to_frame()
+    n = min(len(frame), ref.size)
+    fit = SecondOrderFit(pwm_hz=params.pwm_hz).fit(frame["time_s"][:n], ref[:n], frame["pressure_psi"][:n])
+    assert fit.method_ == "chirp" and not fit.degenerate_
+    # within 15 % of the paper's 40 Hz values (the twin is calibrated to them within ~10 %)
+    assert fit.zeta_ == pytest.approx(0.86, rel=0.15)
+    assert fit.wn_rad_s_ == pytest.approx(58.5, rel=0.15)
+    assert fit.bandwidth_hz_ == pytest.approx(7.3, rel=0.15)
+    lo, hi = fit.ci95_["bandwidth_hz"]
+    assert lo < fit.bandwidth_hz_ < hi and hi - lo < 3.0
