@@ -138,7 +138,8 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     Each resample draws the blocks with replacement; its fit is the one-step (linearised)
     bootstrap: one Gauss-Newton step from the full fit, with each block's normal equations
     (``J_b^T J_b``, ``J_b^T r_b`` at the full fit) counted as often as it is drawn. The
-    percentile intervals are widened by ``sqrt(k / (k - 1))`` for ``k`` blocks and kept
+    percentile intervals are widened by ``sqrt(k / (k - 3))`` for ``k`` blocks and the
+    three parameters (HC1, as for eq. 8: few blocks and a nonlinear fit) and kept
     within the fit's bounds (c in 0-99 %, b in 0.05-3).
 
     Parameters
@@ -192,7 +193,7 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     names = ["a", "b", "c"] + [f"duty_pct@{v:.4g}Lohm" for v in at]
     ci: dict[str, Any] = percentile_intervals(names, np.column_stack([samples, duties]),
                                               center=np.r_[center, center_d],
-                                              inflation=float(np.sqrt(k / (k - 1))),
+                                              inflation=float(np.sqrt(k / max(k - 3, 1))),
                                               positive=[True, True, False, True, True, True])
     if "c" in ci:  # within the fit's bounds: a dead band of 0-99 %, an exponent of 0.05-3
         ci["c"] = (max(ci["c"][0], LOWER[2]), min(ci["c"][1], UPPER[2]))
