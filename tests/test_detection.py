@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -32,8 +34,11 @@ from pneuhaptic.control.signals import (
     ST_STALE,
 )
 from pneuhaptic.control.smc import ForceController, paper_gains, reset_force_latch
+from pneuhaptic.models.controller import ControllerModels
+from pneuhaptic.models.flow import AllocationParams
 from pneuhaptic.models.force import PAPER_EQ4
 from pneuhaptic.sim.faults import KINDS, Fault
+from pneuhaptic.sim.params import SensorParams, TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import BenchSetup, simulate
 from pneuhaptic.terrain.curves import get_curve
@@ -89,6 +94,25 @@ def test_nominal_runs_never_detect_other_seeds_and_pd(seed, law):
         for rate in (2.0, 20.0):
             r = _run(curve, rate, cycles=3, seed=seed, law=law)
             assert not np.any(r["status"].astype(int) & DETECTORS), (curve, rate, seed, law)
+
+
+def test_nominal_runs_never_detect_without_sensor_noise_or_at_a_30_psig_supply():
+    # a noise-free twin never arms the frozen-reading check (its readings do not reverse);
+    # a 30 psig supply (the controller told) moves the inlet map's dead band: a duty just
+    # above it that lifts nothing is within the mass balance's duty margin
+    quiet = TwinParams(sensors=SensorParams(force_noise_n=0.0, pressure_noise_psi=0.0,
+                                            z_noise_mm=0.0, flow_noise_lpm=0.0))
+    base = TwinParams()
+    high = base.replace(environment=dataclasses.replace(base.environment, supply_psig=30.0))
+    models = ControllerModels(allocation=AllocationParams(supply_psig=30.0))
+    for params, kw in ((quiet, {}), (high, {"models": models})):
+        for curve in ("C1", "C2", "C3", "C4"):
+            for rate in (2.0, 20.0):
+                beta0, mu = paper_gains(curve, rate)
+                ctrl = ForceController(get_curve(curve), beta0_m3_s=beta0, mu_n=mu, **kw)
+                r = simulate(Profile.afs_protocol(rate_mm_s=rate, cycles=3, hold_s=1.0),
+                             ctrl.build(1000), params=params, seed=5)
+                assert not np.any(r["status"].astype(int) & DETECTORS), (curve, rate, kw)
 
 
 def test_every_fault_kind_is_stated():

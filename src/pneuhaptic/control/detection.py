@@ -10,8 +10,9 @@ commands only:
   noise: 0.056 for the load cell, 0.5 N / 0.1 N; 0.17 for the pressure sensor,
   0.01 psi / 0.006 psi), so ``FROZEN_SAMPLES`` (30) equal readings in a row happen with
   probability below 1e-22 per sample: a stuck sensor (:data:`.signals.ST_IMPLAUSIBLE`).
-  Needs noise above resolution (true of the bench's sensors); ``frozen_samples = 0`` turns
-  it off;
+  The check arms once a reading has proved noisy (over 10 % of its samples reverse the
+  direction of its last change), so a noise-free twin is never flagged;
+  ``frozen_samples = 0`` turns it off;
 * force against the force model at the measured pressure (:mod:`.safeguards`,
   ``ST_IMPLAUSIBLE``): ``|F - F_model| > tol + frac |F_model|`` (20 N + 15 %) for 50 ms;
 * pressure against the mass balance of the commanded valves (:mod:`.mass_balance`,
@@ -22,32 +23,31 @@ commands only:
   clears the ``latched`` field of the controller's state). A transient fault enters the
   safe state once and the controller resumes; a permanent or intermittent one latches.
 
-Detection times (bench defaults: 1 kHz sampling, 40 Hz PWM, T = 25 ms, window W = 8
-periods, lambda = 1 - 1/W, eps = 0.1 psi, persistence 2 periods; measured on the twin by
-``tests/test_detection.py``, C1 and C3 at 8 and 20 mm/s):
+Detection times (:data:`DETECTION_TIMES`; 1 kHz, 40 Hz PWM, T = 25 ms; faults injected
+half-way into the compression for 1 s; measured by ``tests/test_detection.py`` on C1 and C3
+at 8 and 20 mm/s; drifts at 200 N/s and 10 psi/s):
 
-======================== ==================================== =========================
-fault kind               detected by, time                    formula
-======================== ==================================== =========================
-force_dropout,           invalid reading: next sample         1 ms
-pressure_dropout
-stale                    age > 10 ms                          10 ms + 1 sample
-force_stuck,             frozen reading (any state, also at   FROZEN_SAMPLES samples:
-pressure_stuck           rest)                                30 ms
-force_drift (rate r)     force model, in contact              (tol + frac |F|) / r
-                                                              + 4 ms filter + 50 ms
-pressure_drift (rate r)  mass balance (r > 0.5 psi/s), else   :func:`pressure_drift_time`
-                         the force model
-inlet_stuck_open,        mass balance, while the commands     <= 0.5 s in compression
-outlets_stuck_open,      and the fault disagree (a valve
-outlets_stuck_closed,    stuck in the state commanded is
-inlet_stuck_closed,      invisible until commanded otherwise)
-supply_loss, leak
-force_noise,             not detected: the 40 Hz filter and   --
-pressure_noise           the dead zone absorb them (a burst
-                         above 7 sigma of the pressure noise
-                         per window is a mass-balance fault)
-======================== ==================================== =========================
+==================== ============================== ========= ==================
+fault kind           detected by                    stated    measured
+==================== ============================== ========= ==================
+force_dropout        invalid reading                1 ms      0 (its own sample)
+pressure_dropout     invalid reading                1 ms      0
+stale                age above 10 ms                11 ms     10 ms
+force_stuck          frozen reading                 31 ms     30 ms
+pressure_stuck       frozen reading                 31 ms     30 ms
+force_drift          force model                    0.55 s    0.18-0.33 s
+pressure_drift       mass balance / force model     0.75 s    0.37-0.66 s
+outlets_stuck_open   mass balance                   0.4 s     0.18-0.35 s
+outlets_stuck_closed mass balance                   0.25 s    0.18-0.23 s
+supply_loss          mass balance                   0.65 s    0.13-0.58 s
+inlet_stuck_open     mass balance, below supply     (C3 0.35) C3 0.15-0.3, C1 no
+inlet_stuck_closed   mass balance, when inflating   (0.5 s)   release 0.15-0.43
+leak                 mass balance, beyond the flow  --        holds 0.1-0.7 s
+                     uncertainty
+force_noise          not a fault (filter, dead      --        never
+                     zone)
+pressure_noise       not a fault (allowance)        --        never in compression
+==================== ============================== ========= ==================
 
 The mass-balance time of a drift at rate r [Pa/s] with the valves agreeing (e.g. a hold):
 the window sum grows by ``r T`` per period towards ``r T / (1 - lambda)``, so it passes
@@ -57,7 +57,7 @@ of phase (1 psi/s: 175 ms, 2 psi/s: 100 ms, >= 5 psi/s: 50 ms).
 Below ``r_min = eps (1 - lambda) / T`` (0.5 psi/s) it never passes and the force model
 catches the offset ``r t`` once ``r t dF/dP > tol + frac |F|``. An offset step ``d`` is
 flagged after ``persist`` periods if ``d lambda^persist > eps`` (0.15 psi), else by the
-force model if ``d dF/dP > tol + frac |F|`` (50 ms).
+force model if ``d dF/dP > tol + frac |F|`` (50 ms). A load-cell drift: :func:`force_drift_time`.
 """
 
 from __future__ import annotations
@@ -74,6 +74,12 @@ ST_LATCHED = 1 << 11
 
 FROZEN_SAMPLES = 30
 """Equal readings in a row that make a reading frozen [samples]."""
+LIVE_SAMPLES = 2000.0
+"""Time constant of the running fraction of reversing samples [samples]."""
+LIVE_ARMED = 0.1
+"""Fraction of samples reversing the direction of the last change above which a reading
+counts as noisy, arming its check (the bench's sensors on the Table 1 runs: 0.17-0.64,
+lowest at 20 mm/s; the same runs without noise: below 0.04). Armed 0.37 s into a run."""
 LATCH_MAX = 8
 """Largest ``latch_entries`` the state can count."""
 
@@ -87,6 +93,8 @@ DP = DETECT_PARAMS.enum
 DETECT_STATE = Layout("DETECT_STATE", [
     ("f_last", 1), ("f_same", 1),  # last force reading [N], repeats [samples]
     ("p_last", 1), ("p_same", 1),  # last pressure reading [Pa], repeats [samples]
+    ("f_live", 1), ("p_live", 1),  # running fraction of samples that reverse [-]
+    ("f_dir", 1), ("p_dir", 1),    # sign of the last change [-]
     ("in_safe", 1),                # 1 while the safe state was active at the last sample
     ("n_entries", 1),              # safe-state entries recorded [-]
     ("entry_t", LATCH_MAX),        # times of the last entries [s], a ring
@@ -103,11 +111,9 @@ def pack_detection(frozen_samples: int = FROZEN_SAMPLES, latch_entries: int = 3,
     ----------
     frozen_samples : int
         Equal readings in a row taken as a stuck sensor [samples]; 0 disables.
-    latch_entries : int
-        Safe-state entries within ``latch_window_s`` that latch it [-], 0 disables,
-        at most :data:`LATCH_MAX`.
-    latch_window_s : float
-        Window of the latch [s].
+    latch_entries, latch_window_s : int, float
+        Safe-state entries [-] (0 disables, at most :data:`LATCH_MAX`) within the window
+        [s] that latch the safe state.
 
     Returns
     -------
@@ -124,11 +130,9 @@ def reset_latch(state: np.ndarray, base: int) -> None:
 
     Parameters
     ----------
-    state : ndarray
-        Controller state holding :data:`DETECT_STATE` at ``base`` (updated in place).
-    base : int
-        Offset of the detection state (``FORCE_STATE.offset("detect")`` for the force
-        controller).
+    state, base : ndarray, int
+        Controller state holding :data:`DETECT_STATE` at offset ``base`` (updated;
+        ``FORCE_STATE.offset("detect")`` for the force controller).
     """
     state[base + DS.LATCHED] = 0.0
     state[base + DS.ENTRY_T: base + DS.ENTRY_T + LATCH_MAX] = -np.inf
@@ -156,9 +160,29 @@ def frozen_count(x: float, last: float, count: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def _frozen(x, st, i_last, i_same, i_live, i_dir, n):
+    """One reading's check: repeats counted, armed once the reading has proved noisy."""
+    d = x - st[i_last]
+    reversed_ = 0.0
+    if d != 0.0:
+        sign = 1.0 if d > 0.0 else -1.0
+        if sign == -st[i_dir]:
+            reversed_ = 1.0
+        st[i_dir] = sign
+    st[i_live] += (reversed_ - st[i_live]) / LIVE_SAMPLES
+    st[i_same] = frozen_count(x, st[i_last], st[i_same])
+    st[i_last] = x
+    return n > 0.0 and st[i_live] > LIVE_ARMED and st[i_same] >= n
+
+
+@njit(cache=True, inline="always")
 def frozen_readings(f: float, pg: float, prm: np.ndarray, base: int, st: np.ndarray,
                     sb: int) -> bool:
     """Update the repeat counters and tell whether the force or pressure reading is frozen.
+
+    A reading's check is armed once more than :data:`LIVE_ARMED` of its samples reverse
+    the direction of its last change (a running fraction over :data:`LIVE_SAMPLES`): a
+    noisy sensor. A noise-free reading (a twin without noise) never arms it.
 
     Parameters
     ----------
@@ -166,25 +190,20 @@ def frozen_readings(f: float, pg: float, prm: np.ndarray, base: int, st: np.ndar
         Force reading [N].
     pg : float
         Gauge pressure reading [Pa].
-    prm : ndarray
-        Array holding :data:`DETECT_PARAMS` at ``base``.
-    base : int
-        Offset of the parameters.
-    st : ndarray
-        Array holding :data:`DETECT_STATE` at ``sb`` (updated).
-    sb : int
-        Offset of the state.
+    prm, base : ndarray, int
+        Array holding :data:`DETECT_PARAMS` at offset ``base``.
+    st, sb : ndarray, int
+        Array holding :data:`DETECT_STATE` at offset ``sb`` (updated).
 
     Returns
     -------
     bool
     """
-    st[sb + DS.F_SAME] = frozen_count(f, st[sb + DS.F_LAST], st[sb + DS.F_SAME])
-    st[sb + DS.P_SAME] = frozen_count(pg, st[sb + DS.P_LAST], st[sb + DS.P_SAME])
-    st[sb + DS.F_LAST] = f
-    st[sb + DS.P_LAST] = pg
     n = prm[base + DP.FROZEN_SAMPLES]
-    return n > 0.0 and (st[sb + DS.F_SAME] >= n or st[sb + DS.P_SAME] >= n)
+    f_frozen = _frozen(f, st, sb + DS.F_LAST, sb + DS.F_SAME, sb + DS.F_LIVE, sb + DS.F_DIR, n)
+    p_frozen = _frozen(pg, st, sb + DS.P_LAST, sb + DS.P_SAME, sb + DS.P_LIVE, sb + DS.P_DIR,
+                       n)
+    return f_frozen or p_frozen
 
 
 @njit(cache=True, inline="always")
@@ -198,14 +217,10 @@ def latch_update(t: float, safe_now: bool, prm: np.ndarray, base: int, st: np.nd
         Sample time [s].
     safe_now : bool
         Whether a safeguard asks for the safe state at this sample.
-    prm : ndarray
-        Array holding :data:`DETECT_PARAMS` at ``base``.
-    base : int
-        Offset of the parameters.
-    st : ndarray
-        Array holding :data:`DETECT_STATE` at ``sb`` (updated).
-    sb : int
-        Offset of the state.
+    prm, base : ndarray, int
+        Array holding :data:`DETECT_PARAMS` at offset ``base``.
+    st, sb : ndarray, int
+        Array holding :data:`DETECT_STATE` at offset ``sb`` (updated).
 
     Returns
     -------
@@ -235,14 +250,10 @@ def pressure_drift_time(rate_psi_s: float, *, period_s: float = 0.025,
     ----------
     rate_psi_s : float
         Drift rate [psi/s], either sign.
-    period_s : float
-        PWM period T [s].
-    window_periods : float
-        Window W [periods].
-    eps_psi : float
-        Allowance per window [psi].
-    persist_periods : int
-        Persistence [periods].
+    period_s, window_periods : float
+        PWM period T [s] and window W [periods].
+    eps_psi, persist_periods : float, int
+        Allowance per window [psi] and persistence [periods].
 
     Returns
     -------
@@ -281,16 +292,14 @@ def force_drift_time(rate_n_s: float, force_n: float, *, mismatch_n: float = 0.0
         Drift rate r [N/s], either sign, non-zero.
     force_n : float
         Model force F0 at the operating point [N], >= 0.
-    mismatch_n : float
-        The force model's own mismatch m = F - F_model there [N].
-    tracking : bool
-        Whether the force loop tracks the biased reading.
+    mismatch_n, tracking : float, bool
+        The force model's own mismatch m = F - F_model there [N]; whether the force loop
+        tracks the biased reading.
     tolerance_n, fraction : float
         Plausibility tolerance [N] and fraction [-].
-    filter_hz : float
-        Force filter corner [Hz] (its time constant delays the filtered drift).
-    persist_s : float
-        Plausibility persistence [s].
+    filter_hz, persist_s : float
+        Force filter corner [Hz] (its time constant delays the filtered drift) and the
+        plausibility persistence [s].
 
     Returns
     -------

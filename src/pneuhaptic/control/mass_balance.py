@@ -22,7 +22,8 @@ uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
   against the twin's valves are off by -36 % to +150 % per period (low near the dead
   band, high when the previous period ended with the valve open), a duty just above a
   map's dead band may not lift the valve at all, and the gas law's neglect of the
-  temperature adds up to 20 %;
+  temperature adds up to 20 %; each bound is taken at the measured pressure -/+
+  ``P_MARGIN_PSI`` (0.05 psi, the side that widens it);
 * plus ``spill`` (0.25) of the previous period's flow when that period ended with the
   valve still open (duty above ``SPILL_DUTY``): the valve closes after the period
   boundary;
@@ -69,6 +70,10 @@ DUTY_MARGIN = 0.06
 period of pull-in delay (the twin's inlet does not lift at 19 % where eq. 7 says 16 %)."""
 SPILL_DUTY = 0.85
 """Latched duty [0-1] above which a valve is taken to be still open at the period's end."""
+P_MARGIN_PSI = 0.05
+"""Pressure uncertainty [psi] (5 sigma of the sensor noise) at which the flow bounds are
+taken: near a zero drop the Lee law's square root makes a small pressure error a large flow
+error (a vent at a quantised 0 psig reading)."""
 OVERRIDE_MARGIN_PSI = 2.0
 """Below the hard limit by this much [psi] the actuator layer may vent mid-period."""
 
@@ -110,22 +115,16 @@ def pack_mass_balance(pwm_hz: float, hard_limit_psig: float, *, window_periods: 
 
     Parameters
     ----------
-    pwm_hz : float
-        PWM frequency the controller's valves run at [Hz]; 0 disables the check.
-    hard_limit_psig : float
-        The controller's hard pressure limit [psi gauge].
+    pwm_hz, hard_limit_psig : float
+        PWM frequency of the valves [Hz] (0 disables the check); the hard limit [psig].
     window_periods : float
         Window W [periods], >= 1.
-    flow_lo, flow_hi : float
-        Bounds of the valve flow as fractions of the map's flow [-].
-    spill : float
-        Fraction of the previous period's flow allowed after its end [-].
-    comp_frac : float
-        Relative uncertainty of the compression term [-].
-    eps_psi : float
-        Sensor allowance per window [psi].
-    persist_periods : float
-        Periods a disagreement (or agreement, to clear) must persist [periods].
+    flow_lo, flow_hi, spill, comp_frac : float
+        Valve-flow bounds as fractions of the map's flow, the fraction of the previous
+        period's flow allowed after its end, and the compression term's uncertainty [-].
+    eps_psi, persist_periods : float
+        Sensor allowance per window [psi]; periods a disagreement (or agreement, to clear)
+        must persist [periods].
 
     Returns
     -------
@@ -152,7 +151,8 @@ def restart_mass_balance(state: np.ndarray, base: int) -> None:
 
 @njit(cache=True, inline="always")
 def _valve_rates(pa, duty_in, duty_out, alloc, abase):
-    """Inlet and outlet flows [standard m^3/s] at ``duty -/+ DUTY_MARGIN``, and full vent."""
+    """Inlet and outlet flows [standard m^3/s], low and high (duty -/+ DUTY_MARGIN, pressure
+    -/+ P_MARGIN_PSI), and the full vent's."""
     k = alloc[abase + AL.LEE_K]
     ft = alloc[abase + AL.F_T]
     p = pa / PA_PER_PSI
@@ -160,14 +160,17 @@ def _valve_rates(pa, duty_in, duty_out, alloc, abase):
     p_exh = alloc[abase + AL.P_EXHAUST_PA] / PA_PER_PSI
     ia, ib, ic = alloc[abase + AL.IN_A], alloc[abase + AL.IN_B], alloc[abase + AL.IN_C]
     oa, ob, oc = alloc[abase + AL.OUT_A], alloc[abase + AL.OUT_B], alloc[abase + AL.OUT_C]
+    p_up = p + P_MARGIN_PSI  # the bladder's pressure, high and low
+    p_dn = p - P_MARGIN_PSI
     in_lo = in_hi = out_lo = out_hi = 0.0
     if duty_in > 0.0:
-        in_lo = signed_map_flow(duty_in - DUTY_MARGIN, ia, ib, ic, p_sup, p, k, ft)
-        in_hi = signed_map_flow(min(duty_in + DUTY_MARGIN, 1.0), ia, ib, ic, p_sup, p, k, ft)
+        in_lo = signed_map_flow(duty_in - DUTY_MARGIN, ia, ib, ic, p_sup, p_up, k, ft)
+        in_hi = signed_map_flow(min(duty_in + DUTY_MARGIN, 1.0), ia, ib, ic, p_sup, p_dn, k, ft)
     if duty_out > 0.0:
-        out_lo = signed_map_flow(duty_out - DUTY_MARGIN, oa, ob, oc, p, p_exh, k, ft)
-        out_hi = signed_map_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p, p_exh, k, ft)
-    vent = signed_map_flow(1.0, oa, ob, oc, p, p_exh, k, ft)
+        out_lo = signed_map_flow(duty_out - DUTY_MARGIN, oa, ob, oc, p_dn, p_exh, k, ft)
+        out_hi = signed_map_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p_up, p_exh, k,
+                                 ft)
+    vent = signed_map_flow(1.0, oa, ob, oc, p_up, p_exh, k, ft)
     return in_lo, in_hi, out_lo, out_hi, vent
 
 
@@ -307,10 +310,8 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
         Measured gauge pressure and the atmosphere [Pa].
     z : float
         Measured compression [m] (its change since the last sample is the compression).
-    n : float
-        Polytropic exponent [-].
-    v_min, v_max : float
-        Identified volume bounds [m^3] (``v_max``: the uncompressed volume).
+    n, v_min, v_max : float
+        Polytropic exponent [-]; identified volume bounds [m^3] (``v_max`` uncompressed).
     c_zp, c_z2p : float
         The force model's zP [N/(mm psi)] and z^2 P [N/(mm^2 psi)] coefficients: the
         contact area ``dF/dP``.
