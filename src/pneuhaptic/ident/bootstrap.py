@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["DEFAULT_RESAMPLES", "block_labels", "bootstrap", "percentile_intervals"]
+__all__ = ["DEFAULT_RESAMPLES", "block_labels", "bootstrap", "bootstrap_counts", "percentile_intervals"]
 
 DEFAULT_RESAMPLES = 200
 """Bootstrap resamples used by the estimators unless told otherwise."""
@@ -39,6 +39,38 @@ def block_labels(groups: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
     order = np.argsort(inverse, kind="stable")
     splits = np.cumsum(np.bincount(inverse, minlength=labels.size))[:-1]
     return labels, np.split(order, splits)
+
+
+def bootstrap_counts(n_blocks: int, *, n_resamples: int = DEFAULT_RESAMPLES, seed: int = 0,
+                     strata: Sequence[int] | None = None) -> np.ndarray:
+    """How often each block is drawn in each resample (for refits that batch them).
+
+    Parameters
+    ----------
+    n_blocks : int
+        Number of blocks (>= 2).
+    n_resamples : int
+        Resamples drawn.
+    seed : int
+        Seed of the resampling.
+    strata : sequence of int, optional
+        Stratum of each block; blocks are then drawn within their stratum.
+
+    Returns
+    -------
+    ndarray, shape (n_resamples, n_blocks)
+        Counts; each row sums to ``n_blocks``.
+    """
+    if n_blocks < 2:
+        raise ValueError(f"bootstrap needs at least 2 blocks, got {n_blocks}")
+    rng = np.random.default_rng(seed)
+    groups = ([np.arange(n_blocks)] if strata is None else
+              [np.flatnonzero(np.asarray(strata) == s) for s in np.unique(strata)])
+    counts = np.zeros((n_resamples, n_blocks))
+    for i in range(n_resamples):
+        for g in groups:
+            counts[i, g] += np.bincount(rng.integers(0, g.size, size=g.size), minlength=g.size)
+    return counts
 
 
 def bootstrap(n_blocks: int, refit: Callable[[np.ndarray], np.ndarray | None], *,
@@ -67,16 +99,8 @@ def bootstrap(n_blocks: int, refit: Callable[[np.ndarray], np.ndarray | None], *
     ndarray, shape (r, p)
         The refitted values of the ``r <= n_resamples`` usable resamples.
     """
-    if n_blocks < 2:
-        raise ValueError(f"bootstrap needs at least 2 blocks, got {n_blocks}")
-    rng = np.random.default_rng(seed)
-    groups = ([np.arange(n_blocks)] if strata is None else
-              [np.flatnonzero(np.asarray(strata) == s) for s in np.unique(strata)])
     out = []
-    for _ in range(n_resamples):
-        counts = np.zeros(n_blocks)
-        for g in groups:
-            counts[g] += np.bincount(rng.integers(0, g.size, size=g.size), minlength=g.size)
+    for counts in bootstrap_counts(n_blocks, n_resamples=n_resamples, seed=seed, strata=strata):
         v = refit(counts)
         if v is not None and np.all(np.isfinite(v)):
             out.append(np.asarray(v, float))

@@ -10,7 +10,7 @@ import pandas as pd
 from scipy import optimize
 
 from ..errors import IdentificationError
-from .bootstrap import bootstrap, percentile_intervals
+from .bootstrap import bootstrap_counts, percentile_intervals
 from .guards import at_bounds, rank_deficient
 
 __all__ = ["FLOW_HINTS", "duty_band", "fit_power", "flow_blocks", "flow_guards", "flow_intervals",
@@ -175,15 +175,12 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     np.add.at(jtj, inverse, jac[:, :, None] * jac[:, None, :])
     np.add.at(jtr, inverse, jac * resid[:, None])
 
-    def refit(counts: np.ndarray) -> np.ndarray | None:
-        try:
-            step = np.linalg.solve(np.tensordot(counts, jtj, axes=1), -np.tensordot(counts, jtr, axes=1))
-        except np.linalg.LinAlgError:
-            return None
-        xb = np.clip(x + step, LOWER, UPPER)
-        return np.array([np.exp(xb[0]), xb[1], xb[2]])
-
-    samples = bootstrap(k, refit, n_resamples=n_resamples, seed=seed)
+    draws = bootstrap_counts(k, n_resamples=n_resamples, seed=seed)
+    a = np.einsum("bk,kij->bij", draws, jtj)  # every resample's normal equations at once
+    ok = np.linalg.cond(a) < 1e12
+    step = np.linalg.solve(a[ok], -(draws[ok] @ jtr)[..., None])[..., 0]
+    xb = np.clip(x[None, :] + step, LOWER, UPPER)
+    samples = np.column_stack([np.exp(xb[:, 0]), xb[:, 1], xb[:, 2]])
     if samples.shape[0] < 20:
         return {}, np.empty((0, 3))
     at = np.percentile(lohm, [10, 50, 90])

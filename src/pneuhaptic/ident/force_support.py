@@ -8,7 +8,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import IdentificationError
-from .bootstrap import block_labels, bootstrap, percentile_intervals
+from .bootstrap import block_labels, bootstrap_counts, percentile_intervals
 
 __all__ = ["TERM_HINT", "basis_terms", "check_range", "contact_cycles", "force_intervals",
            "prediction_halfwidth"]
@@ -139,14 +139,10 @@ def force_intervals(x: np.ndarray, f: np.ndarray, coef: np.ndarray, resid: np.nd
         strata = list(np.unique(level, return_inverse=True)[1]) if counts.min() >= 5 else None
         m_min = int(counts.min()) if strata is not None else k
 
-        def refit(c: np.ndarray) -> np.ndarray | None:
-            a = np.tensordot(c, xtx, axes=1)
-            try:
-                return np.linalg.solve(a, np.tensordot(c, xtf, axes=1))
-            except np.linalg.LinAlgError:
-                return None
-
-        samples = bootstrap(k, refit, n_resamples=n_resamples, seed=seed, strata=strata)
+        draws = bootstrap_counts(k, n_resamples=n_resamples, seed=seed, strata=strata)
+        a = np.einsum("bk,kij->bij", draws, xtx)  # every resample's normal equations at once
+        ok = np.linalg.cond(a) < 1e12
+        samples = np.linalg.solve(a[ok], (draws[ok] @ xtf)[..., None])[..., 0]
         ci = percentile_intervals(names, samples, center=coef,
                                   inflation=float(np.sqrt(m_min / (m_min - 1))))
         if ci:

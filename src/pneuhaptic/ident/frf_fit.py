@@ -29,7 +29,7 @@ from scipy import optimize
 
 from ..errors import IdentificationError
 from ..models.second_order import gain_db
-from .bootstrap import bootstrap, percentile_intervals
+from .bootstrap import bootstrap_counts, percentile_intervals
 from .guards import at_bounds, rank_deficient
 
 __all__ = ["BOUNDS", "FitKind", "ResponseFit", "bandwidth_rad_s", "fit_response", "model_response",
@@ -323,21 +323,15 @@ def response_intervals(freq_hz: np.ndarray, r: ResponseFit, *, kind: FitKind, n_
     if n_resamples <= 0 or m < r.x.size + 2:
         return {}
     rows = np.tile(np.arange(m), r.jac.shape[0] // m)
-
-    def refit(counts: np.ndarray) -> np.ndarray | None:
-        if np.count_nonzero(counts) < 3:
-            return None
-        c = counts[rows]
-        jw = r.jac * c[:, None]
-        try:
-            step = np.linalg.solve(r.jac.T @ jw, -(jw.T @ r.fun))
-        except np.linalg.LinAlgError:
-            return None
-        return _values(kind, np.clip(r.x + step, r.lower, r.upper))
-
+    draws = bootstrap_counts(m, n_resamples=n_resamples, seed=seed)
+    draws = draws[np.count_nonzero(draws, axis=1) >= 3]
+    c = draws[:, rows]  # every resample's row weights; its normal equations at once
+    a = np.einsum("bq,qi,qj->bij", c, r.jac, r.jac)
+    ok = np.linalg.cond(a) < 1e12
+    step = np.linalg.solve(a[ok], -np.einsum("bq,qi,q->bi", c[ok], r.jac, r.fun)[..., None])[..., 0]
+    samples = np.array([_values(kind, np.clip(r.x + st, r.lower, r.upper)) for st in step])
     names = ["zeta", "wn_rad_s", "bandwidth_hz"] + (["gain", "delay_s"] if kind == "complex" else [])
-    samples = bootstrap(m, refit, n_resamples=n_resamples, seed=seed)
-    if samples.size == 0:
+    if samples.shape[0] < 20:
         return {}
     p = len(names)
     return percentile_intervals(names, samples[:, :p], center=_values(kind, r.x)[:p],
