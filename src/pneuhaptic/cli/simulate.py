@@ -97,12 +97,18 @@ def check(args: argparse.Namespace) -> None:
     supply = params.environment.supply_psig
     check_pressure("--initial-psi", args.initial_psi, lo=0.0, hi=supply,
                    why=f"atmospheric pressure up to the supply of the twin, {supply:g} psig")
-    n = _duration(args) * params.sensors.sample_rate_hz
+    if args.out is not None:
+        check_out("--out", args.out)
+    _check_size(args, _duration(args) * params.sensors.sample_rate_hz,
+                "--profile-file" if args.profile == "file" else "--duration-s")
+
+
+def _check_size(args: argparse.Namespace, n: float, flag: str) -> None:
+    """Refuse a run of ``n`` samples that exceeds the memory budget (kept) or the disk (--out)."""
     if args.out is None:
-        check_memory(args, "--duration-s", n * BYTES_PER_SAMPLE_IN_MEMORY,
+        check_memory(args, flag, n * BYTES_PER_SAMPLE_IN_MEMORY,
                      f"the run records {n:.3g} samples in memory without --out")
     else:
-        check_out("--out", args.out)
         check_disk("--out", args.out, n * BYTES_PER_CSV_ROW * 2)
 
 
@@ -126,6 +132,9 @@ def run(args: argparse.Namespace) -> int:
                                cycles=args.cycles, hold_s=args.hold_s,
                                hold_at_depth=args.hold_at_depth, frequency_hz=args.frequency_hz,
                                duration_s=args.duration_s, profile_file=args.profile_file)
+    if args.profile == "file" and args.duration_s is None:  # its length is known once read
+        check_duration("--profile-file", profile.duration_s)
+        _check_size(args, profile.duration_s * params.sensors.sample_rate_hz, "--profile-file")
     result = sim.run(profile, duty_in_pct=args.duty_in, duty_out_pct=args.duty_out, params=params,
                      initial_psig=args.initial_psi, duration_s=args.duration_s, seed=args.seed,
                      out=args.out)

@@ -2,15 +2,13 @@
 
 Crash safety, for every log the package writes:
 
-* a log is written under a temporary name (or as ``<log>.partial.csv`` while it is
-  recorded) and only renamed to its final name when complete, so the final name never
-  holds a half-written file;
+* a log is written under a temporary name (or ``<log>.partial.csv`` while recorded) and
+  renamed to its final name when complete: the final name never holds a partial file;
 * the sidecar ``<log>.json`` says ``"status": "complete"`` only after the final file exists
   (an older sidecar of the same name is removed before the rename);
-* a run that starts writing a log first removes what a killed run left for the same log
-  (its ``.partial.csv`` and sidecar) and any hidden temporary file in the folder whose
-  writing process is gone, with a warning naming them;
-* every sidecar carries ``"provenance"`` (:func:`pneuhaptic.provenance.collect`).
+* a run that starts a log first removes what a killed run left for it (``.partial.csv``
+  and sidecar) and hidden temporary files in the folder whose writer is gone (a warning
+  names them); every sidecar carries ``"provenance"`` (:func:`pneuhaptic.provenance.collect`).
 """
 
 from __future__ import annotations
@@ -96,10 +94,8 @@ def write_json_atomic(path: str | Path, data: dict[str, Any]) -> Path:
 
 
 def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
     try:
-        os.kill(pid, 0)
+        os.kill(pid, 0)  # signal 0: only asks whether the process exists
     except ProcessLookupError:
         return False
     except PermissionError:
@@ -124,13 +120,11 @@ def remove_stale(path: str | Path) -> list[Path]:
     removed = []
     partial = final.with_name(final.name + ".partial.csv")
     side = partial.with_name(partial.name + ".json")
-    pid = None
-    if side.exists():
-        try:
-            pid = int(json.loads(side.read_text()).get("writer_pid", 0)) or None
-        except (ValueError, TypeError, AttributeError, OSError):
-            pid = None
-    if pid is None or not _alive(pid):
+    try:
+        pid = int(json.loads(side.read_text()).get("writer_pid", 0)) if side.exists() else 0
+    except (ValueError, TypeError, AttributeError, OSError):
+        pid = 0
+    if not pid or not _alive(pid):
         for p in (partial, side):
             if p.exists():
                 p.unlink(missing_ok=True)
@@ -169,14 +163,12 @@ def _finish(tmp: Path, final: Path, metadata: dict[str, Any] | None) -> None:
 def _fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
     except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+        pass  # not every file system syncs a folder
 
 
 def write_log(frame: pd.DataFrame, path: str | Path, *,
@@ -353,5 +345,5 @@ class StreamingLog:
 
     def remove_partial(self) -> None:
         """Delete the partial file and its sidecar."""
-        for p in (self.path, self.path.with_name(self.path.name + ".json")):
-            p.unlink(missing_ok=True)
+        self.path.unlink(missing_ok=True)
+        self.path.with_name(self.path.name + ".json").unlink(missing_ok=True)

@@ -117,7 +117,17 @@ class SimulationResult:
         return pd.DataFrame(self._all(), columns=list(self.channels))
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write a CSV log (one header row) and a JSON metadata sidecar ``<path>.json``."""
+        """Write a CSV log (one header row) and a JSON metadata sidecar ``<path>.json``.
+
+        Parameters
+        ----------
+        path : str or Path
+            Destination (``.csv``; ``.parquet`` writes Parquet).
+
+        Returns
+        -------
+        Path
+        """
         path = Path(path)
         from ..io.logs import write_log
 
@@ -125,7 +135,17 @@ class SimulationResult:
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Write a Parquet log and its JSON metadata sidecar."""
+        """Write a Parquet log and its JSON metadata sidecar.
+
+        Parameters
+        ----------
+        path : str or Path
+            Destination (``.parquet``).
+
+        Returns
+        -------
+        Path
+        """
         return self.to_csv(path)  # write_log picks the format from the suffix
 
     def summary(self) -> dict[str, float]:

@@ -96,6 +96,8 @@ def simulate(profile: Profile, controller: CompiledController, *,
         Simulated time [s]; defaults to the profile's duration.
     seed : int
         Seed of the sensor noise.
+    metadata : dict, optional
+        Extra entries of the run's metadata (and of its log's sidecar).
     stream_to : path, optional
         Record the log to this file while the run goes (:class:`~pneuhaptic.io.writers.StreamingLog`):
         the kernel loop runs ``chunk_s`` of simulated time at a time into one fixed buffer,
