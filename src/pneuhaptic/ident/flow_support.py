@@ -135,9 +135,8 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
                    n_resamples: int, seed: int = 0) -> tuple[dict[str, tuple[float, float]], np.ndarray]:
     """95 % block-bootstrap intervals of a, b, c and of the duty at three measured Lohm.
 
-    Each resample draws the blocks with replacement; its fit is the one-step (linearised)
-    bootstrap: one Gauss-Newton step from the full fit, with each block's normal equations
-    (``J_b^T J_b``, ``J_b^T r_b`` at the full fit) counted as often as it is drawn. The
+    Each resample draws the blocks with replacement and is refitted from the full fit
+    (:func:`refit_batch`, all resamples at once, on at most ~2,000 evenly thinned samples). The
     percentile intervals are widened by ``sqrt(k / (k - 3))`` for ``k`` blocks and the
     three parameters (HC1, as for eq. 8: few blocks and a nonlinear fit) and kept
     within the fit's bounds (c in 0-99 %, b in 0.05-3).
@@ -167,19 +166,9 @@ def flow_intervals(duty: np.ndarray, lohm: np.ndarray, blocks: np.ndarray, x: np
     k = labels.size
     if n_resamples <= 0 or k < 4:
         return {}, np.empty((0, 3))
-    t = np.exp(x[0]) * lohm ** (-x[1])
-    jac = np.column_stack([t, -t * np.log(lohm), np.ones_like(lohm)])
-    resid = t + x[2] - duty
-    jtj = np.zeros((k, 3, 3))
-    jtr = np.zeros((k, 3))
-    np.add.at(jtj, inverse, jac[:, :, None] * jac[:, None, :])
-    np.add.at(jtr, inverse, jac * resid[:, None])
-
+    step = max(1, duty.size // 2000)  # the refits on at most ~2,000 samples, thinned evenly
     draws = bootstrap_counts(k, n_resamples=n_resamples, seed=seed)
-    a = np.einsum("bk,kij->bij", draws, jtj)  # every resample's normal equations at once
-    ok = np.linalg.cond(a) < 1e12
-    step = np.linalg.solve(a[ok], -(draws[ok] @ jtr)[..., None])[..., 0]
-    xb = np.clip(x[None, :] + step, LOWER, UPPER)
+    xb = refit_batch(duty[::step], lohm[::step], draws[:, inverse[::step]], x)
     samples = np.column_stack([np.exp(xb[:, 0]), xb[:, 1], xb[:, 2]])
     if samples.shape[0] < 20:
         return {}, np.empty((0, 3))
@@ -249,3 +238,65 @@ def duty_band(samples: np.ndarray, lohm: Any) -> tuple[np.ndarray, np.ndarray]:
     d = samples[:, 0, None] * x.ravel()[None, :] ** (-samples[:, 1, None]) + samples[:, 2, None]
     lo, hi = np.percentile(d, [2.5, 97.5], axis=0)
     return lo.reshape(x.shape), hi.reshape(x.shape)
+
+
+def refit_batch(duty: np.ndarray, lohm: np.ndarray, weights: np.ndarray, x0: np.ndarray, *,
+                iterations: int = 15) -> np.ndarray:
+    """Weighted bounded refits of ``DC = a L^(-b) + c``, one per row of ``weights``, at once.
+
+    Levenberg-Marquardt iterations from ``x0`` in (ln a, b, c), each resample with its own
+    damping, steps kept within the bounds of :func:`fit_power` and accepted only when they
+    lower that resample's weighted sum of squares.
+
+    Parameters
+    ----------
+    duty, lohm : ndarray, shape (n,)
+        Samples [%], [Lohm].
+    weights : ndarray, shape (r, n)
+        How often each sample counts in each resample.
+    x0 : ndarray, shape (3,)
+        Start (the full fit) in (ln a, b, c).
+    iterations : int
+        Iterations.
+
+    Returns
+    -------
+    ndarray, shape (r, 3)
+        The refitted (ln a, b, c).
+    """
+    r = weights.shape[0]
+    x = np.tile(np.asarray(x0, float), (r, 1))
+    lam = np.full(r, 1e-3)
+    log_l = np.log(lohm)
+
+    def sse(xx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.exp(xx[:, :1]) * lohm[None, :] ** (-xx[:, 1:2])
+        res = t + xx[:, 2:3] - duty[None, :]
+        return np.sum(weights * res**2, axis=1), t, res
+
+    cost, t, res = sse(x)
+    for _ in range(iterations):
+        wt = weights * t
+        wtl = wt * log_l[None, :]
+        a = np.empty((r, 3, 3))
+        a[:, 0, 0] = np.sum(wt * t, axis=1)
+        a[:, 0, 1] = a[:, 1, 0] = -np.sum(wtl * t, axis=1)
+        a[:, 0, 2] = a[:, 2, 0] = np.sum(wt, axis=1)
+        a[:, 1, 1] = np.sum(wtl * t * log_l[None, :], axis=1)
+        a[:, 1, 2] = a[:, 2, 1] = -np.sum(wtl, axis=1)
+        a[:, 2, 2] = np.sum(weights, axis=1)
+        g = np.column_stack([np.sum(wt * res, axis=1), -np.sum(wtl * res, axis=1),
+                             np.sum(weights * res, axis=1)])
+        damp = a + lam[:, None, None] * (np.eye(3)[None] * np.diagonal(a, axis1=1, axis2=2)[:, None, :]
+                                          + 1e-12 * np.eye(3)[None])
+        try:
+            step = np.linalg.solve(damp, -g[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            break
+        trial = np.clip(x + step, LOWER, UPPER)
+        c_new, t_new, r_new = sse(trial)
+        better = c_new < cost
+        x[better], cost[better] = trial[better], c_new[better]
+        t[better], res[better] = t_new[better], r_new[better]
+        lam = np.where(better, lam / 3, lam * 5)
+    return x
