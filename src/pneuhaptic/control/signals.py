@@ -49,8 +49,19 @@ ST_IMPLAUSIBLE = 32
 ST_SAFE = 64
 """The safe state (vent or hold) is active."""
 
+ST_PRESSURE_LIMIT = 1 << 13
+"""Actuator layer: the predicted pressure reached the hard limit; vent at once."""
+ST_NO_COMMAND = 1 << 14
+"""Set by a controller: no new command this sample (the actuator repeats the last one
+for at most its watchdog timeout)."""
+ST_WATCHDOG = 1 << 15
+"""Actuator layer: no command for longer than the watchdog timeout; safe-state vent."""
+ST_HOLD_FALLBACK = 1 << 16
+"""Actuator layer: a safe-state hold vented (pressure rose, no reading, or timeout)."""
+
 STATUS_BITS: dict[str, int] = {
     "nan_command": ST_NAN_COMMAND, "invalid": ST_INVALID, "overpressure": ST_OVERPRESSURE,
     "inflow_limit": ST_INFLOW_LIMIT, "stale": ST_STALE, "implausible": ST_IMPLAUSIBLE,
-    "safe": ST_SAFE}
+    "safe": ST_SAFE, "pressure_limit": ST_PRESSURE_LIMIT, "no_command": ST_NO_COMMAND,
+    "watchdog": ST_WATCHDOG, "hold_fallback": ST_HOLD_FALLBACK}
 """Name -> bit of every status flag."""

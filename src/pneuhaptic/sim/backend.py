@@ -36,7 +36,7 @@ from ..physics.lee import lee_coefficient, temperature_factor
 from ..units import PA_PER_PSI
 from .faults import pack_faults
 from .integrator import advance, initial_state
-from .layouts import LOG, METER_PORTS, SETUP, TRUTH, P, Y, pack_plant
+from .layouts import LOG, METER_PORTS, SETUP, TRUTH, P, W, Y, pack_plant
 from .params import TwinParams
 from .profiles import Profile
 from .sensors import sample_sensors, seed_rng
@@ -238,7 +238,7 @@ class TwinBackend:
         out : ndarray, shape (CMD.size,)
             Sanitised in place by the actuator layer.
         """
-        actuate(out, self.aprm, self._drive)
+        actuate(self._t, self._meas, out, self.aprm, self.pwm, W.ACTUATOR, self._drive)
         self._out[:] = out
 
     def advance(self, t_end_s: float) -> None:

@@ -250,6 +250,10 @@ class SensorParams:
     flow_full_scale_lpm, flow_noise_lpm, flow_time_constant_s : float
         Flow meter (Omron D6F-20A6 style): full scale [SLPM], noise [SLPM] and first-order
         response time [s]. It reads forward flow only and saturates at full scale.
+    pressure_min_psig, pressure_max_psig : float
+        Range of the pressure transducer [psi gauge]; readings saturate at its ends. The
+        default (-15 to 50 psig, a compound transducer) covers the bench procedures, the
+        sealed compression's ~41 psig among them.
     """
 
     sample_rate_hz: float = 1000.0
@@ -262,14 +266,65 @@ class SensorParams:
     flow_full_scale_lpm: float = 20.0
     flow_noise_lpm: float = 0.05
     flow_time_constant_s: float = 0.05
+    pressure_min_psig: float = -15.0
+    pressure_max_psig: float = 50.0
 
     def __post_init__(self) -> None:
         _check_positive(self, "sample_rate_hz")
+        _check_finite(self, "pressure_min_psig")
+        _check_finite(self, "pressure_max_psig")
+        if not self.pressure_min_psig < 0.0 < self.pressure_max_psig:
+            raise ParameterError(
+                f"SensorParams: pressure range {self.pressure_min_psig!r} to "
+                f"{self.pressure_max_psig!r} psig: expected min < 0 < max")
         if self.sample_rate_hz > 20000:
             raise ParameterError(
                 f"SensorParams.sample_rate_hz={self.sample_rate_hz!r}: expected at most 20 kHz")
         for f in fields(self):
-            if f.name != "sample_rate_hz":
+            if f.name not in ("sample_rate_hz", "pressure_min_psig", "pressure_max_psig"):
                 _check_positive(self, f.name, allow_zero=True)
         _check_positive(self, "flow_full_scale_lpm")
         _check_positive(self, "flow_time_constant_s")
+
+
+@dataclass(frozen=True)
+class ReliefValveParams:
+    """A spring-loaded relief valve from the bladder to atmosphere (the ``[relief_valve]``
+    table).
+
+    Its lift grows linearly from 0 at ``cracking_psig`` to 1 at ``cracking_psig +
+    full_open_overpressure_psi`` (the accumulation), and its flow is the Lee law of
+    ``lohm`` at that lift. The default cracks at 11.5 psig and is fully open at the 12 psig
+    hard limit; 180 Lohm pass 40 SLPM there, above the 33 SLPM of a stuck-open inlet on a
+    30 psig supply (26.7 SLPM) plus a 20 mm/s compression (6.2 SLPM); the sizing is in
+    ``docs/safety.md``. ``lohm = inf`` removes it (bench procedures with no person on the
+    device, :func:`pneuhaptic.sim.relief.without_relief`).
+
+    Attributes
+    ----------
+    cracking_psig : float
+        Cracking (set) pressure [psi gauge].
+    lohm : float
+        Flow resistance fully open [Lohm]; inf = no relief valve.
+    full_open_overpressure_psi : float
+        Overpressure above cracking at which it is fully open (accumulation) [psi].
+    """
+
+    cracking_psig: float = 11.5
+    lohm: float = 180.0
+    full_open_overpressure_psi: float = 0.5
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "cracking_psig")
+        _check_positive(self, "lohm", allow_inf=True)
+        _check_positive(self, "full_open_overpressure_psi")
+
+    @property
+    def fitted(self) -> bool:
+        """Whether the twin has a relief valve (finite ``lohm``)."""
+        return math.isfinite(self.lohm)
+
+    @property
+    def full_open_psig(self) -> float:
+        """Pressure at which it is fully open [psi gauge]."""
+        return self.cracking_psig + self.full_open_overpressure_psi

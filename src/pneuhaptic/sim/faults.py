@@ -56,6 +56,8 @@ KINDS: dict[str, tuple[int, str, float, float, str]] = {
     "outlets_stuck_closed": (K.F_OUTLETS_CLOSED, "-", 0.0, 1.0, "both outlet valves shut"),
     "supply_loss": (K.F_SUPPLY_LOSS, "-", 0.0, 1.0, "supply pressure falls to atmospheric"),
     "leak": (K.F_LEAK, "Lohm", 3000.0, 1.0, "a leak from the bladder to atmosphere"),
+    "power_loss": (K.F_POWER_LOSS, "-", 0.0, 1.0,
+                   "valve power lost: every valve de-energised (normally closed: sealed)"),
 }
 SENSOR_FAULTS = {"force_dropout", "pressure_dropout", "force_stuck", "pressure_stuck",
                  "force_drift", "pressure_drift", "stale"}

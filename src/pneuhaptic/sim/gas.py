@@ -52,8 +52,10 @@ def port_flows(p, prm, setup, xin, xo1, xo2):
     Returns
     -------
     q_in, q_reg, q_out, q_leak : float
-        Inlet valve (into the bladder), regulator port (into), outlet valves (out of), leak
-        (out of); each signed [SLPM].
+        Inlet valve (into the bladder), regulator port (into), outlet valves (out of), leak,
+        relief valve and open dump valve (out of, to atmosphere); each signed [SLPM]. The
+        spring relief valve's lift grows linearly from 0 at its cracking pressure to 1 at
+        its full-open pressure (Lee law at that lift).
     """
     p_psia = p * INV_PSI
     q_in = 0.0
@@ -69,6 +71,11 @@ def port_flows(p, prm, setup, xin, xo1, xo2):
     q_leak = 0.0
     if prm[P.LEE_LEAK] > 0.0:
         q_leak = lee_flow_coef(p_psia, prm[P.P_ATM_PSIA], prm[P.LEE_LEAK])
+    if prm[P.LEE_RELIEF] > 0.0 and p_psia > prm[P.RELIEF_CRACK_PSIA]:
+        lift = min((p_psia - prm[P.RELIEF_CRACK_PSIA]) * prm[P.RELIEF_SPAN_INV], 1.0)
+        q_leak += lift * lee_flow_coef(p_psia, prm[P.P_ATM_PSIA], prm[P.LEE_RELIEF])
+    if prm[P.DUMP_OPEN] > 0.0 and prm[P.LEE_DUMP] > 0.0:
+        q_leak += lee_flow_coef(p_psia, prm[P.P_ATM_PSIA], prm[P.LEE_DUMP])
     return q_in, q_reg, q_out, q_leak
 
 

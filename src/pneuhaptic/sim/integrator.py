@@ -4,7 +4,9 @@ All corners of the valve lifts, all PWM period starts, all control ticks, fault 
 ends and all knots of the compression profile are events, and the integrator (classical
 RK4 or Heun, steps of at most ``P.H_MAX``) lands exactly on each. Between events the
 right-hand side is smooth, so large steps stay accurate. Plant faults (valves stuck, supply
-loss, a leak) act here; sensor faults in :mod:`pneuhaptic.sim.sensors`.
+loss, a leak, a power loss that de-energises every valve: the normally closed ones seal
+the bladder and an optional normally-open dump valve opens) act here; sensor faults in
+:mod:`pneuhaptic.sim.sensors`.
 
 With the compression as a plant state (planned, see :mod:`pneuhaptic.sim.layouts`),
 ``z0, zd`` come from the state and its own dynamics instead of :func:`profile_at`.
@@ -25,6 +27,7 @@ from .layouts import (
     F_LEAK,
     F_OUTLETS_CLOSED,
     F_OUTLETS_OPEN,
+    F_POWER_LOSS,
     F_SUPPLY_LOSS,
     N_VALVES,
     STATE,
@@ -91,6 +94,7 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
         if n_fault > 0:
             pe[P.P_SUP_PSIA] = prm[P.P_SUP_PSIA]
             pe[P.LEE_LEAK] = prm[P.LEE_LEAK]
+            pe[P.DUMP_OPEN] = 0.0
             for i in range(n_fault):
                 b = S.SIZE + F.SIZE * i
                 t0 = setup[b + F.START_S]
@@ -112,6 +116,10 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                     force_out = 1.0
                 elif kind == F_OUTLETS_CLOSED:
                     force_out = 0.0
+                elif kind == F_POWER_LOSS:  # every coil de-energised
+                    force_in = 0.0
+                    force_out = 0.0
+                    pe[P.DUMP_OPEN] = 1.0  # a normally-open dump valve opens
                 elif kind == F_SUPPLY_LOSS:
                     pe[P.P_SUP_PSIA] = prm[P.P_ATM_PSIA]
                 elif kind == F_LEAK:

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..control.actuator import ACT_STATE
 from ..control.signals import CMD, MEAS
 from ..layout import Layout
 from ..physics.lee import lee_coefficient, temperature_factor
@@ -80,6 +81,7 @@ PLANT = Layout("PLANT", [
     *((name, VALVE.size) for name in VALVE_NAMES),
     ("f_noise", 1), ("f_res", 1),  # load cell [N]
     ("p_noise", 1), ("p_res", 1),  # pressure sensor [Pa]
+    ("p_min", 1), ("p_max", 1),  # pressure sensor range, gauge [Pa]; readings saturate
     ("z_noise", 1), ("z_res", 1),  # encoder [m]
     ("flow_fs", 1), ("flow_noise", 1),  # flow meter [SLPM]
     ("flow_tau", 1),  # [s]
@@ -91,6 +93,11 @@ PLANT = Layout("PLANT", [
     ("hyst_len_inv", 1),  # [1/m]
     ("flow_tau_inv", 1),  # [1/s]
     ("method", 1),  # 4 = RK4, 2 = Heun
+    ("relief_crack_psia", 1),  # relief valve cracking pressure [psia]
+    ("relief_span_inv", 1),  # 1 / (full-open pressure - cracking pressure) [1/psi]
+    ("lee_relief", 1),  # relief valve 2 K f_T / L fully open [SLPM/psi]; 0 = none
+    ("lee_dump", 1),  # normally-open dump valve 2 K f_T / L [SLPM/psi]; 0 = none
+    ("dump_open", 1),  # 1 while the dump valve is de-energised (open)
 ])
 """The plant parameter array (units in the comments of the declaration)."""
 P: Any = PLANT.enum
@@ -122,8 +129,11 @@ VSTATE = Layout("VSTATE", [
 """One row of the valve state ``vs`` (shape (N_VALVES, VSTATE.size))."""
 VS: Any = VSTATE.enum
 
-PWM = Layout("PWM", [("next_start_s", 1), ("duty_in", 1), ("duty_out", 1), ("periods", 1)])
-"""The PWM driver: next period start [s], latched inlet/outlet duty [0-1], periods begun."""
+PWM = Layout("PWM", [("next_start_s", 1), ("duty_in", 1), ("duty_out", 1), ("periods", 1),
+                     ("actuator", ACT_STATE.size)])
+"""The PWM driver: next period start [s], latched inlet/outlet duty [0-1], periods begun,
+and the state of the actuator layer in front of it (:data:`~pneuhaptic.control.actuator.ACT_STATE`
+at ``W.ACTUATOR``), so that it persists across the chunks a loop runs."""
 W: Any = PWM.enum
 
 SETUP = Layout("SETUP", [
@@ -144,7 +154,7 @@ F: Any = FAULT.enum
 F_FORCE_NOISE, F_PRESSURE_NOISE, F_FORCE_DROPOUT, F_PRESSURE_DROPOUT = 1, 2, 3, 4
 F_FORCE_STUCK, F_PRESSURE_STUCK, F_FORCE_DRIFT, F_PRESSURE_DRIFT, F_STALE = 5, 6, 7, 8, 9
 F_INLET_OPEN, F_INLET_CLOSED, F_OUTLETS_OPEN, F_OUTLETS_CLOSED = 10, 11, 12, 13
-F_SUPPLY_LOSS, F_LEAK = 14, 15
+F_SUPPLY_LOSS, F_LEAK, F_POWER_LOSS = 14, 15, 16
 
 METER_PORTS: dict[str, float] = {"none": 0.0, "inlet": 1.0, "outlet": 2.0}
 """``BenchSetup.flow_meter`` -> ``S.METER_PORT`` code."""
@@ -198,7 +208,7 @@ def pack_plant(params: TwinParams) -> np.ndarray:
     -------
     ndarray, shape (PLANT.size,)
     """
-    b, e, s = params.bladder, params.environment, params.sensors
+    b, e, s, r = params.bladder, params.environment, params.sensors, params.relief_valve
     k_gas = e.lee_k
     f_t = temperature_factor(e.temperature_f)
     c = b.force_poly_mm_psi
@@ -227,6 +237,8 @@ def pack_plant(params: TwinParams) -> np.ndarray:
         f_res=s.force_resolution_n,
         p_noise=s.pressure_noise_psi * PA_PER_PSI,
         p_res=s.pressure_resolution_psi * PA_PER_PSI,
+        p_min=s.pressure_min_psig * PA_PER_PSI,
+        p_max=s.pressure_max_psig * PA_PER_PSI,
         z_noise=s.z_noise_mm * 1e-3,
         z_res=s.z_resolution_mm * 1e-3,
         flow_fs=s.flow_full_scale_lpm,
@@ -244,4 +256,8 @@ def pack_plant(params: TwinParams) -> np.ndarray:
         hyst_len_inv=1.0 / b.hysteresis_length_m,
         flow_tau_inv=1.0 / s.flow_time_constant_s,
         method=4.0 if params.integrator == "rk4" else 2.0,
+        relief_crack_psia=e.atmosphere_psia + r.cracking_psig,
+        relief_span_inv=1.0 / r.full_open_overpressure_psi,
+        lee_relief=lee_coefficient(r.lohm, k_gas, f_t),
+        lee_dump=lee_coefficient(params.dump_valve_lohm, k_gas, f_t),
     )

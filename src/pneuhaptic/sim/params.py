@@ -35,6 +35,7 @@ nothing here was tuned to it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -50,6 +51,7 @@ from .components import (
     PAPER_EQ4_MM_PSI,
     BladderParams,
     EnvironmentParams,
+    ReliefValveParams,
     SensorParams,
     ValveParams,
     _check_positive,
@@ -77,6 +79,11 @@ class TwinParams:
         Largest integrator step [s]; steps also land on every valve switching edge.
     integrator : {"rk4", "rk2"}
         Classical Runge-Kutta or Heun's method between events.
+    relief_valve : ReliefValveParams
+        The mechanical relief valve on the bladder (``[relief_valve]``; fitted by default).
+    dump_valve_lohm : float
+        A normally-open dump valve to atmosphere that opens when the valves lose power
+        (fault ``power_loss``) [Lohm]; inf (default) = none fitted.
     """
 
     bladder: BladderParams = field(default_factory=BladderParams)
@@ -87,6 +94,8 @@ class TwinParams:
     pwm_hz: float = 40.0
     max_step_s: float = 1e-3
     integrator: Literal["rk4", "rk2"] = "rk4"
+    relief_valve: ReliefValveParams = field(default_factory=ReliefValveParams)
+    dump_valve_lohm: float = math.inf
 
     def __post_init__(self) -> None:
         if self.integrator not in ("rk4", "rk2"):
@@ -98,6 +107,7 @@ class TwinParams:
         if not 1.0 <= self.pwm_hz <= 500.0:
             raise ParameterError(f"TwinParams.pwm_hz={self.pwm_hz!r}: expected 1-500 Hz")
         _check_positive(self, "max_step_s")
+        _check_positive(self, "dump_valve_lohm", allow_inf=True)
         if self.max_step_s > 1.0 / self.sensors.sample_rate_hz:
             raise ParameterError(
                 f"TwinParams.max_step_s={self.max_step_s!r}: expected at most one control "
@@ -146,7 +156,8 @@ class TwinParams:
         _reject_unknown(data, known, source, "top level")
         kwargs: dict[str, Any] = {}
         sub = {"bladder": BladderParams, "inlet": ValveParams,
-               "environment": EnvironmentParams, "sensors": SensorParams}
+               "environment": EnvironmentParams, "sensors": SensorParams,
+               "relief_valve": ReliefValveParams}
         for key, value in data.items():
             if key in sub:
                 kwargs[key] = _build(sub[key], value, source, key)
@@ -234,4 +245,5 @@ VALVE_SIZE = VALVE.size
 """Packed fields per valve (layout :data:`~pneuhaptic.sim.layouts.VALVE`)."""
 
 __all__ = ["PLANT", "VALVE", "P", "pack_plant", "BladderParams", "ValveParams",
+           "ReliefValveParams",
            "EnvironmentParams", "SensorParams", "TwinParams", "PAPER_EQ4_MM_PSI"]

@@ -3,7 +3,8 @@
 :func:`sample_sensors` fills the measurement vector (layout
 :data:`~pneuhaptic.control.signals.MEAS`) from the state and the profile, and the truth
 vector (layout ``TRUTH``) with the exact values. Active sensor faults (rows of the setup
-array, layout ``FAULT``) modify the readings; a stale fault keeps the last readings and
+array, layout ``FAULT``) modify the readings; the pressure reading saturates at the
+sensor's range (``P.P_MIN``, ``P.P_MAX``); a stale fault keeps the last readings and
 lets their age grow.
 """
 
@@ -129,7 +130,7 @@ def sample_sensors(t, y, prm, setup, kt, kz, seg, rng, meas, truth):
         noise_q = prm[P.FLOW_NOISE] * n_q
     z_r = _quantise(z + noise_z, prm[P.Z_RES])
     f_r = _quantise(f + noise_f, prm[P.F_RES])
-    p_r = _quantise(pg + noise_p, prm[P.P_RES])
+    p_r = min(max(_quantise(pg + noise_p, prm[P.P_RES]), prm[P.P_MIN]), prm[P.P_MAX])
     q_r = min(max(y[Y.METER_SLPM] + noise_q, 0.0), prm[P.FLOW_FS])
     stale_since = -1.0
     for i in range(int(setup[S.N_FAULT])):

@@ -13,6 +13,8 @@ them the same way.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -20,7 +22,7 @@ from ..control.actuator import D, actuate
 from ..units import M3S_PER_LPM, PA_PER_PSI
 from .gas import KG_S_PER_SLPM
 from .integrator import advance
-from .layouts import N_VALVES, C, L, M, P, T, Y
+from .layouts import N_VALVES, C, L, M, P, T, W, Y
 from .sensors import sample_sensors
 
 _N_MEAS, _N_TRUTH, _N_CMD, _N_DRIVE = int(M.SIZE), int(T.SIZE), int(C.SIZE), int(D.SIZE)
@@ -143,8 +145,10 @@ def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng
         sample_sensors(t, y, prm, setup, kt, kz, seg_s, rng, meas, truth)
         for j in range(_N_CMD):
             out[j] = 0.0
+        out[C.DUTY_IN] = math.nan  # a duty the controller does not write is missing
+        out[C.DUTY_OUT] = math.nan
         ctrl(t, meas, cparams, cstate, out)
-        actuate(out, aprm, drive)
+        actuate(t, meas, out, aprm, pwm, W.ACTUATOR, drive)
         m_in0 = y[Y.MASS_IN_KG]
         m_out0 = y[Y.MASS_OUT_KG]
         advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)

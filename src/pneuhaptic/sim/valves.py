@@ -81,11 +81,51 @@ def coil_current(vs, i, t, prm) -> float:
 
 
 @njit(cache=True, inline="always")
+def _energise(vs, i, t, fall_s, prm):
+    """Switch valve ``i``'s coil on at ``t`` (if off) until ``fall_s`` [s]."""
+    k = valve_base(i)
+    if vs[i, VS.COIL] == 0.0:
+        vs[i, VS.CURRENT] = coil_current(vs, i, t, prm)
+        vs[i, VS.T_LAST_S] = t
+        vs[i, VS.COIL] = 1.0
+    if vs[i, VS.RELEASE_S] < INF:
+        vs[i, VS.RELEASE_S] = INF  # re-energised before drop-out: stays held
+    elif vs[i, VS.ARMATURE] == 0.0 and vs[i, VS.PULL_S] == INF:
+        cur = vs[i, VS.CURRENT]
+        pull = prm[k + V.PULL_IN_CURRENT_FRAC]
+        delay = (prm[k + V.COIL_RISE_TIME_S] * math.log((1.0 - cur) / (1.0 - pull))
+                 if cur < pull else 0.0)
+        vs[i, VS.PULL_S] = t + delay
+    vs[i, VS.FALL_S] = fall_s
+
+
+@njit(cache=True, inline="always")
+def _override(t, vs, pwm, drive, prm):
+    """Latch the drive's duties now, cutting the PWM period: a valve whose new duty is over
+    for this period switches its coil off at ``t``, one that should be on switches on at
+    ``t`` until the new duty's end of this period."""
+    period = prm[P.PWM_PERIOD]
+    start = pwm[W.NEXT_START_S] - period
+    pwm[W.DUTY_IN] = drive[D.DUTY_IN]
+    pwm[W.DUTY_OUT] = drive[D.DUTY_OUT]
+    for i in range(N_VALVES):
+        d = pwm[W.DUTY_IN] if i == VALVE_IN else pwm[W.DUTY_OUT]
+        fall = start + min(d, 1.0) * period
+        if d <= 0.0 or fall <= t + EPS_T:
+            if vs[i, VS.COIL] == 1.0:
+                vs[i, VS.FALL_S] = t  # processed by the switch-off loop right after
+        else:
+            _energise(vs, i, t, fall, prm)
+
+
+@njit(cache=True, inline="always")
 def process_events(t, vs, pwm, drive, prm):
     """Apply every valve/PWM event due at ``t``.
 
-    Coil switch-offs, the PWM period start (latching the drive's duties and switching coils
-    on), pull-ins and releases.
+    An override of the drive (``D.OVERRIDE``, set by the actuator layer for vents, shuts
+    and safe states) whose duties differ from the latched ones is latched at once, cutting
+    the PWM period; then coil switch-offs, the PWM period start (latching the drive's
+    duties and switching coils on), pull-ins and releases.
 
     Parameters
     ----------
@@ -100,6 +140,9 @@ def process_events(t, vs, pwm, drive, prm):
     prm : ndarray, shape (PLANT.size,)
     """
     tt = t + EPS_T
+    if drive[D.OVERRIDE] > 0.0 and (pwm[W.DUTY_IN] != drive[D.DUTY_IN]
+                                    or pwm[W.DUTY_OUT] != drive[D.DUTY_OUT]):
+        _override(t, vs, pwm, drive, prm)
     for i in range(N_VALVES):
         if vs[i, VS.FALL_S] <= tt:
             k = valve_base(i)
@@ -121,20 +164,7 @@ def process_events(t, vs, pwm, drive, prm):
         for i in range(N_VALVES):
             d = pwm[W.DUTY_IN] if i == VALVE_IN else pwm[W.DUTY_OUT]
             if d > 0.0:
-                k = valve_base(i)
-                if vs[i, VS.COIL] == 0.0:
-                    vs[i, VS.CURRENT] = coil_current(vs, i, t, prm)
-                    vs[i, VS.T_LAST_S] = t
-                    vs[i, VS.COIL] = 1.0
-                if vs[i, VS.RELEASE_S] < INF:
-                    vs[i, VS.RELEASE_S] = INF  # re-energised before drop-out: stays held
-                elif vs[i, VS.ARMATURE] == 0.0 and vs[i, VS.PULL_S] == INF:
-                    cur = vs[i, VS.CURRENT]
-                    pull = prm[k + V.PULL_IN_CURRENT_FRAC]
-                    delay = (prm[k + V.COIL_RISE_TIME_S] * math.log((1.0 - cur) / (1.0 - pull))
-                             if cur < pull else 0.0)
-                    vs[i, VS.PULL_S] = t + delay
-                vs[i, VS.FALL_S] = t + min(d, 1.0) * period
+                _energise(vs, i, t, t + min(d, 1.0) * period, prm)
         pwm[W.PERIODS] += 1.0
         pwm[W.NEXT_START_S] = pwm[W.PERIODS] * period
     for i in range(N_VALVES):
