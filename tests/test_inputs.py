@@ -90,6 +90,8 @@ CASES = [
     (["bench", "force"], ["--out"]),
     (["identify", "flow", SAMPLE_FORCE, "--valve", "out", "--temperature-f", "-500"],
      ["--temperature-f"]),
+    (["evaluate", "--curves", "C1,{tmp}/nope.csv"], ["--curves", "nope.csv"]),
+    (["workspace", "--curve", "C9"], ["--curve", "C9"]),
 ]
 
 

@@ -45,7 +45,8 @@ def budget_bytes(args: argparse.Namespace) -> float:
     return float(getattr(args, "max_memory_gb", GLOBAL_DEFAULTS["max_memory_gb"])) * 1e9
 
 
-def check_memory(args: argparse.Namespace, flag: str, need_bytes: float, what: str) -> None:
+def check_memory(args: argparse.Namespace, flag: str, need_bytes: float, what: str,
+                 hint: str = "") -> None:
     """Refuse a run whose estimated memory exceeds the budget (``--max-memory-gb``).
 
     Parameters
@@ -58,12 +59,14 @@ def check_memory(args: argparse.Namespace, flag: str, need_bytes: float, what: s
         Estimated peak memory [bytes].
     what : str
         What makes it large, e.g. ``"--rates 1e-06 makes a run of 4e+07 s"``.
+    hint : str
+        What else the user can do (appended after ``--max-memory-gb``).
     """
     budget = budget_bytes(args)
     if need_bytes > budget:
         raise PneuhapticError(
             f"{flag}: {what}, an estimated {need_bytes / 1e9:.3g} GB of memory; expected at most "
-            f"the {budget / 1e9:g} GB budget (--max-memory-gb; --out streams simulate to disk)")
+            f"the {budget / 1e9:g} GB budget (--max-memory-gb{'; ' + hint if hint else ''})")
 
 
 def check_duration(flag: str, seconds: float, what: str = "the run lasts") -> None:
@@ -163,6 +166,25 @@ def load_model(flag: str, path: str | Path | None, loader: Callable[[str | Path]
     except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
         raise ParameterError(f"{flag} {path}: not a valid model file ({type(exc).__name__}: "
                              f"{exc})") from None
+
+
+def check_curves(flag: str, names: Sequence[str]) -> None:
+    """Make sure every curve name or CSV file can be read.
+
+    Parameters
+    ----------
+    flag : str
+        ``--curves`` or ``--curve``.
+    names : sequence of str
+        Curve names or files.
+    """
+    from ..terrain.curves import get_curve
+
+    for name in names:
+        try:
+            get_curve(name)
+        except PneuhapticError as exc:
+            raise PneuhapticError(f"{flag} {exc}") from None
 
 
 def check_pressure(flag: str, value: float, *, lo: float, hi: float, why: str) -> None:

@@ -12,6 +12,7 @@ from .checks import (
     BYTES_PER_SAMPLE_IN_MEMORY,
     PRESSURE_RANGE_PSIG,
     afs_duration_s,
+    check_curves,
     check_duration,
     check_faults,
     check_memory,
@@ -105,9 +106,11 @@ def check(args: argparse.Namespace) -> None:
 
     params = load_params(args.params, args.pwm_hz)
     rates = parse_rates(args.rates)
-    n_curves = len([c for c in args.curves.split(",") if c.strip()])
+    curves = [c.strip() for c in args.curves.split(",") if c.strip()]
+    n_curves = len(curves)
     if n_curves == 0:
         raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
+    check_curves("--curves", curves)
     durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
     fs = params.sensors.sample_rate_hz
     samples = n_curves * sum(durations) * fs

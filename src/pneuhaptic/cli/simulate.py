@@ -107,7 +107,8 @@ def _check_size(args: argparse.Namespace, n: float, flag: str) -> None:
     """Refuse a run of ``n`` samples that exceeds the memory budget (kept) or the disk (--out)."""
     if args.out is None:
         check_memory(args, flag, n * BYTES_PER_SAMPLE_IN_MEMORY,
-                     f"the run records {n:.3g} samples in memory without --out")
+                     f"the run records {n:.3g} samples in memory without --out",
+                     "--out streams the log to disk in bounded memory")
     else:
         check_disk("--out", args.out, n * BYTES_PER_CSV_ROW * 2)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .checks import check_out, load_model
+from .checks import check_curves, check_out, load_model
 from .common import emit_json, number, outside_text
 
 #: Most grid points ``--points`` accepts (the band's arrays then take a few MB).
@@ -45,6 +45,8 @@ def check(args: argparse.Namespace) -> None:
     from ..models.force import ForceModel
 
     load_model("--model", args.model, ForceModel.load)
+    if args.curve:
+        check_curves("--curve", [c.strip() for c in args.curve.split(",") if c.strip()])
     check_out("--plot", args.plot)
 
 
