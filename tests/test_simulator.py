@@ -63,7 +63,7 @@ def test_batch_rows_equal_single_runs():
         np.testing.assert_allclose(batch.pressure_psi[i], single["pressure_true_psi"], atol=1e-9)
 
 
-def test_nan_duty_from_a_controller_closes_the_valve():
+def test_nan_duty_from_a_controller_vents():
     def bad(t, meas, out):
         out[0] = np.nan
         out[1] = 2.0
