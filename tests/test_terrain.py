@@ -88,3 +88,17 @@ def test_extended_table_keeps_the_last_slope():
 def test_bad_tables_are_refused_with_the_reason(z, f, match):
     with pytest.raises(PneuhapticError, match=match):
         TerrainCurve("bad", np.array(z), np.array(f))
+
+
+def test_curve_files_follow_the_unit_convention(tmp_path):
+    """A curve in metres and kilonewtons, or under other names mapped with columns=."""
+    si = tmp_path / "si.csv"
+    si.write_text("z_m,force_kN\n0,0\n0.01,0.05\n0.02,0.12\n")
+    c = TerrainCurve.from_csv(si)
+    assert c.z_mm[-1] == pytest.approx(20.0) and c.force_n[-1] == pytest.approx(120.0)
+    other = tmp_path / "other.csv"
+    other.write_text("depth_mm,load_N\n0,0\n10,50\n20,120\n")
+    c = get_curve(str(other), columns={"depth_mm": "z_mm", "load_N": "force_N"})
+    assert c.force_at(15) == pytest.approx(85)
+    with pytest.raises(PneuhapticError, match="depth_mm"):
+        TerrainCurve.from_csv(other)

@@ -360,5 +360,11 @@ def read_curve_table(path: str | Path, columns: dict[str, str] | None = None
     z, f = frame["z_mm"].to_numpy(dtype=float), frame["force_N"].to_numpy(dtype=float)
     bad = ~(np.isfinite(z) & np.isfinite(f))
     if bad.any():
-        raise LogFormatError(f"{p}: row {int(np.argmax(bad)) + 1} of the table: z and force must be numbers")
+        row = int(np.argmax(bad))
+        where = f"row {row + 1} of the table"
+        if p.suffix.lower() == ".csv":  # the file's own line: comments, the header, then rows
+            lines = p.read_text(errors="replace").splitlines()
+            n_comments = next((i for i, line in enumerate(lines) if not line.startswith("#")), 0)
+            where = f"line {row + 2 + n_comments}"
+        raise LogFormatError(f"{p}: {where}: z and force must be numbers")
     return z, f

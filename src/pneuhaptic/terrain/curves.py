@@ -35,10 +35,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike
 
 from ..errors import PneuhapticError
+from ..io.readers import read_curve_table
 
 SAND_EXPONENT = 1.1
 SAND_FORCE_AT_20MM_N = 250.0
@@ -199,16 +199,22 @@ class TerrainCurve:
         return TerrainCurve(self.name, z, self.force_at(z), self.description)
 
     @classmethod
-    def from_csv(cls, path: str | Path, name: str | None = None) -> TerrainCurve:
-        """Read a curve from a CSV with columns ``z_mm, force_N`` (``#`` comment lines ok).
+    def from_csv(cls, path: str | Path, name: str | None = None, *,
+                 columns: dict[str, str] | None = None) -> TerrainCurve:
+        """Read a curve from a table with a compression and a force column.
+
+        The columns follow the log convention (a unit suffix on each name: ``z_mm`` or
+        ``z_m``, ``force_N`` or ``force_kN``); ``#`` lines are comments, and a first ``#``
+        line becomes the description.
 
         Parameters
         ----------
         path : str or Path
-            CSV file: compression ``z_mm`` [mm] and desired force ``force_N`` [N]; a first
-            ``#`` line becomes the description.
+            CSV (or Parquet, MAT) file: compression [mm or m] and desired force [N or kN].
         name : str, optional
             Curve name; default the file's stem.
+        columns : dict of str to str, optional
+            Renames ``{"old": "new"}`` for other column names (``--curve-columns``).
 
         Returns
         -------
@@ -222,37 +228,13 @@ class TerrainCurve:
         p = Path(path)
         if not p.exists():
             raise PneuhapticError(f"{p}: curve file not found")
-        try:
-            frame = pd.read_csv(p, comment="#")
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            raise PneuhapticError(f"{p}: cannot read curve CSV ({exc})") from None
-        missing = [c for c in ("z_mm", "force_N") if c not in frame.columns]
-        if missing:
-            raise PneuhapticError(f"{p}: missing column(s) {missing}; a curve file needs "
-                                  f"z_mm (compression, mm) and force_N (desired force, N), found "
-                                  f"{list(frame.columns)}")
-        z = pd.to_numeric(frame["z_mm"], errors="coerce").to_numpy()
-        f = pd.to_numeric(frame["force_N"], errors="coerce").to_numpy()
-        bad = ~(np.isfinite(z) & np.isfinite(f))
-        if bad.any():
-            raise PneuhapticError(f"{p}: line {int(np.argmax(bad)) + 2 + _comment_lines(p)}: "
-                                  "z_mm and force_N must be numbers")
+        z, f = read_curve_table(p, columns=columns)
         desc = ""
-        first = p.read_text().splitlines()[0]
-        if first.startswith("#"):
-            desc = first.lstrip("# ").strip()
+        if p.suffix.lower() == ".csv":
+            lines = p.read_text(errors="replace").splitlines()
+            if lines and lines[0].startswith("#"):
+                desc = lines[0].lstrip("# ").strip()
         return cls(name or p.stem, z, f, desc)
-
-
-def _comment_lines(p: Path) -> int:
-    """Number of leading ``#`` lines of ``p``."""
-    n = 0
-    for line in p.read_text().splitlines():
-        if line.startswith("#"):
-            n += 1
-        else:
-            break
-    return n
 
 
 def library() -> dict[str, TerrainCurve]:
@@ -278,7 +260,7 @@ PAPER_CURVES = {"C1": "concrete_foam_sole", "C2": "beside_stone", "C3": "dry_san
 """The paper's curve names and their library entries."""
 
 
-def get_curve(name: str) -> TerrainCurve:
+def get_curve(name: str, *, columns: dict[str, str] | None = None) -> TerrainCurve:
     """A curve by paper name (C1-C4), library name, or path to a CSV file.
 
     Parameters
@@ -286,6 +268,8 @@ def get_curve(name: str) -> TerrainCurve:
     name : str
         ``"C1"``-``"C4"`` (any case), a :func:`library` name, or a CSV file
         (:meth:`TerrainCurve.from_csv`).
+    columns : dict of str to str, optional
+        Column renames for a curve file (see :meth:`TerrainCurve.from_csv`).
 
     Returns
     -------
@@ -303,6 +287,6 @@ def get_curve(name: str) -> TerrainCurve:
         return TerrainCurve(name if name in PAPER_CURVES else c.name, c.z_mm, c.force_n,
                             c.description)
     if name.endswith(".csv") or Path(name).exists():
-        return TerrainCurve.from_csv(name)
+        return TerrainCurve.from_csv(name, columns=columns)
     raise PneuhapticError(f"unknown curve {name!r}; expected C1-C4, one of {sorted(lib)}, or a "
                           "CSV file with z_mm, force_N")
