@@ -175,5 +175,5 @@ def test_terrain_curve_tables_follow_the_suffix_convention(tmp_path):
     (tmp_path / "lib.csv").write_text("# dry sand\nz_mm,force_N\n0,0\n10,100\n")
     assert read_curve_table(tmp_path / "lib.csv")[1].tolist() == [0.0, 100.0]
     (tmp_path / "bad.csv").write_text("z_mm,force_N\n0,0\n10,abc\n")
-    with pytest.raises(LogFormatError, match="row 2 of the table: z and force must be numbers"):
+    with pytest.raises(LogFormatError, match="line 3: z and force must be numbers"):
         read_curve_table(tmp_path / "bad.csv")
