@@ -22,6 +22,7 @@ from ..control.openloop import OpenLoop
 from ..errors import PneuhapticError
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
+from ..sim.relief import relief_metadata, without_relief
 from ..sim.simulate import BenchSetup, simulate
 from .flow import inlet_flow_test, outlet_flow_test
 from .log import LOG_COLUMNS, BenchLog, Segments, Sink, log_frame
@@ -81,6 +82,9 @@ def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
                 sink: Sink | None = None) -> BenchLog:
     """Sealed compression (all valves closed) of ``depth_mm`` from atmospheric pressure.
 
+    It runs without the relief valve (no person on the device; it would vent the sealed
+    bladder), and says so in the metadata (``relief_valve``).
+
     Parameters
     ----------
     params : pneuhaptic.sim.params.TwinParams, optional
@@ -101,15 +105,18 @@ def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
     BenchLog
     """
     params = TwinParams() if params is None else params
+    sealed = without_relief(params)  # no person on the device; it reaches ~41 psig
     if quick:
         rate_mm_s = max(rate_mm_s, 5.0)
     profile = Profile.hold(0.5).then(Profile.ramp(depth_mm, rate_mm_s=rate_mm_s)).then(
         Profile.hold(0.5))
-    r = simulate(profile, OpenLoop().build(params.sensors.sample_rate_hz, 1), params=params,
+    r = simulate(profile, OpenLoop().build(params.sensors.sample_rate_hz, 1), params=sealed,
                  seed=seed)
     meta = {"procedure": "volume", "rate_mm_s": rate_mm_s, "depth_mm": depth_mm,
             "polytropic_exponent": params.bladder.polytropic_exponent,
-            "params": params.to_dict()}
+            "params": sealed.to_dict(),
+            "relief_valve": relief_metadata(sealed, "bench procedure with no person on the "
+                                                    "device: sealed compression to ~41 psig")}
     frame = log_frame(r)
     if sink is not None:
         sink(frame)
