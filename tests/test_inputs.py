@@ -36,6 +36,7 @@ def files(tmp_path):
     put("list.json", [1, 2, 3])
     put("rate1.toml", "[sensors]\nsample_rate_hz = 1\n")
     put("a_file", "not a folder")
+    put("unprotected.toml", "[environment]\nsupply_psig = 30.0\n[relief_valve]\nlohm = inf\n")
     return tmp_path
 
 
@@ -92,6 +93,9 @@ CASES = [
      ["--temperature-f"]),
     (["evaluate", "--curves", "C1,{tmp}/nope.csv"], ["--curves", "nope.csv"]),
     (["workspace", "--curve", "C9"], ["--curve", "C9"]),
+    (["evaluate", "--params", "{tmp}/unprotected.toml"], ["unprotected.toml", "30 psig", "12 psig"]),
+    (["reproduce", "--out", "{tmp}/r", "--params", "{tmp}/unprotected.toml"],
+     ["unprotected.toml", "relief valve"]),
 ]
 
 

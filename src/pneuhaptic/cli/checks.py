@@ -224,6 +224,25 @@ def check_faults(flag: str, faults: Sequence[Any], run_s: float) -> None:
                                   f"({run_s:g} s); expected a start time below {run_s:g} s")
 
 
+def check_relief(source: str, params: Any) -> None:
+    """Refuse a controller run on a twin without a relief valve whose supply exceeds the
+    hard limit (:func:`pneuhaptic.sim.relief.check_protected`).
+
+    Parameters
+    ----------
+    source : str
+        Where the parameters come from (``--params FILE``).
+    params : pneuhaptic.sim.params.TwinParams
+        The twin.
+    """
+    from ..sim.relief import check_protected
+
+    try:
+        check_protected(params)
+    except PneuhapticError as exc:
+        raise PneuhapticError(f"{source}: {exc}") from None
+
+
 def check_sample_rate(source: str, rate_hz: float) -> None:
     """Refuse a controller sample rate below :data:`MIN_SAMPLE_RATE_HZ`.
 

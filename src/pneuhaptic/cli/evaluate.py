@@ -18,6 +18,7 @@ from .checks import (
     check_memory,
     check_out,
     check_pressure,
+    check_relief,
     load_model,
 )
 from .common import add_jobs_arg, emit_json, info, jobs, load_params, number, outside_text
@@ -105,6 +106,7 @@ def check(args: argparse.Namespace) -> None:
     from ..sim.faults import Fault
 
     params = load_params(args.params, args.pwm_hz)
+    check_relief(f"--params {args.params or '(default twin)'}", params)
     rates = parse_rates(args.rates)
     curves = [c.strip() for c in args.curves.split(",") if c.strip()]
     n_curves = len(curves)

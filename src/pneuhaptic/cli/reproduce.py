@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import Any
 
-from .checks import afs_duration_s, check_faults, check_out
+from .checks import afs_duration_s, check_faults, check_out, check_relief
 from .common import add_jobs_arg, emit_json, jobs, load_params
 
 
@@ -47,7 +47,7 @@ def check(args: argparse.Namespace) -> None:
     """
     from ..sim.faults import Fault
 
-    load_params(args.params)
+    check_relief(f"--params {args.params or '(default twin)'}", load_params(args.params))
     shortest = afs_duration_s(20.0, 1 if args.quick else 3, 1.0)
     check_faults("--fault", [Fault.parse(f) for f in args.fault], shortest)
     check_out("--out", args.out, folder=True)

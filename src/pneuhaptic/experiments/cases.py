@@ -23,6 +23,7 @@ from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
+from ..sim.relief import check_protected
 from ..sim.simulate import BenchSetup, simulate
 from ..terrain.curves import TerrainCurve, get_curve
 from .pool import process_pool
@@ -227,8 +228,14 @@ def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4
     -------
     list of CaseResult
         In the order curve-major, rate-minor.
+
+    Raises
+    ------
+    pneuhaptic.errors.ParameterError
+        The twin's supply exceeds the 12 psig hard limit and it has no relief valve.
     """
     params = TwinParams() if params is None else params
+    check_protected(params)  # a controller run: a supply above the hard limit needs relief
     models = ControllerModels() if models is None else models
     cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
                             faults=tuple(faults))
