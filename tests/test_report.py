@@ -132,9 +132,14 @@ def test_tables_of_the_reproduction(reproduced):
     rows = summary_rows(doc)
     names = [r[0] for r in rows]
     assert "eq. 4 R^2" in names and "40 Hz PWM: bandwidth [Hz]" in names
-    assert all(isinstance(v, float) for _, v, _ in rows)
+    assert all(isinstance(v, float) for _, v, _, _ in rows)
+    cis = {name: ci for name, _, _, ci in rows}
+    assert cis["eq. 4 coefficient z"] is not None  # the bootstrap intervals reach the table
+    lo, hi = cis["eq. 4 coefficient z"]
+    assert lo < dict((n, v) for n, v, _, _ in rows)["eq. 4 coefficient z"] < hi
     text = format_summary(doc)
-    assert text.splitlines()[0].split() == ["quantity", "twin", "paper", "diff"]
+    assert text.splitlines()[0].split()[:4] == ["quantity", "twin", "paper", "diff"]
+    assert "95 % interval" in text.splitlines()[0]
     assert format_table1(doc["table1"]) in text
     assert text.count("\n") == len(rows) + 2 + format_table1(doc["table1"]).count("\n") + 1
 

@@ -107,7 +107,8 @@ def flow_figure(model: Any, path: str | Path, *, paper_map: Any = None,
 
 
 def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
-                     title: str = "Fig. 8: closed-loop pressure response") -> Path:
+                     title: str = "Fig. 8: closed-loop pressure response",
+                     paper_fit: Mapping[str, float] | None = None) -> Path:
     """Fig. 8 as a file (see :func:`~pneuhaptic.report.plots.plot_bandwidth`).
 
     Parameters
@@ -118,6 +119,8 @@ def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
         PNG to write (SVG beside it).
     title : str, optional
         Axes title.
+    paper_fit : mapping of str to float, optional
+        The paper's eq. 8 to overlay (``zeta``, ``wn_rad_s``, ``bandwidth_hz``).
 
     Returns
     -------
@@ -125,7 +128,7 @@ def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
         ``path``.
     """
     fig = Figure(figsize=(WIDTH_IN, 3.8))
-    plots.plot_bandwidth(fig.subplots(), fits, title=title)
+    plots.plot_bandwidth(fig.subplots(), fits, title=title, paper_fit=paper_fit)
     return save_figure(fig, path)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
+from .. import paper
 from ..experiments.cases import CURVES
 from ..experiments.reproduce import ReproduceResult
 from ..io.logs import read_log
@@ -19,7 +20,7 @@ from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from . import figures as F
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
-from .tables import summary_rows
+from .tables import format_interval, summary_rows
 
 
 def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
@@ -38,10 +39,11 @@ def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
                                paper_map=PAPER_INLET_MAP),
                  "Fig. 7: inlet flow model (dots: bench data; red: the fit; dashed: the paper's eq. 7).")
     made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
-                                    figs / "fig08_bandwidth.png"),
+                                    figs / "fig08_bandwidth.png", paper_fit=paper.FIG8_40HZ),
                  "Fig. 8: closed-loop pressure response at "
                  + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM (dots: measured gain) with "
-                 "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth.")
+                 "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth; "
+                 "black dashed: the paper's own 40 Hz fit.")
     curves = {c: get_curve(c) for c in CURVES}
     made["11"] = (F.workspace_figure(ws, curves, figs / "fig11_workspace.png"),
                   "Fig. 11: haptic workspace of the identified force model (green band: the forces "
@@ -113,11 +115,14 @@ def write_report(result: ReproduceResult) -> Path:
              "<p>Bench procedures run on the twin, models identified from the logs they wrote, and "
              "the closed-loop evaluation run with controllers built from those identified models."
              + (" <b>Quick mode</b>: shortened protocols." if doc.get("quick") else "") + "</p>",
-             "<h2>Identified models against the paper</h2><table><tr><th class='l'>quantity</th>"
-             "<th>twin</th><th>paper</th><th>difference</th></tr>"]
-    for name, ours, paper in summary_rows(doc):
-        parts.append(f"<tr><td class='l'>{html.escape(name)}</td>{_diff_cell(ours, paper)}</tr>")
-    parts.append("</table>")
+             "<h2>Identified models against the paper</h2><div class='wide'><table><tr>"
+             "<th class='l'>quantity</th><th>twin</th><th>paper</th><th>difference</th>"
+             "<th>twin 95 % interval</th></tr>"]
+    for name, ours, theirs, ci in summary_rows(doc):
+        parts.append(f"<tr><td class='l'>{html.escape(name)}</td>{_diff_cell(ours, theirs)}"
+                     f"<td>{html.escape(format_interval(ci))}</td></tr>")
+    parts.append("</table></div><p class='prov'>Intervals: block bootstrap over the experiment's "
+                 "compression cycles, duty steps or sweep frequencies (95 %).</p>")
     vm = doc["volume_model"]
     parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
                  f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")

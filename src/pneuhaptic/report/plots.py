@@ -139,7 +139,8 @@ def plot_flow(ax: Axes, model: Any, *, paper_map: Any = None, title: str | None 
 
 
 def plot_bandwidth(ax: Axes, fits: Mapping[str, Any], *,
-                   title: str = "Fig. 8: closed-loop pressure response") -> Axes:
+                   title: str = "Fig. 8: closed-loop pressure response",
+                   paper_fit: Mapping[str, float] | None = None) -> Axes:
     """Fig. 8: measured gain points and fitted eq. 8 per PWM frequency, bandwidth marked.
 
     Parameters
@@ -151,12 +152,23 @@ def plot_bandwidth(ax: Axes, fits: Mapping[str, Any], *,
         ``gain_db`` [dB], ``zeta_``, ``wn_rad_s_`` [rad/s], ``bandwidth_hz_`` [Hz]).
     title : str, optional
         Axes title.
+    paper_fit : mapping of str to float, optional
+        The paper's own eq. 8 (``zeta``, ``wn_rad_s`` [rad/s], ``bandwidth_hz`` [Hz]) drawn
+        as a black dashed line for comparison.
 
     Returns
     -------
     matplotlib.axes.Axes
         ``ax``.
     """
+    if paper_fit is not None:
+        zeta, wn = paper_fit["zeta"], paper_fit["wn_rad_s"]
+        ff = np.geomspace(0.3, 60.0, 300)
+        s = 2j * np.pi * ff
+        gain = 20 * np.log10(np.abs(wn**2 / (s**2 + 2 * zeta * wn * s + wn**2)))
+        ax.semilogx(ff, gain, "k--", lw=1.2,
+                    label=f"paper, 40 Hz: zeta={zeta:.2f}, wn={wn:.1f} rad/s, "
+                          f"BW={paper_fit['bandwidth_hz']:.1f} Hz")
     for k, (label, fit) in enumerate(fits.items()):
         color = f"C{k}"
         f = np.array([p.freq_hz for p in fit.points_])

@@ -38,7 +38,7 @@ def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = No
     return "\n".join(lines)
 
 
-def summary_rows(doc: dict[str, Any]) -> list[tuple[str, float, float | None]]:
+def summary_rows(doc: dict[str, Any]) -> list[tuple[str, float, float | None, tuple[float, float] | None]]:
     """Rows of the side-by-side summary: identified eqs. 4, 6, 7 and 8 against the paper.
 
     Parameters
@@ -48,25 +48,48 @@ def summary_rows(doc: dict[str, Any]) -> list[tuple[str, float, float | None]]:
 
     Returns
     -------
-    list of (str, float, float or None)
-        ``(quantity with its unit, twin value, paper value or None)``.
+    list of (str, float, float or None, (float, float) or None)
+        ``(quantity with its unit, twin value, paper value or None, 95 % interval or None)``;
+        the interval is the estimator's block-bootstrap interval where it reports one.
     """
-    rows: list[tuple[str, float, float | None]] = []
+    rows: list[tuple[str, float, float | None, tuple[float, float] | None]] = []
+
+    def ci(model: dict[str, Any], key: str) -> tuple[float, float] | None:
+        v = (model.get("ci95") or {}).get(key)
+        return (float(v[0]), float(v[1])) if isinstance(v, (list, tuple)) and len(v) == 2 else None
+
     fm, pf = doc["force_model"], doc["paper"]["force_model"]
     for k, v in fm["coefficients"].items():
-        rows.append((f"eq. 4 coefficient {k}", v, pf["coefficients"].get(k)))
-    rows.append(("eq. 4 R^2", fm["r2"], pf["r2"]))
+        rows.append((f"eq. 4 coefficient {k}", v, pf["coefficients"].get(k), ci(fm, k)))
+    rows.append(("eq. 4 R^2", fm["r2"], pf["r2"], None))
     for valve, eq in (("out", 6), ("in", 7)):
         m, p = doc["flow_models"][valve], doc["paper"]["flow_models"][valve]
         for k in ("a", "b", "c"):
-            rows.append((f"eq. {eq} ({valve}let) {k}", m[k], p[k]))
-        rows.append((f"eq. {eq} duty RMSE [%]", m["rmse_pct"], None))
+            rows.append((f"eq. {eq} ({valve}let) {k}", m[k], p[k], ci(m, k)))
+        rows.append((f"eq. {eq} duty RMSE [%]", m["rmse_pct"], None, None))
     for hz, b in doc["bandwidth"].items():
         p = doc["paper"]["bandwidth"].get(hz, {})
-        rows.append((f"{hz} Hz PWM: zeta", b["zeta"], p.get("zeta")))
-        rows.append((f"{hz} Hz PWM: omega_n [rad/s]", b["wn_rad_s"], p.get("wn_rad_s")))
-        rows.append((f"{hz} Hz PWM: bandwidth [Hz]", b["bandwidth_hz"], p.get("bandwidth_hz")))
+        rows.append((f"{hz} Hz PWM: zeta", b["zeta"], p.get("zeta"), ci(b, "zeta")))
+        rows.append((f"{hz} Hz PWM: omega_n [rad/s]", b["wn_rad_s"], p.get("wn_rad_s"),
+                     ci(b, "wn_rad_s")))
+        rows.append((f"{hz} Hz PWM: bandwidth [Hz]", b["bandwidth_hz"], p.get("bandwidth_hz"),
+                     ci(b, "bandwidth_hz")))
     return rows
+
+
+def format_interval(ci: tuple[float, float] | None) -> str:
+    """``[lo, hi]`` with four significant digits, or ``-``.
+
+    Parameters
+    ----------
+    ci : (float, float) or None
+        A 95 % interval.
+
+    Returns
+    -------
+    str
+    """
+    return "-" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
 
 
 def format_summary(doc: dict[str, Any]) -> str:
@@ -81,15 +104,15 @@ def format_summary(doc: dict[str, Any]) -> str:
     -------
     str
     """
-    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}"]
-    for name, ours, paper in summary_rows(doc):
+    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  95 % interval (twin)"]
+    for name, ours, paper, ci in summary_rows(doc):
         diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
         ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
-        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}")
+        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}  {format_interval(ci)}")
     lines.append("")
     lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
     lines.append(format_table1(doc["table1"]))
     return "\n".join(lines)
 
 
-__all__ = ["format_summary", "format_table1", "summary_rows"]
+__all__ = ["format_interval", "format_summary", "format_table1", "summary_rows"]
