@@ -48,7 +48,8 @@ C = CMD.enum
 DETECTORS = ST_INVALID | ST_STALE | ST_IMPLAUSIBLE | ST_MASS_BALANCE | ST_SAFE | ST_LATCHED
 VALUES = {"force_drift": 200.0, "pressure_drift": 10.0}  # the sizes DETECTION_TIMES states
 # kinds detected on one curve only, with the time stated there [s] (see DETECTION_TIMES)
-CONDITIONAL = {("inlet_stuck_open", "C3"): 0.35}
+CONDITIONAL = {("inlet_stuck_open", "C3"): 0.35, ("outlets_stuck_closed", "C3"): 0.25,
+               ("supply_loss", "C3"): 0.25, ("power_loss", "C3"): 0.35}
 PHASE_S = 0.025 + 0.001  # one PWM period of phase and one sample
 RESUME_S = 1.5  # tracking has resumed this long after a transient fault ends [s]: the
 # mass-balance window forgets a pressure step in 17 periods (0.43 s, 0.875^17 < 0.1 psi /
@@ -171,7 +172,8 @@ def test_fault_matrix_20mm_s(kind, curve, nominal_err):
 
 
 @pytest.mark.parametrize("curve", ["C1", "C3"])
-@pytest.mark.parametrize(("kind", "stated_s"), [("inlet_stuck_closed", 0.5), ("supply_loss", 0.6)])
+@pytest.mark.parametrize(("kind", "stated_s"),
+                         [("inlet_stuck_closed", 0.7), ("supply_loss", 0.7)])
 def test_inflow_faults_are_detected_while_the_controller_inflates(kind, stated_s, curve):
     # in the release (8 mm/s: from 4.5 s) the controller inflates to keep the force on the
     # curve: an inlet that does not deliver is a mass-balance fault

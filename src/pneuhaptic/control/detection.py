@@ -38,10 +38,11 @@ pressure_stuck       frozen reading                 31 ms     30 ms
 force_drift          force model                    0.55 s    0.18-0.33 s
 pressure_drift       mass balance / force model     0.75 s    0.37-0.66 s
 outlets_stuck_open   mass balance                   0.4 s     0.18-0.35 s
-outlets_stuck_closed mass balance                   0.25 s    0.18-0.23 s
-supply_loss          mass balance                   0.65 s    0.13-0.58 s
+outlets_stuck_closed mass balance, venting cmd     (C3 0.25) C3 0.2-0.23, C1 no
+supply_loss          mass balance, inflating        (C3 0.25) C3 0.15-0.2, release
+power_loss           mass balance                   (C3 0.35) C3 0.23-0.33, C1 no
 inlet_stuck_open     mass balance, below supply     (C3 0.35) C3 0.15-0.3, C1 no
-inlet_stuck_closed   mass balance, when inflating   (0.5 s)   release 0.15-0.43
+inlet_stuck_closed   mass balance, when inflating   (0.7 s)   release 0.15-0.63
 leak                 mass balance, beyond the flow  --        holds 0.1-0.7 s
                      uncertainty
 force_noise          not a fault (filter, dead      --        never
@@ -323,24 +324,26 @@ DETECTION_TIMES: dict[str, tuple[float | None, str]] = {
     "pressure_drift": (0.75, "mass balance (pressure_drift_time, at rest) or, while the "
                        "valves vent, the force model (at 10 psi/s)"),
     "outlets_stuck_open": (0.4, "mass balance: less pressure than the commands allow"),
-    "outlets_stuck_closed": (0.25, "mass balance: venting commanded, the pressure rises"),
-    "supply_loss": (0.65, "mass balance: inflow commanded, the pressure falls"),
+    "outlets_stuck_closed": (None, "mass balance once venting is commanded (C3: 0.25 s); on "
+                             "C1 the controller asks for inflow (at the supply) and the "
+                             "relief valve holds the pressure: nothing contradicts"),
+    "supply_loss": (None, "mass balance once inflow is commanded below the supply (C3: "
+                    "0.25 s, the release: 0.7 s); C1 in compression sits above the supply"),
+    "power_loss": (None, "mass balance once the commands would move the pressure (C3: "
+                   "0.35 s); the dump valve vents, as the controller does on C1"),
     "inlet_stuck_open": (None, "mass balance, only while the bladder is below the supply "
-                         "(0.35 s on C3); at or above it (C1 in compression) an open inlet "
-                         "passes no flow or backflows like an extra vent, within the venting "
-                         "uncertainty"),
-    "inlet_stuck_closed": (None, "mass balance, once inflow dominates the commands (<= 0.5 s "
-                           "in the release, where the controller inflates); while it mostly "
-                           "vents (compression) a valve stuck in the state commanded changes "
-                           "little (C1: not detected, C3: 0.7-1 s)"),
+                         "(C3: 0.35 s); at or above it (C1 in compression) an open inlet "
+                         "passes no flow or backflows like an extra vent"),
+    "inlet_stuck_closed": (None, "mass balance, once inflow dominates the commands (the "
+                           "release: 0.7 s); while the controller mostly vents a valve "
+                           "stuck shut changes little"),
     "leak": (None, "mass balance, once the leak exceeds the uncertainty of the commanded "
              "flow (holds, inflation: 0.1-0.7 s for 1000-3000 Lohm); while venting it is "
              "an extra outflow within the uncertainty, and the force loop compensates it"),
     "force_noise": (None, "not a fault to the controller: the 40 Hz filter and the dead zone "
                     "absorb it"),
     "pressure_noise": (None, "not a fault to the controller: within the mass balance's "
-                       "allowance while the valves act; a burst above it at rest is a "
-                       "mass-balance fault"),
+                       "allowance while the valves act"),
 }
 """Fault kind (:data:`pneuhaptic.sim.faults.KINDS`) -> (stated detection time [s] or None
 when not guaranteed, how it is detected or why not), for faults injected in compression

@@ -29,8 +29,9 @@ uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
   boundary;
 * the compression term within ``comp_frac`` (30 %) of its value (area and volume of the
   identified eq. 4 against the twin's);
-* near the hard limit (measured pressure within ``OVERRIDE_MARGIN_PSI`` of it) the actuator
-  layer may vent in the middle of a period, so the lower bound includes full venting;
+* near the hard limit (within ``OVERRIDE_MARGIN_PSI``, or predicted to reach it within
+  ``OVERRIDE_LATENCY_S``) the actuator layer may vent mid-period: the lower bound then
+  includes full venting;
 * ``eps_pa``: 0.1 psi per window for the sensor (0.01 psi noise and 0.006 psi
   quantisation: the difference of two readings has 0.014 psi std; 0.1 psi is 7 sigma).
 
@@ -76,6 +77,10 @@ taken: near a zero drop the Lee law's square root makes a small pressure error a
 error (a vent at a quantised 0 psig reading)."""
 OVERRIDE_MARGIN_PSI = 2.0
 """Below the hard limit by this much [psi] the actuator layer may vent mid-period."""
+OVERRIDE_LATENCY_S = 0.04
+"""Horizon [s] of the actuator layer's predictive vent (``P + dP/dt_max t_latency`` at the
+limit, with the inlet taken fully open for the rest of a latched period): a period whose
+``P + dP/dt_max OVERRIDE_LATENCY_S`` passes the limit minus its 0.5 psi margin may vent."""
 
 MB_PARAMS = Layout("MB_PARAMS", [
     ("pwm_period_s", 1),     # PWM period T [s]; 0 disables the check
@@ -86,9 +91,9 @@ MB_PARAMS = Layout("MB_PARAMS", [
     ("comp_frac", 1),        # compression-term uncertainty [-]
     ("eps_pa", 1),           # sensor allowance per window [Pa]
     ("persist_periods", 1),  # persistence [periods]
-    ("p_override_pa", 1)])   # gauge pressure above which full venting is allowed [Pa]
-"""Parameters of the mass-balance check (units in the declaration's comments)."""
-B = MB_PARAMS.enum
+    ("p_override_pa", 1),    # gauge pressure above which full venting is allowed [Pa]
+    ("p_hard_pa", 1)])       # the hard limit [Pa gauge]
+B = MB_PARAMS.enum  # the check's parameters (units in the declaration's comments)
 
 MB_STATE = Layout("MB_STATE", [
     ("period", 1),        # index of the current PWM period (-1: restart)
@@ -134,7 +139,8 @@ def pack_mass_balance(pwm_hz: float, hard_limit_psig: float, *, window_periods: 
         pwm_period_s=1.0 / pwm_hz if pwm_hz > 0 else 0.0, lam=1.0 - 1.0 / window_periods,
         flow_lo=flow_lo, flow_hi=flow_hi, spill=spill, comp_frac=comp_frac,
         eps_pa=eps_psi * PA_PER_PSI, persist_periods=persist_periods,
-        p_override_pa=(hard_limit_psig - OVERRIDE_MARGIN_PSI) * PA_PER_PSI)
+        p_override_pa=(hard_limit_psig - OVERRIDE_MARGIN_PSI) * PA_PER_PSI,
+        p_hard_pa=hard_limit_psig * PA_PER_PSI)
 
 
 @njit(cache=True, inline="always")
@@ -171,7 +177,8 @@ def _valve_rates(pa, duty_in, duty_out, alloc, abase):
         out_hi = signed_map_flow(min(duty_out + DUTY_MARGIN, 1.0), oa, ob, oc, p_up, p_exh, k,
                                  ft)
     vent = signed_map_flow(1.0, oa, ob, oc, p_up, p_exh, k, ft)
-    return in_lo, in_hi, out_lo, out_hi, vent
+    full_in = signed_map_flow(1.0, ia, ib, ic, p_sup, p_dn, k, ft) if duty_in > 0.0 else 0.0
+    return in_lo, in_hi, out_lo, out_hi, vent, full_in
 
 
 @njit(cache=True, inline="always")
@@ -214,12 +221,8 @@ def _close_period(prm, base, st, sb, pg):
 def _open_period(st, sb, period, pg):
     st[sb + S.PERIOD] = period
     st[sb + S.P_START_PA] = pg
-    st[sb + S.SUM_IN_LO] = 0.0
-    st[sb + S.SUM_IN_HI] = 0.0
-    st[sb + S.SUM_OUT_LO] = 0.0
-    st[sb + S.SUM_OUT_HI] = 0.0
-    st[sb + S.SUM_VENT] = 0.0
-    st[sb + S.SUM_COMP] = 0.0
+    for i in range(S.SUM_IN_LO, S.SUM_COMP + 1):  # the period's sums
+        st[sb + i] = 0.0
     st[sb + S.NEAR_LIMIT] = 0.0
 
 
@@ -270,11 +273,8 @@ def mass_balance_begin(t: float, pg: float, z: float, prm: np.ndarray, base: int
         elif st[sb + S.N_GOOD] >= n_persist:
             st[sb + S.FLAG] = 0.0
     else:  # first period, or periods were skipped (invalid readings): restart the window
-        st[sb + S.R_PA] = 0.0
-        st[sb + S.LO_PA] = 0.0
-        st[sb + S.HI_PA] = 0.0
-        st[sb + S.PREV_IN] = 0.0
-        st[sb + S.PREV_OUT] = 0.0
+        for i in (S.R_PA, S.LO_PA, S.HI_PA, S.PREV_IN, S.PREV_OUT):
+            st[sb + i] = 0.0
         st[sb + S.PREV_DUTY_IN] = 1.0   # unknown: allow a spill
         st[sb + S.PREV_DUTY_OUT] = 1.0
         st[sb + S.Z_LAST_M] = z
@@ -334,8 +334,8 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
     area = (c_zp * zc + c_z2p * zc * zc) / PA_PER_PSI
     swept = (c_zp * zc * zc / 2.0 + c_z2p * zc * zc * zc / 3.0) * 1e-3 / PA_PER_PSI
     v = min(max(v_max - swept, v_min), v_max)
-    in_lo, in_hi, out_lo, out_hi, vent = _valve_rates(pa, st[sb + S.DUTY_IN],
-                                                      st[sb + S.DUTY_OUT], alloc, abase)
+    in_lo, in_hi, out_lo, out_hi, vent, full_in = _valve_rates(
+        pa, st[sb + S.DUTY_IN], st[sb + S.DUTY_OUT], alloc, abase)
     gain = n / v * dt  # dP = n / V (P_std Q_std + P A z') dt
     k = gain * STD_PRESSURE_PA
     st[sb + S.SUM_IN_LO] += k * in_lo
@@ -344,5 +344,7 @@ def mass_balance_accumulate(pg: float, p_atm: float, z: float, n: float,
     st[sb + S.SUM_OUT_HI] += k * out_hi
     st[sb + S.SUM_VENT] += k * vent
     st[sb + S.SUM_COMP] += gain * pa * area * zdot
-    if pg > prm[base + B.P_OVERRIDE_PA]:
+    rate_max = (gain * pa * area * max(zdot, 0.0) + k * max(full_in, 0.0)) / dt  # [Pa/s]
+    if (pg > prm[base + B.P_OVERRIDE_PA] or pg + rate_max * OVERRIDE_LATENCY_S
+            > prm[base + B.P_HARD_PA] - 0.5 * PA_PER_PSI):
         st[sb + S.NEAR_LIMIT] = 1.0
