@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from pneuhaptic.control.signals import ST_OVERPRESSURE, ST_SAFE
+from pneuhaptic.control.signals import (
+    ST_HOLD_FALLBACK,
+    ST_OVERPRESSURE,
+    ST_PRESSURE_LIMIT,
+    ST_SAFE,
+)
 from pneuhaptic.control.smc import ForceController
 from pneuhaptic.errors import ParameterError
 from pneuhaptic.sim.faults import KINDS, Fault
@@ -71,8 +76,13 @@ def test_hold_safe_state_shuts_every_valve():
     ctrl = ForceController(get_curve("C1"), safe_state="hold").build(1000)
     r = simulate(Profile.afs_protocol(rate_mm_s=8.0, cycles=1), ctrl,
                  setup=BenchSetup(faults=(Fault("force_dropout", START, 0.2),)))
-    safe = (r["status"].astype(int) & ST_SAFE) != 0
-    assert safe.any() and np.all(r["duty_in_pct"][safe] == 0) and np.all(r["duty_out_pct"][safe] == 0)
+    st = r["status"].astype(int)
+    safe = (st & ST_SAFE) != 0
+    held = safe & ((st & (ST_HOLD_FALLBACK | ST_PRESSURE_LIMIT)) == 0)
+    assert held.any() and np.all(r["duty_in_pct"][held] == 0) and np.all(r["duty_out_pct"][held] == 0)
+    # where the pressure rose during the hold, the actuator layer vented instead
+    fell_back = safe & ((st & ST_HOLD_FALLBACK) != 0)
+    assert np.all(r["duty_in_pct"][fell_back] == 0) and np.all(r["duty_out_pct"][fell_back] == 100)
 
 
 def test_nominal_runs_never_enter_the_safe_state(nominal):

@@ -90,8 +90,14 @@ def test_missing_command_vents():
     assert np.all(r["duty_in_pct"] == 0.0) and np.all(r["duty_out_pct"] == 100.0)
 
 
-def test_open_loop_full_inlet_at_30_psig_stays_below_the_limit():
+def test_open_loop_full_inlet_at_30_psig_stays_below_the_limit(supply_aware):
     prof = Profile.hold(3.0)
+    # the actuator as simulate() builds it today (it assumes the paper's 10 psig supply):
+    # the relief valve holds the bladder at 11.85 psig
+    r = simulate(prof, OpenLoop(100.0, 0.0).build(1000), params=twin(30.0))
+    assert r["pressure_true_psi"].max() <= HARD + TOL
+    # told the 30 psig supply, the actuator layer vents before the relief valve cracks
+    supply_aware(30.0)
     r = simulate(prof, OpenLoop(100.0, 0.0).build(1000), params=twin(30.0))
     assert r["pressure_true_psi"].max() <= HARD + TOL
     assert np.any(r["status"].astype(int) & ST_PRESSURE_LIMIT)
@@ -119,13 +125,19 @@ def test_watchdog_vents_when_no_command_arrives_in_time():
     assert np.all(r["duty_in_pct"][(t >= 0.5) & (t < first)] == 30.0)
 
 
-def test_pressure_sensor_saturates_at_its_range():
+def test_pressure_sensor_saturates_at_its_range(monkeypatch):
     params = TwinParams(sensors=SensorParams(pressure_max_psig=8.0))
     prof = Profile.hold(0.2).then(Profile.ramp(20.0, rate_mm_s=20.0))
     r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params))
-    assert r["pressure_true_psi"].max() > 9.0  # the actuator limit sees 8 = over range...
+    assert r["pressure_true_psi"].max() > 9.0
     assert r["pressure_psi"].max() == pytest.approx(8.0)
-    assert np.any(r["status"].astype(int) & ST_PRESSURE_LIMIT)
+    # an actuator that knows the sensor's range reads full scale as overpressure
+    monkeypatch.setattr(sim_mod, "default_actuator",
+                        functools.partial(actuator.default_actuator, sensor_range_psig=8.0))
+    r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params))
+    st = r["status"].astype(int)
+    assert np.any(st & ST_PRESSURE_LIMIT)
+    assert np.all(st[r["pressure_psi"] >= 8.0] & ST_PRESSURE_LIMIT)
     with pytest.raises(ParameterError, match="pressure range"):
         SensorParams(pressure_min_psig=1.0)
 

@@ -19,9 +19,9 @@ the valve drive, once per control sample, in this order:
 3. **NaN or missing commands vent** (status ``ST_NAN_COMMAND``). The loops fill the duties
    with NaN before calling the controller, so a controller that writes nothing is missing.
 4. **Watchdog**: a controller that sets :data:`~pneuhaptic.control.signals.ST_NO_COMMAND`
-   (it has no new command this sample, e.g. it runs slower than the loop or waits on I/O)
-   has its last valid command repeated for at most ``watchdog_timeout_s``; then the layer
-   vents (``ST_WATCHDOG``) until a command arrives.
+   (it has no new command this sample, e.g. it runs slower than the loop or waits on I/O;
+   its duties are then ignored) has its last valid command repeated for at most
+   ``watchdog_timeout_s``; then the layer vents (``ST_WATCHDOG``) until a command arrives.
 5. **Hold falls back to vent**: a safe-state hold (``ST_SAFE`` with all valves shut) vents
    once the pressure rises ``hold_rise_pa`` above its value at the start of the hold or
    after ``hold_timeout_s`` (``ST_HOLD_FALLBACK``).
@@ -313,12 +313,9 @@ def actuate(t, meas, out, aprm, st, sb, drive):
     if st[sb + AS.LIMIT] == 1.0:
         status |= ST_PRESSURE_LIMIT
         vent = 1.0
-    # 3. NaN or missing commands vent; 4. the watchdog
-    if not (d_in == d_in and d_out == d_out):
-        status |= ST_NAN_COMMAND
-        if vent < 0.0:
-            vent = _vent(t, pg, have_p, aprm, st, sb, dt)
-    elif (status & ST_NO_COMMAND) != 0:
+    # 4. the watchdog (a controller's "no command" may leave the duties unwritten);
+    # 3. NaN or missing commands vent
+    if (status & ST_NO_COMMAND) != 0:
         if t - st[sb + AS.T_VALID_S] > aprm[A.WATCHDOG_TIMEOUT_S] + 1e-9:
             status |= ST_WATCHDOG
             if vent < 0.0:
@@ -326,6 +323,10 @@ def actuate(t, meas, out, aprm, st, sb, drive):
         else:
             d_in = st[sb + AS.LAST_IN]
             d_out = st[sb + AS.LAST_OUT]
+    elif not (d_in == d_in and d_out == d_out):
+        status |= ST_NAN_COMMAND
+        if vent < 0.0:
+            vent = _vent(t, pg, have_p, aprm, st, sb, dt)
     else:
         st[sb + AS.T_VALID_S] = t
         st[sb + AS.LAST_IN] = d_in
