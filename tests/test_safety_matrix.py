@@ -39,12 +39,11 @@ RELIEF_BOUND = {
 """Faults software cannot hold, and why."""
 WORST: dict[tuple, float] = {}
 
-NOMINAL_FAST = [("C2", 20.0, 10.0), ("C4", 8.0, 30.0)]
+NOMINAL_FAST: list[tuple] = []  # the worst case (C2 at 20 mm/s) runs in test_safety.py
 NOMINAL_ALL = [(c, r, s) for s in (10.0, 30.0) for c in ("C1", "C2", "C3", "C4")
                for r in (2.0, 4.0, 8.0, 20.0)]
 FAULT_FAST = [("outlets_stuck_closed", "C1", 20.0, "hold"), ("power_loss", "C1", 20.0, "vent"),
-              ("force_dropout", "C1", 8.0, "hold"), ("stale", "C1", 8.0, "hold"),
-              ("pressure_dropout", "C3", 20.0, "hold")]
+              ("force_dropout", "C1", 8.0, "hold")]
 FAULT_ALL = [(k, c, r, m) for k in sorted(KINDS) for c in ("C1", "C3") for r in (8.0, 20.0)
              for m in ("vent", "hold")]
 
