@@ -4,44 +4,34 @@ Whatever produced the command vector (a compiled controller, a Python prototype,
 open-loop schedule, the exported C code, a hardware loop), :func:`actuate` turns it into
 the valve drive, once per control sample, in this order:
 
-1. **Overpressure first**, on any finite pressure reading (whatever the controller says
-   or whether it said anything): vent (inlet shut, outlets fully open) when the predicted
-   pressure ``P + dP/dt_max * t_latency`` reaches the hard limit, until it is back
-   ``release_margin`` below it. An over-range reading (``+inf`` or at the sensor's full
-   scale) is overpressure. ``dP/dt_max = n/V_min (P A_max zdot+ + R T mdot_in,max)`` uses
-   the measured compression rate (filtered) and the inlet state (commanded open within the
-   latency); ``t_latency`` is the time from a reading to outflow (a control period, the
-   outlets' pull-in delay and armature travel). All of these are parameters of this layer
-   (identified values, see ``docs/safety.md``), never the twin's truths. Status
-   :data:`~pneuhaptic.control.signals.ST_PRESSURE_LIMIT`.
-2. Without a usable pressure reading (NaN, or older than ``max_age_s``) the inlet stays
-   shut: no inflow that nothing can check.
-3. **NaN or missing commands vent** (status ``ST_NAN_COMMAND``). The loops fill the duties
-   with NaN before calling the controller, so a controller that writes nothing is missing.
-4. **Watchdog**: a controller that sets :data:`~pneuhaptic.control.signals.ST_NO_COMMAND`
-   (it has no new command this sample, e.g. it runs slower than the loop or waits on I/O;
-   its duties are then ignored) has its last valid command repeated for at most
-   ``watchdog_timeout_s``; then the layer vents (``ST_WATCHDOG``) until a command arrives.
-5. **Hold falls back to vent**: a safe-state hold (``ST_SAFE`` with all valves shut) vents
-   once the pressure rises ``hold_rise_pa`` above its value at the start of the hold or
-   after ``hold_timeout_s`` (``ST_HOLD_FALLBACK``).
-6. Safe-state vents (3-5, or a controller's ``ST_SAFE`` vent) follow ``safe_mode``:
-   :data:`VENT_FULL` (outlets fully open) or :data:`VENT_RATE` (the pressure ramps down
-   at ``vent_rate_pa_s``: outlets open while the reading is above the ramp, so 20 mm of
-   bladder under a standing person is not dumped at once). Overpressure always vents fully.
-7. Duties are clipped to ``[duty_min, duty_max]``.
+1. **Overpressure first**, on any finite pressure reading, whatever the command: vent
+   (inlet shut, outlets fully open) when :func:`predicted_pressure` reaches the hard
+   limit, until it is ``release_margin`` below it; an over-range reading (``+inf`` or at
+   the sensor's full scale) is overpressure (``ST_PRESSURE_LIMIT``). Its terms are this
+   layer's parameters (identified values, ``docs/safety.md``), never the twin's truths.
+2. Without a usable pressure reading (NaN, older than ``max_age_s``) the inlet stays shut.
+3. **NaN or missing commands vent** (``ST_NAN_COMMAND``); the loops pre-fill the duties
+   with NaN, so a controller that writes nothing is missing.
+4. **Watchdog**: a controller that sets ``ST_NO_COMMAND`` (no new command this sample; its
+   duties are ignored) has its last valid command repeated for at most
+   ``watchdog_timeout_s``, then the layer vents (``ST_WATCHDOG``).
+5. **Hold falls back to vent**: a safe-state hold (``ST_SAFE``, all valves shut) vents once
+   the pressure rose ``hold_rise_pa`` above its start, the reading is lost, or after
+   ``hold_timeout_s`` (``ST_HOLD_FALLBACK``).
+6. Safe-state vents follow ``safe_mode``: :data:`VENT_FULL` or :data:`VENT_RATE` (outlets
+   open while the reading is above a ramp falling at ``vent_rate_pa_s``: 20 mm of bladder
+   under a standing person is not dumped at once). Overpressure always vents fully.
+7. The controller's duties are clipped to ``[duty_min, duty_max]``.
 
 Every vent/shut the layer makes, and every safe-state or overpressure command, sets the
 drive's ``override`` flag: the PWM driver then switches the coils at once instead of at
 its next period start (:func:`pneuhaptic.sim.valves.process_events`).
 
-Parameters: :data:`ACTUATOR` (enum ``A``); state: :data:`ACT_STATE` (enum ``AS``, kept by
-the caller across samples: in the twin inside the PWM driver state); output: the drive
-vector :data:`DRIVE` (enum ``D``).
+Parameters :data:`ACTUATOR` (``A``); state :data:`ACT_STATE` (``AS``, kept by the caller:
+in the twin inside the PWM driver state); output the drive vector :data:`DRIVE` (``D``).
 
 Examples
 --------
->>> import numpy as np
 >>> from pneuhaptic.control.signals import CMD, MEAS
 >>> out = CMD.pack(duty_in=float("nan"), duty_out=0.2)
 >>> drive, st = DRIVE.zeros(), ACT_STATE.zeros()
@@ -124,7 +114,7 @@ DRIVE = Layout("DRIVE", [("duty_in", 1), ("duty_out", 1), ("override", 1)])
 """The valve drive: inlet and outlet duty [0-1], and 1 when the PWM driver must follow now."""
 D: Any = DRIVE.enum
 
-_KG_S_PER_SLPM = 1e-3 / 60.0 * STD_DENSITY_KG_M3
+_KG_S_PER_SLPM = 1e-3 / 60.0 * STD_DENSITY_KG_M3  # kg/s per SLPM
 
 
 def default_actuator(duty_min: float = 0.0, duty_max: float = 1.0, *,
@@ -147,46 +137,36 @@ def default_actuator(duty_min: float = 0.0, duty_max: float = 1.0, *,
     hard_limit_psig : float
         Hard limit on the bladder's gauge pressure [psi].
     release_margin_psi : float
-        The limit's vent ends once the prediction is this far below the limit [psi].
+        The limit's vent ends this far below the limit [psi].
     t_latency_s : float
         Reading to outflow [s]: one control period (1 ms), the outlets' pull-in delay
         (the identified dead band of eq. 6, 12.6 % of 25 ms = 3.2 ms) and armature travel
         (5.3 ms).
-    n_poly : float
-        Polytropic exponent [-] (1.4: adiabatic, the fastest rise).
-    v_min_m3 : float
-        Smallest gas volume [m^3] (identified volume at 20 mm, about 27 mL, less 2 mL).
+    n_poly, v_min_m3 : float
+        Polytropic exponent [-] (1.4: adiabatic, the fastest rise); smallest gas volume
+        [m^3] (identified volume at 20 mm, 27 mL, less 2 mL).
     area_max_m2 : float
         Largest contact area dV/dz [m^2] (eq. 4's dF/dP over 0-20 mm: 2,850 mm^2, plus 2 %).
     t_inlet_latency_s : float
         Reading to inlet shut [s]: a control period, the coil's decay to drop-out and the
         armature's closing (1 + 1 + 1 ms).
-    supply_psig : float
-        Supply pressure behind the inlet [psi gauge] (the regulator's setting).
-    inlet_lohm : float
-        Inlet resistance fully open [Lohm] (eq. 7 at 100 % duty: 445 Lohm).
-    t_gas_k : float
-        Inflow temperature [K].
-    p_atm_psia : float
-        Atmosphere [psia].
+    supply_psig, inlet_lohm : float
+        Supply behind the inlet [psi gauge] (the regulator's setting) and the inlet's
+        resistance fully open [Lohm] (eq. 7 at 100 % duty: 445 Lohm).
+    t_gas_k, p_atm_psia : float
+        Inflow temperature [K] and atmosphere [psia].
     sensor_range_psig : float
         Pressure sensor full scale [psi gauge]: a reading at or above it is over range.
-    zdot_cutoff_hz : float
-        Cut-off of the compression-rate filter [Hz].
-    sample_rate_hz : float
-        Control rate [Hz] (for the filter factor).
-    max_age_s : float
-        Pressure readings older than this are not used [s].
-    watchdog_timeout_s : float
-        How long ``ST_NO_COMMAND`` repeats the last command before venting [s].
-    hold_timeout_s : float
-        A safe-state hold vents after this long [s].
-    hold_rise_psi : float
-        ... or once the pressure rose this much above its value at the start [psi].
-    safe_mode : {"vent", "rate"}
-        Full vent, or a vent that ramps the pressure down at ``vent_rate_psi_s``.
-    vent_rate_psi_s : float
-        Pressure ramp of the rate-limited vent [psi/s].
+    zdot_cutoff_hz, sample_rate_hz : float
+        Cut-off of the compression-rate filter [Hz] and the control rate [Hz].
+    max_age_s, watchdog_timeout_s : float
+        Pressure readings older than this are not used [s]; how long ``ST_NO_COMMAND``
+        repeats the last command before venting [s].
+    hold_timeout_s, hold_rise_psi : float
+        A safe-state hold vents after this long [s] or once the pressure rose this much
+        above its value at the start [psi].
+    safe_mode, vent_rate_psi_s : {"vent", "rate"}, float
+        Full vent, or a vent that ramps the pressure down at ``vent_rate_psi_s`` [psi/s].
 
     Returns
     -------
@@ -292,8 +272,7 @@ def actuate(t, meas, out, aprm, st, sb, drive):
     if dt > 0.0 and z == z and st[sb + AS.Z_PREV_M] == st[sb + AS.Z_PREV_M]:
         raw = (z - st[sb + AS.Z_PREV_M]) / dt
         st[sb + AS.ZDOT_M_S] += aprm[A.ZDOT_ALPHA] * (raw - st[sb + AS.ZDOT_M_S])
-    if z == z:
-        st[sb + AS.Z_PREV_M] = z
+    st[sb + AS.Z_PREV_M] = z if z == z else st[sb + AS.Z_PREV_M]
     st[sb + AS.T_PREV_S] = t
     pg = meas[M.PRESSURE_PA]
     fresh = meas[M.AGE_S] <= aprm[A.MAX_AGE_S]
@@ -305,8 +284,7 @@ def actuate(t, meas, out, aprm, st, sb, drive):
     inlet_open = t - st[sb + AS.T_INLET_S] <= aprm[A.T_INLET_LATENCY_S] + 0.03
     over_range = pg == math.inf or (pg == pg and pg >= aprm[A.P_RANGE_PA])
     limit = aprm[A.P_HARD_PA]
-    if st[sb + AS.LIMIT] == 1.0:
-        limit -= aprm[A.RELEASE_MARGIN_PA]
+    limit -= aprm[A.RELEASE_MARGIN_PA] * st[sb + AS.LIMIT]
     if math.isfinite(pg) or over_range:
         pred = predicted_pressure(pg, st[sb + AS.ZDOT_M_S], inlet_open, aprm)
         st[sb + AS.LIMIT] = 1.0 if (over_range or pred >= limit) else 0.0

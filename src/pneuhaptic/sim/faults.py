@@ -109,7 +109,17 @@ class Fault:
 
     @classmethod
     def parse(cls, text: str) -> Fault:
-        """``KIND@START[:DURATION][=VALUE]``."""
+        """Parse ``KIND@START[:DURATION][=VALUE]``.
+
+        Parameters
+        ----------
+        text : str
+            The ``--fault`` value (times in s, the value in the kind's unit).
+
+        Returns
+        -------
+        Fault
+        """
         m = re.fullmatch(r"\s*([a-z_]+)@([0-9.eE+-]+)(?::([0-9.eE+-]+))?(?:=([0-9.eE+-]+))?\s*", text)
         if not m:
             raise ParameterError(f"--fault {text!r}: expected KIND@START[:DURATION][=VALUE], e.g. "

@@ -149,7 +149,15 @@ class TwinParams:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "parameters") -> TwinParams:
-        """Build from a nested dict; unknown or mistyped keys raise ParameterError."""
+        """Build from a nested dict; unknown or mistyped keys raise ParameterError.
+
+        Parameters
+        ----------
+        data : dict
+            Tables as in the TOML file (missing keys keep their defaults).
+        source : str
+            Name of the source for error messages (a file name).
+        """
         if not isinstance(data, dict):
             raise ParameterError(f"{source}: expected a table of parameters, found {type(data).__name__}")
         known = {f.name for f in fields(cls)}
@@ -182,12 +190,24 @@ class TwinParams:
         return tomli_w.dumps(self.to_dict())
 
     def save(self, path: str | Path) -> None:
-        """Write these parameters to a TOML file."""
+        """Write these parameters to a TOML file.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        """
         Path(path).write_text(self.to_toml())
 
     @classmethod
     def load(cls, path: str | Path) -> TwinParams:
-        """Read parameters from a TOML file (missing keys keep their defaults)."""
+        """Read parameters from a TOML file (missing keys keep their defaults).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        """
         p = Path(path)
         try:
             text = p.read_text()
