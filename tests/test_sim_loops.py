@@ -35,6 +35,7 @@ def test_closure_kernel_falls_back_to_the_generic_loop():
     @njit
     def hold_inlet(t, meas, params, state, out):
         out[0] = params[0]
+        out[1] = 0.0  # a duty left unwritten is a missing command: the actuator vents
 
     assert loops._importable(hold_inlet) is None
     ctrl = CompiledController(hold_inlet, np.array([0.4]), np.zeros(1), "closure")
