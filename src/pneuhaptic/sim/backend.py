@@ -204,7 +204,10 @@ class TwinBackend:
         setup = BenchSetup() if setup is None else setup
         self.prm, self.setup, self.y, self.vs, self.pwm, self.n_ticks = prepare(
             params, profile, setup, duration_s)
-        self.aprm = default_actuator()
+        env, sen = params.environment, params.sensors
+        self.aprm = default_actuator(supply_psig=env.supply_psig, p_atm_psia=env.atmosphere_psia,
+                                     sensor_range_psig=sen.pressure_max_psig,
+                                     sample_rate_hz=sen.sample_rate_hz)
         self.kt, self.kz = profile.t_s, profile.z_m
         self.rng = seed_rng(seed)
         self.sample_period_s = float(self.prm[P.CTRL_DT])
