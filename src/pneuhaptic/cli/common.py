@@ -13,7 +13,9 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import PneuhapticError
+from ..io.columns import Experiment
 from ..io.logs import json_default
+from ..units import STANDARD_ATMOSPHERE_PSIA
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -268,12 +270,13 @@ def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
                    metavar="HZ",
                    help="align channels recorded at different rates onto one clock [Hz]")
-    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0), default=14.696,
-                   metavar="PSIA", help="local atmospheric pressure [psia]")
+    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0),
+                   default=STANDARD_ATMOSPHERE_PSIA, metavar="PSIA", help="local atmospheric pressure [psia]")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
-def read_logs(args: argparse.Namespace, required: list[str]) -> pd.DataFrame:
+def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Experiment | None = None,
+              supply_psi: float | None = None) -> pd.DataFrame:
     """Read the command's logs with its column map, resampling and atmosphere.
 
     With ``--resample-hz`` the logs are read once as recorded, the resampled size is
@@ -285,6 +288,10 @@ def read_logs(args: argparse.Namespace, required: list[str]) -> pd.DataFrame:
         Parsed arguments of a command with :func:`add_log_args`.
     required : list of str
         Columns that must be present (log convention, e.g. ``"z_mm"``).
+    experiment : {"force", "flow", "sweep", "volume"}, optional
+        The experiment the logs record, for the range checks that catch unit mistakes.
+    supply_psi : float, optional
+        Supply gauge pressure [psi] when the logs have no ``supply_psi`` column.
 
     Returns
     -------
@@ -296,13 +303,15 @@ def read_logs(args: argparse.Namespace, required: list[str]) -> pd.DataFrame:
     columns = parse_column_map(args.columns)
     if args.resample_hz is not None:
         raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
-                       atmosphere_psia=args.p_atm_psia)
+                       atmosphere_psia=args.p_atm_psia, experiment=experiment,
+                       supply_psi=supply_psi)
         span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
         rows = float((span * args.resample_hz + 1).sum())
         check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
                      f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
     return read_log(args.logs, required=required, columns=columns,
-                    resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia)
+                    resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia,
+                    experiment=experiment, supply_psi=supply_psi)
 
 
 def source(args: argparse.Namespace) -> str:

@@ -21,7 +21,7 @@ def add_parser(sub: Any) -> None:
     sub : argparse._SubParsersAction
         The top-level subparsers.
     """
-    p = sub.add_parser("compare", help="predict a held-out log with an identified model (fit %, RMSE)")
+    p = sub.add_parser("compare", help="predict a held-out log with an identified model (fit percent, RMSE)")
     p.add_argument("model", metavar="MODEL",
                    help="model JSON from identify force|flow|bandwidth --save")
     add_log_args(p, many=False)

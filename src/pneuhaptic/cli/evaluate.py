@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -163,8 +164,10 @@ def run(args: argparse.Namespace) -> int:
                  "are not counted in the statistics")
     faults = tuple(Fault.parse(f) for f in args.fault)
 
+    t0 = time.perf_counter()  # the stage's time includes the compilation
+
     def bar(it: Iterable[Any], total: int) -> Iterable[Any]:
-        return progress(it, label="evaluate", total=total)
+        return progress(it, label="evaluate", total=total, since=t0)
 
     evaluation = ev.run(curves, rates, law=args.controller, params=params, models=models,
                         cycles=args.cycles, hold_s=args.hold_s, jobs=jobs(args), faults=faults,

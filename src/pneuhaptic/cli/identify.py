@@ -45,6 +45,9 @@ def add_models(ident: Any) -> None:
                    help="polynomial order in z")
     p.add_argument("--p-order", type=number(lo=1, hi=3, integer=True), default=1,
                    help="polynomial order in P")
+    p.add_argument("--subtract-tare", action="store_true",
+                   help="estimate the load cell's offset from a rest segment and remove it")
+    _degenerate_flag(p)
     p.add_argument("--plot", metavar="PNG", help="write Fig. 5")
     p.add_argument("--save", metavar="MODEL.json", help="save the fitted model")
     p.set_defaults(func=run_force, check=check_outputs)
@@ -66,6 +69,7 @@ def add_models(ident: Any) -> None:
     p.add_argument("--flow-full-scale-lpm", type=number(unit="L/min", lo=0.0, lo_open=True,
                                                         hi=10000.0), default=20.0,
                    help="meter full scale [L/min] (Omron D6F-20A6: 20)")
+    _degenerate_flag(p)
     p.add_argument("--plot", metavar="PNG", help="write Fig. 6 (out) or Fig. 7 (in)")
     p.add_argument("--save", metavar="MODEL.json", help="save the fitted map")
     p.set_defaults(func=run_flow, check=check_outputs)
@@ -74,6 +78,14 @@ def add_models(ident: Any) -> None:
     add_log_args(p, many=False)
     p.add_argument("--method", choices=["auto", "stepped", "chirp"], default="auto",
                    help="stepped sine or chirp estimate (default: detect)")
+    p.add_argument("--fit", choices=["auto", "complex", "magnitude"], default="auto",
+                   help="complex fit with gain and delay, or the paper's fixed-DC magnitude fit "
+                        "(auto: complex unless the phase leads eq. 8)")
+    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
+                   help="PWM frequency of the loop [Hz]: bands above half of it are dropped")
+    p.add_argument("--model-hold", action="store_true",
+                   help="model the PWM sample-and-hold explicitly (needs --pwm-hz)")
+    _degenerate_flag(p)
     p.add_argument("--plot", metavar="PNG", help="write Fig. 8")
     p.add_argument("--save", metavar="FIT.json", help="save the fit")
     p.set_defaults(func=run_bandwidth, check=check_outputs)
@@ -86,6 +98,12 @@ def add_models(ident: Any) -> None:
                    help="n of the compression (1.4 adiabatic, 1.0 isothermal)")
     p.add_argument("--save", metavar="MODEL.json", help="save the fit")
     p.set_defaults(func=run_volume, check=check_volume)
+
+
+def _degenerate_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-degenerate", action="store_true",
+                   help="keep a fit whose parameter sits on a bound or is not pinned by the data "
+                        "(marked degenerate, with a warning) instead of refusing it")
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -129,8 +147,9 @@ def run_force(args: argparse.Namespace) -> int:
     """
     from ..ident.force import PolynomialForceModel
 
-    frame = read_logs(args, ["z_mm", "pressure_psi", "force_N"])
-    model = PolynomialForceModel(args.z_order, args.p_order).fit(
+    frame = read_logs(args, ["z_mm", "pressure_psi", "force_N"], experiment="force")
+    model = PolynomialForceModel(args.z_order, args.p_order, allow_degenerate=args.allow_degenerate,
+                                 subtract_tare=args.subtract_tare).fit(
         frame["z_mm"], frame["pressure_psi"], frame["force_N"], source=source(args))
     if args.save:
         model.save(args.save)
@@ -166,8 +185,9 @@ def run_flow(args: argparse.Namespace) -> int:
     model = PowerFlowModel(args.valve, atmosphere_psia=args.p_atm_psia,
                            supply_psig=args.supply_psi, temperature_f=args.temperature_f,
                            flow_floor_lpm=args.flow_floor_lpm,
-                           flow_full_scale_lpm=args.flow_full_scale_lpm, pwm_hz=args.pwm_hz)
-    frame = read_logs(args, model.required_columns())
+                           flow_full_scale_lpm=args.flow_full_scale_lpm, pwm_hz=args.pwm_hz,
+                           allow_degenerate=args.allow_degenerate)
+    frame = read_logs(args, model.required_columns(), experiment="flow", supply_psi=args.supply_psi)
     model.fit(frame, source=source(args))
     if args.save:
         model.save(args.save)
@@ -200,11 +220,15 @@ def run_bandwidth(args: argparse.Namespace) -> int:
     """
     from ..ident.sweep import SecondOrderFit
 
-    frame = read_logs(args, ["time_s", "pressure_des_psi", "pressure_psi"])
+    frame = read_logs(args, ["time_s", "pressure_des_psi", "pressure_psi"], experiment="sweep")
     if frame["source"].nunique() > 1:
         raise PneuhapticError("identify bandwidth: give one sweep log (each is one experiment)")
-    fit = SecondOrderFit().fit(frame["time_s"], frame["pressure_des_psi"], frame["pressure_psi"],
-                               method=args.method)
+    if args.model_hold and args.pwm_hz is None:
+        raise PneuhapticError("--model-hold: give the loop's PWM frequency with --pwm-hz")
+    fit = SecondOrderFit(fit=args.fit, pwm_hz=args.pwm_hz, model_hold=args.model_hold,
+                         allow_degenerate=args.allow_degenerate).fit(
+        frame["time_s"], frame["pressure_des_psi"], frame["pressure_psi"], method=args.method,
+        source=source(args))
     if args.plot:
         from ..report.figures import bandwidth_figure
 
@@ -235,7 +259,7 @@ def run_volume(args: argparse.Namespace) -> int:
     from ..ident.volume import VolumeModel
     from ..models.force import ForceModel
 
-    frame = read_logs(args, ["z_mm", "pressure_psi"])
+    frame = read_logs(args, ["z_mm", "pressure_psi"], experiment="volume")
     fm = load_model("--force-model", args.force_model, ForceModel.load)
     model = VolumeModel(polytropic_exponent=args.polytropic_exponent,
                         atmosphere_psia=args.p_atm_psia, force_model=fm).fit(

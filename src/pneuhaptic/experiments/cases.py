@@ -155,6 +155,7 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
     beta0, mu = paper_gains(case.curve.name, case.rate_mm_s)
     kw: dict[str, Any] = {"beta0_m3_s": beta0, "mu_n": mu}
     kw.update(gains or {})
+    kw.setdefault("pwm_hz", params.pwm_hz)  # the mass-balance check assumes the valves' PWM
     ctrl = ForceController(case.curve, law=case.law, models=models, **kw)
     profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
                                    cycles=case.cycles, hold_s=case.hold_s)
@@ -241,10 +242,14 @@ def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4
                             faults=tuple(faults))
              for c in curves for r in rates_mm_s]
     work = [(c, params, models, gains, _path(log_dir, log_prefix, c)) for c in cases]
-    if jobs > 1 and len(cases) > 1:
+    if cases:
+        from ..progress import compiling
         from ..sim.simulate import warm_up
 
-        warm_up(ForceController(cases[0].curve, models=models).build(params.sensors.sample_rate_hz))
+        with compiling(f"{law} controller kernels", enabled=progress is not None):
+            warm_up(ForceController(cases[0].curve, law=law, models=models,
+                                    pwm_hz=params.pwm_hz).build(params.sensors.sample_rate_hz))
+    if jobs > 1 and len(cases) > 1:
         with process_pool(jobs) as pool:
             it = pool.map(_run_star, work)
             results = _collect(progress(it, total=len(work)) if progress else it, on_result)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -117,17 +118,21 @@ def run_bench(out: str | Path, params: TwinParams, *, quick: bool, jobs: int = 1
             continue
         todo.append((name, job, path, h))
     if todo:
-        if jobs > 1:
-            from ..control.openloop import OpenLoop
-            from ..control.pressure import PressureController
-            from ..sim.simulate import warm_up
+        from ..control.openloop import OpenLoop
+        from ..control.pressure import PressureController
+        from ..progress import compiling
+        from ..sim.simulate import warm_up
 
+        since = time.perf_counter()  # the stage's time includes the compilation
+        with compiling("bench kernels", enabled=show):
             warm_up(OpenLoop().build(1000.0, 1), PressureController(np.zeros(1), 1.0).build(1000.0))
+        if jobs > 1:
             with process_pool(min(jobs, len(todo))) as pool:
                 list(progress(pool.map(_run_bench_job, todo), label="bench", total=len(todo),
-                              enabled=show))
+                              enabled=show, since=since))
         else:
-            list(progress(map(_run_bench_job, todo), label="bench", total=len(todo), enabled=show))
+            list(progress(map(_run_bench_job, todo), label="bench", total=len(todo), enabled=show,
+                          since=since))
     return paths
 
 
@@ -218,21 +223,26 @@ def identify_logs(paths: dict[str, Path], params: TwinParams) -> IdentifiedModel
     atm = env.atmosphere_psia
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
-        f = read_log(paths["force"], required=["z_mm", "pressure_psi", "force_N"], atmosphere_psia=atm)
+        f = read_log(paths["force"], required=["z_mm", "pressure_psi", "force_N"], atmosphere_psia=atm,
+                     experiment="force")
         force = PolynomialForceModel().fit(f["z_mm"], f["pressure_psi"], f["force_N"])
-        v = read_log(paths["volume"], required=["z_mm", "pressure_psi"], atmosphere_psia=atm)
+        v = read_log(paths["volume"], required=["z_mm", "pressure_psi"], atmosphere_psia=atm,
+                     experiment="volume")
         volume = VolumeModel(polytropic_exponent=params.bladder.polytropic_exponent,
                              atmosphere_psia=atm, force_model=force.model_).fit(v["z_mm"], v["pressure_psi"])
         flows = {}
         for valve in ("out", "in"):
             m = PowerFlowModel(valve, atmosphere_psia=atm, supply_psig=env.supply_psig,
                                pwm_hz=params.pwm_hz)
-            frame = read_log(paths[f"flow_{valve}"], required=m.required_columns(), atmosphere_psia=atm)
+            frame = read_log(paths[f"flow_{valve}"], required=m.required_columns(), atmosphere_psia=atm,
+                             experiment="flow", supply_psi=env.supply_psig)
             flows[valve] = m.fit(frame)
         sweeps = {}
         for hz in SWEEP_PWM_HZ:
-            s = read_log(paths[f"sweep_{hz:g}hz"], required=["time_s", "pressure_des_psi", "pressure_psi"])
-            sweeps[f"{hz:g}"] = SecondOrderFit().fit(s["time_s"], s["pressure_des_psi"], s["pressure_psi"])
+            s = read_log(paths[f"sweep_{hz:g}hz"], required=["time_s", "pressure_des_psi", "pressure_psi"],
+                         experiment="sweep", supply_psi=env.supply_psig)
+            sweeps[f"{hz:g}"] = SecondOrderFit(pwm_hz=hz).fit(
+                s["time_s"], s["pressure_des_psi"], s["pressure_psi"], source=str(paths[f"sweep_{hz:g}hz"]))
     return IdentifiedModels(force, volume, flows, sweeps, dict(paths))
 
 

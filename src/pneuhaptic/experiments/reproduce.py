@@ -147,12 +147,13 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     ws = Workspace.from_model(ident.force.model_, supply_psi=params.environment.supply_psig)
     results: dict[str, list[CaseResult]] = {}
     for law in LAWS:
-        def bar(it: Iterable[Any], total: int, law: str = law) -> Iterable[Any]:
-            return progress(it, label=f"evaluate {law}", total=total, enabled=show)
+        def bar(it: Iterable[Any], total: int, law: str = law,
+                since: float = time.perf_counter()) -> Iterable[Any]:
+            return progress(it, label=f"evaluate {law}", total=total, enabled=show, since=since)
 
         results[law] = ev.run(quick=quick, law=law, params=params, models=models, jobs=jobs,
                               faults=faults if law == "smc" else (), out=out,
-                              log_prefix=f"evaluate_{law}", progress=bar).results
+                              log_prefix=f"evaluate_{law}", progress=bar if show else None).results
     timing["evaluate"] = time.perf_counter() - t2
     doc = {
         "force_model": ident.force.to_json_dict(),

@@ -30,6 +30,7 @@ from ..io.models import load_json
 from ..models.flow import FlowMap
 from ..models.force import ForceModel
 from ..models.second_order import SecondOrderModel
+from ..units import STANDARD_ATMOSPHERE_PSIA
 from .flow import PowerFlowModel
 
 __all__ = ["Comparison", "ModelKind", "compare", "compare_flow", "compare_force", "compare_sweep",
@@ -273,8 +274,8 @@ def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: pd.DataFram
     if kind == "force":
         return compare_force(model, frame)
     if kind == "flow":
-        return compare_flow(model, frame, valve=raw["valve"],
-                            atmosphere_psia=float(atmosphere_psia or raw.get("p_atm_psia") or 14.696),
+        atm = atmosphere_psia or raw.get("p_atm_psia") or STANDARD_ATMOSPHERE_PSIA
+        return compare_flow(model, frame, valve=raw["valve"], atmosphere_psia=float(atm),
                             supply_psig=float(raw.get("supply_psi") or 10.0),
                             lee_k=float(raw.get("K") or 271.0), f_t=float(raw.get("f_T") or 1.0))
     return compare_sweep(model, frame)
