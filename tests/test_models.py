@@ -269,3 +269,20 @@ def test_corrupt_sweep_files_give_clean_errors(tmp_path):
         bad.write_text(text)
         with pytest.raises(PneuhapticError, match="s.json"):
             SecondOrderModel.load(bad)
+
+
+def test_model_file_errors_name_the_file_once(tmp_path):
+    """A bad field in a saved model names the file once and the field (issue 10)."""
+    from pneuhaptic.errors import ParameterError
+    from pneuhaptic.models.force import ForceModel
+
+    path = tmp_path / "f.json"
+    ForceModel.from_paper().save(path)
+    text = path.read_text()
+    path.write_text(text.replace('"bound_fraction": 0.05', '"bound_fraction": -5'))
+    with pytest.raises(ParameterError, match="bound_fraction") as err:
+        ForceModel.load(path)
+    assert str(err.value).count(str(path)) == 1
+    path.write_text(text.replace('"z_range_mm": [\n    0.0,\n    20.0\n  ]', '"z_range_mm": [5, -1]'))
+    with pytest.raises(ParameterError, match="z_range_mm"):
+        ForceModel.load(path)

@@ -118,7 +118,7 @@ class FlowMap:
         try:
             return cls(float(d["a"]), float(d["b"]), min(max(float(d["c"]), 0.0), 99.0))
         except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
+            raise ParameterError(str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}") from None
 
 
 @dataclass(frozen=True)

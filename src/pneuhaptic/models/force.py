@@ -265,6 +265,8 @@ class ForceModel:
             if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
                 raise ParameterError(f"{path}: {key!r}={v!r}: expected two numbers")
+            if key in ("z_range_mm", "p_range_psi") and not float(v[0]) <= float(v[1]):
+                raise ParameterError(f"{path}: {key!r}={v!r}: expected [low, high] with low <= high")
             return float(v[0]), float(v[1])
 
         ci = d.get("ci95", {})
@@ -279,7 +281,7 @@ class ForceModel:
                        p_range_psi=pair("p_range_psi", d.get("p_range_psi", (0.0, 10.0))),
                        prediction_fraction=num("prediction_fraction", math.nan))
         except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
+            raise ParameterError(str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}") from None
 
 
 PAPER_EQ4: ForceModel = ForceModel.from_paper()

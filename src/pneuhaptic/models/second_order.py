@@ -322,4 +322,4 @@ class SecondOrderModel:
                        ci95={str(k): (float(v[0]), float(v[1])) for k, v in ci.items()},
                        degenerate=tuple(map(str, degenerate)))
         except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
+            raise ParameterError(str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}") from None

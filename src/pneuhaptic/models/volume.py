@@ -141,4 +141,4 @@ class VolumeFit:
                        n_samples=int(num("n_samples", 0)),
                        rmse_m3=num("rmse_mL", float("nan")) * 1e-6)
         except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
+            raise ParameterError(str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}") from None
