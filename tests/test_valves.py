@@ -82,3 +82,25 @@ def test_lohm_from_flow_inverts_the_law_and_flags_no_drop():
     lohm = lohm_from_flow(p_up, p_dn, q)
     np.testing.assert_allclose(lohm[:2], 445.0, rtol=1e-12)
     assert math.isnan(lohm[2])
+
+
+def test_override_cuts_the_pwm_period():
+    """A vent override switches the coils at the control sample, not at the next period."""
+    from pneuhaptic.control.actuator import DRIVE
+    from pneuhaptic.sim.layouts import VALVE_IN, VALVE_OUT1, VS, W, pack_plant
+    from pneuhaptic.sim.params import TwinParams
+    from pneuhaptic.sim.valves import initial_valves, process_events
+
+    prm = pack_plant(TwinParams())
+    for override, coil_out_at_5ms in ((0.0, 0.0), (1.0, 1.0)):
+        vs, pwm = initial_valves()
+        drive = DRIVE.pack(duty_in=0.8, duty_out=0.0)
+        process_events(0.0, vs, pwm, drive, prm)  # period start: inlet on for 20 ms
+        assert vs[VALVE_IN, VS.COIL] == 1.0 and pwm[W.DUTY_IN] == 0.8
+        drive[:] = DRIVE.pack(duty_in=0.0, duty_out=1.0, override=override)
+        process_events(0.005, vs, pwm, drive, prm)
+        assert vs[VALVE_OUT1, VS.COIL] == coil_out_at_5ms
+        assert vs[VALVE_IN, VS.COIL] == 1.0 - override  # the inlet coil is cut at once
+        if override:
+            assert vs[VALVE_OUT1, VS.FALL_S] == pytest.approx(0.025)  # held to the period end
+            assert pwm[W.DUTY_IN] == 0.0 and pwm[W.DUTY_OUT] == 1.0
