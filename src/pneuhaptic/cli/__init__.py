@@ -1,5 +1,5 @@
 """Command-line interface: ``pneuhaptic <command> ...``."""
 
-from .main import build_parser, main
+from .app import build_parser, main
 
 __all__ = ["build_parser", "main"]

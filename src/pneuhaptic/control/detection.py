@@ -25,30 +25,30 @@ commands only:
 
 Detection times (:data:`DETECTION_TIMES`; 1 kHz, 40 Hz PWM, T = 25 ms; faults injected
 half-way into the compression for 1 s; measured by ``tests/test_detection.py`` on C1 and C3
-at 8 and 20 mm/s; drifts at 200 N/s and 10 psi/s):
+at 8 and 20 mm/s; drifts at 200 N/s and 10 psi/s)::
 
-==================== ============================== ========= ==================
-fault kind           detected by                    stated    measured
-==================== ============================== ========= ==================
-force_dropout        invalid reading                1 ms      0 (its own sample)
-pressure_dropout     invalid reading                1 ms      0
-stale                age above 10 ms                11 ms     10 ms
-force_stuck          frozen reading                 31 ms     30 ms
-pressure_stuck       frozen reading                 31 ms     30 ms
-force_drift          force model                    0.55 s    0.18-0.33 s
-pressure_drift       mass balance / force model     0.75 s    0.37-0.66 s
-outlets_stuck_open   mass balance                   0.4 s     0.18-0.35 s
-outlets_stuck_closed mass balance, venting cmd     (C3 0.25) C3 0.2-0.23, C1 no
-supply_loss          mass balance, inflating        (C3 0.25) C3 0.15-0.2, release
-power_loss           mass balance                   (C3 0.35) C3 0.23-0.33, C1 no
-inlet_stuck_open     mass balance, below supply     (C3 0.35) C3 0.15-0.3, C1 no
-inlet_stuck_closed   mass balance, when inflating   (0.7 s)   release 0.15-0.63
-leak                 mass balance, beyond the flow  --        holds 0.1-0.7 s
-                     uncertainty
-force_noise          not a fault (filter, dead      --        never
-                     zone)
-pressure_noise       not a fault (allowance)        --        never in compression
-==================== ============================== ========= ==================
+    ==================== ============================== ========= ==================
+    fault kind           detected by                    stated    measured
+    ==================== ============================== ========= ==================
+    force_dropout        invalid reading                1 ms      0 (its own sample)
+    pressure_dropout     invalid reading                1 ms      0
+    stale                age above 10 ms                11 ms     10 ms
+    force_stuck          frozen reading                 31 ms     30 ms
+    pressure_stuck       frozen reading                 31 ms     30 ms
+    force_drift          force model                    0.55 s    0.18-0.33 s
+    pressure_drift       mass balance / force model     0.75 s    0.37-0.66 s
+    outlets_stuck_open   mass balance                   0.4 s     0.18-0.35 s
+    outlets_stuck_closed mass balance, venting cmd     (C3 0.25) C3 0.2-0.23, C1 no
+    supply_loss          mass balance, inflating        (C3 0.25) C3 0.15-0.2, release
+    power_loss           mass balance                   (C3 0.35) C3 0.23-0.33, C1 no
+    inlet_stuck_open     mass balance, below supply     (C3 0.35) C3 0.15-0.3, C1 no
+    inlet_stuck_closed   mass balance, when inflating   (0.7 s)   release 0.15-0.63
+    leak                 mass balance, beyond the flow  --        holds 0.1-0.7 s
+                         uncertainty
+    force_noise          not a fault (filter, dead      --        never
+                         zone)
+    pressure_noise       not a fault (allowance)        --        never in compression
+    ==================== ============================== ========= ==================
 
 The mass-balance time of a drift at rate r [Pa/s] with the valves agreeing (e.g. a hold):
 the window sum grows by ``r T`` per period towards ``r T / (1 - lambda)``, so it passes
@@ -280,7 +280,7 @@ def force_drift_time(rate_n_s: float, force_n: float, *, mismatch_n: float = 0.0
     which already differs by the model's own mismatch ``m = F - F_model``; the gap passes
     the tolerance ``tol + frac |F_model|`` when ``|b + m| = tol + frac |F_model|``. Without
     the force loop acting on the bias F_model stays at ``F0``; with the loop tracking the
-    biased reading the true force, and so ``F_model``, moves by ``-b``:
+    biased reading the true force, and so ``F_model``, moves by ``-b``::
 
         |b| = (tol + frac F0 - sign(r) m) / (1 + sign(r) frac)   (tracking)
         |b| = (tol + frac F0 - sign(r) m)                          (not tracking)

@@ -12,7 +12,7 @@ Signal chain, once per sample, composed in the one compiled step kernel
    (:mod:`.filters`);
 4. plausibility of the force against the force model at the measured pressure
    (:mod:`.force_model`, :mod:`.safeguards`);
-5. dead zone: for |e| below ``deadzone_n`` (0.5 N: three standard deviations of the
+5. dead zone: for ``|e|`` below ``deadzone_n`` (0.5 N: three standard deviations of the
    load-cell noise, 0.5 N at 1 kHz, through the 40 Hz filter) the valves stay shut;
 6. law -> desired flow Q_des [m^3/s at bladder conditions]: the sliding-mode law
    (:mod:`.smc_law`, which derives the sound gain bound and documents the paper's eq. 12

@@ -2,15 +2,15 @@ r"""The sliding-mode law of paper eqs. 10-13: the gain bound rho, the boundary l
 the flow command.
 
 Derivation of the gain rho (the sound bound used by default). With eq. 3,
-``F = f(z, P)`` and the gas law ``dP/dt = (n P / V)(Q - dV/dt)``, ``dV/dt = -A dz/dt``:
+``F = f(z, P)`` and the gas law ``dP/dt = (n P / V)(Q - dV/dt)``, ``dV/dt = -A dz/dt``::
 
     de/dt = f_z z' + f_P (n P / V)(Q + A z') - F_des'
           = a + b Q - F_des',      a = f_z z' + (n P / V) A f_P z',   b = (n P / V) f_P
 
-(P absolute in the gas law, f_P = dF/dP > 0). With V = e^2 / 2 and |e| >> mu, so that
+(P absolute in the gas law, f_P = dF/dP > 0). With V = e^2 / 2 and ``|e| >> mu``, so that
 tanh(e/mu) ~ sign(e), ``dV/dt = e (a - F_des') - b (rho + beta0)|e| < 0`` whenever
 ``rho >= |a - F_des'| / b``. Over the model uncertainty (f between the bounds f_l and f_u,
-V between V_min and V_max, A below A_b,u) a sufficient choice is
+V between V_min and V_max, A below A_b,u) a sufficient choice is::
 
     rho = (|f_z|_u |z'| + n A_b,u |z'| P / V_min * f_P,u + |F_des'|) / b_min,
     b_min = n P / V_max * f_P,l.

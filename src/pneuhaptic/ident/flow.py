@@ -91,7 +91,7 @@ class PowerFlowModel(Estimator):
         Samples used.
     selection_ : FlowSelection
         Counts of used and excluded samples.
-    duty_, lohm_ : ndarray, shape (n_samples_,)
+    duty_, lohm_ : ndarray, shape (n,)
         Duty [%] and effective resistance [Lohm] of the samples used.
     ci95_ : dict of str to (float, float)
         95 % intervals of a, b, c and of the duty at three measured Lohm values.

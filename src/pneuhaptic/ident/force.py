@@ -22,7 +22,7 @@ With fewer than 4 blocks, or ``n_resamples=0``, the ordinary least-squares inter
 given instead (``ci95_method_`` says which; they are optimistic on serially correlated
 samples). The prediction band (:meth:`PolynomialForceModel.prediction_band`) adds the
 bootstrap spread of the prediction to the 95th percentile of the absolute residual;
-``prediction_fraction_`` is the 95th percentile of (bootstrap half-width + |residual|) /
+``prediction_fraction_`` is the 95th percentile of (bootstrap half-width + ``|residual|``) /
 ``max(F_hat, 10 N)`` on the fitting data, the delta that the controller's robustness
 bounds should use (``bound_fraction`` widened by the parameters' uncertainty).
 
@@ -100,7 +100,7 @@ class PolynomialForceModel(Estimator):
     coef_samples_ : ndarray, shape (r, n_terms)
         Bootstrap replicas of the coefficients (empty for OLS).
     prediction_fraction_ : float
-        95th percentile of (bootstrap half-width of F_hat + |residual|) / max(F_hat, 10 N) on
+        95th percentile of (bootstrap half-width of F_hat + ``|residual|``) / max(F_hat, 10 N) on
         the fitting data: ``bound_fraction_`` widened by the parameters' uncertainty [-].
     degenerate_ : tuple of str
         Why the fit is degenerate (empty when it is not).
@@ -253,7 +253,7 @@ class PolynomialForceModel(Estimator):
     n_samples_ = fitted_value("n_samples", "Samples used by the fit.")
     ci95_ = fitted_value("ci95", "95 % interval per coefficient (block bootstrap; ``ci95_method_``).")
     bound_fraction_ = fitted_value("bound_fraction", "delta of the controller's bounds.")
-    residual_p95_n_ = fitted_value("residual_p95_n", "95th percentile of |residual| [N].")
+    residual_p95_n_ = fitted_value("residual_p95_n", "95th percentile of ``|residual|`` [N].")
     z_range_mm_ = fitted_value("z_range_mm", "Compression range of the data [mm].")
     p_range_psi_ = fitted_value("p_range_psi", "Pressure range of the data [psi gauge].")
 

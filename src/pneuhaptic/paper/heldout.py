@@ -13,7 +13,7 @@ TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "C3": {"2": (2.1, 2.0), "4": (2.2, 1.8), "8": (3.6, 3.3), "20": (8.6, 6.4)},
     "C4": {"2": (4.8, 4.4), "4": (5.4, 4.1), "8": (10.0, 8.9), "20": (35.5, 34.1)},
 }
-"""Table 1: (mean, std) of |F - F_des| [N] by curve and rate [mm/s]."""
+"""Table 1: (mean, std) of ``|F - F_des|`` [N] by curve and rate [mm/s]."""
 
 
 def table1_json() -> dict[str, dict[str, dict[str, float]]]:
