@@ -300,3 +300,15 @@ def test_shell_completion_completes_commands_and_flags(tmp_path):
 
     assert "evaluate" in complete("pneuhaptic eva")
     assert "--rates" in complete("pneuhaptic evaluate --ra")
+
+
+def test_curve_files_with_other_column_names(tmp_path, capsys):
+    """--curve-columns maps a curve file's names onto z_mm/force_N (with unit suffixes)."""
+    curve = tmp_path / "gravel.csv"
+    curve.write_text("depth_m,load_kN\n0,0\n0.003,0.024\n0.02,0.262\n")
+    assert main(["workspace", "--curve", str(curve), "--curve-columns", "depth_m=z_m,load_kN=force_kN",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert str(curve) in out["outside"]
+    assert main(["workspace", "--curve", str(curve), "--json"]) == 2
+    assert "depth_m" in capsys.readouterr().err

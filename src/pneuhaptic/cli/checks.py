@@ -168,7 +168,7 @@ def load_model(flag: str, path: str | Path | None, loader: Callable[[str | Path]
                              f"{exc})") from None
 
 
-def check_curves(flag: str, names: Sequence[str]) -> None:
+def check_curves(flag: str, names: Sequence[str], columns: dict[str, str] | None = None) -> None:
     """Make sure every curve name or CSV file can be read.
 
     Parameters
@@ -177,12 +177,14 @@ def check_curves(flag: str, names: Sequence[str]) -> None:
         ``--curves`` or ``--curve``.
     names : sequence of str
         Curve names or files.
+    columns : dict of str to str, optional
+        Column renames for curve files (``--curve-columns``).
     """
     from ..terrain.curves import get_curve
 
     for name in names:
         try:
-            get_curve(name)
+            get_curve(name, columns=columns)
         except PneuhapticError as exc:
             raise PneuhapticError(f"{flag} {exc}") from None
 

@@ -22,7 +22,17 @@ from .checks import (
     check_relief,
     load_model,
 )
-from .common import add_jobs_arg, emit_json, info, jobs, load_params, number, outside_text
+from .common import (
+    add_curve_columns,
+    add_jobs_arg,
+    curve_columns,
+    emit_json,
+    info,
+    jobs,
+    load_params,
+    number,
+    outside_text,
+)
 
 P_SENSOR_MAX = PRESSURE_RANGE_PSIG[1]
 
@@ -42,6 +52,7 @@ def add_parser(sub: Any) -> None:
                                    "|F - F_des| [N] inside the workspace.")
     p.add_argument("--curves", default="C1,C2,C3,C4",
                    help="curves: C1-C4, library names or CSV files (z_mm, force_N)")
+    add_curve_columns(p)
     p.add_argument("--rates", default="2,4,8,20", help="compression rates [mm/s], each 0-200")
     p.add_argument("--controller", choices=["smc", "pd"], default="smc",
                    help="control law: smc, the paper's sliding-mode force controller (eqs. "
@@ -113,7 +124,7 @@ def check(args: argparse.Namespace) -> None:
     n_curves = len(curves)
     if n_curves == 0:
         raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
-    check_curves("--curves", curves)
+    check_curves("--curves", curves, curve_columns(args))
     durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
     fs = params.sensors.sample_rate_hz
     samples = n_curves * sum(durations) * fs
@@ -156,7 +167,11 @@ def run(args: argparse.Namespace) -> int:
     supply = params.environment.supply_psig if args.supply_psi is None else args.supply_psi
     models = ev.controller_models(args.force_model, args.flow_in, args.flow_out, args.volume_model,
                                   supply_psi=supply)
-    curves = [c.strip() for c in args.curves.split(",") if c.strip()]
+    from ..terrain.curves import get_curve
+
+    columns = curve_columns(args)
+    curves = [get_curve(c.strip(), columns=columns) if columns else c.strip()
+              for c in args.curves.split(",") if c.strip()]
     rates = parse_rates(args.rates)
     for c, ranges in ev.workspace_outside(models, curves).items():
         if ranges:

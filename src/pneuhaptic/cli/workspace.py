@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from .checks import check_curves, check_out, load_model
-from .common import emit_json, number, outside_text
+from .common import add_curve_columns, curve_columns, emit_json, number, outside_text
 
 #: Most grid points ``--points`` accepts (the band's arrays then take a few MB).
 MAX_POINTS = 100_000
@@ -29,6 +29,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--points", type=number(lo=41, hi=MAX_POINTS, integer=True), default=41,
                    help="grid points over 0-20 mm")
     p.add_argument("--curve", metavar="C1,C3,...", help="report where these curves leave the band")
+    add_curve_columns(p)
     p.add_argument("--plot", metavar="PNG", help="write Fig. 11")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
     p.set_defaults(func=run, check=check)
@@ -46,7 +47,8 @@ def check(args: argparse.Namespace) -> None:
 
     load_model("--model", args.model, ForceModel.load)
     if args.curve:
-        check_curves("--curve", [c.strip() for c in args.curve.split(",") if c.strip()])
+        check_curves("--curve", [c.strip() for c in args.curve.split(",") if c.strip()],
+                     curve_columns(args))
     check_out("--plot", args.plot)
 
 
@@ -71,12 +73,14 @@ def run(args: argparse.Namespace) -> int:
     ws = Workspace.from_model(model, supply_psi=args.supply_psi, n_points=args.points)
     out = ws.to_json_dict()
     if args.curve:
-        out["outside"] = {c: ws.outside_ranges(get_curve(c)) for c in args.curve.split(",")}
+        out["outside"] = {c: ws.outside_ranges(get_curve(c, columns=curve_columns(args)))
+                          for c in args.curve.split(",")}
     if args.plot:
         from ..report.figures import workspace_figure
 
         names = args.curve.split(",") if args.curve else ["C1", "C2", "C3", "C4"]
-        workspace_figure(ws, {n: get_curve(n) for n in names}, args.plot)
+        workspace_figure(ws, {n: get_curve(n, columns=curve_columns(args)) for n in names},
+                         args.plot)
     if args.json:
         emit_json(out)
     else:

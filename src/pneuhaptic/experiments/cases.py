@@ -181,7 +181,22 @@ def _path(log_dir: str | Path | None, prefix: str, case: EvaluationCase) -> Path
     return Path(log_dir) / f"{prefix}_{case.curve.name}_{case.rate_mm_s:g}mms.parquet"
 
 
-def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4, 8, 20), *,
+def as_curve(curve: str | TerrainCurve) -> TerrainCurve:
+    """A curve given by name or file (:func:`~pneuhaptic.terrain.curves.get_curve`) or as itself.
+
+    Parameters
+    ----------
+    curve : str or TerrainCurve
+        Curve name, file, or curve.
+
+    Returns
+    -------
+    TerrainCurve
+    """
+    return curve if isinstance(curve, TerrainCurve) else get_curve(curve)
+
+
+def evaluate(curves: Sequence[str | TerrainCurve] = CURVES, rates_mm_s: Sequence[float] = (2, 4, 8, 20), *,
              law: Law = "smc", params: TwinParams | None = None,
              models: ControllerModels | None = None, cycles: int = 3, hold_s: float = 1.0,
              jobs: int = 1, seed: int = 0, progress: Progress | None = None,
@@ -238,7 +253,7 @@ def evaluate(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = (2, 4
     params = TwinParams() if params is None else params
     check_protected(params)  # a controller run: a supply above the hard limit needs relief
     models = ControllerModels() if models is None else models
-    cases = [EvaluationCase(get_curve(c), float(r), law, cycles, hold_s, seed=seed,
+    cases = [EvaluationCase(as_curve(c), float(r), law, cycles, hold_s, seed=seed,
                             faults=tuple(faults))
              for c in curves for r in rates_mm_s]
     work = [(c, params, models, gains, _path(log_dir, log_prefix, c)) for c in cases]

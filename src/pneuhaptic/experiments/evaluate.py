@@ -17,13 +17,14 @@ from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
 from ..paper import heldout
 from ..sim.params import TwinParams
-from ..terrain.curves import get_curve
+from ..terrain.curves import TerrainCurve
 from .cases import (
     CURVES,
     CaseResult,
     EvaluationCase,
     Law,
     Progress,
+    as_curve,
     evaluate,
     run_case,
     table1,
@@ -95,23 +96,28 @@ def controller_models(force_model: str | Path | None = None, flow_in: str | Path
     return ControllerModels(force=force, allocation=alloc)
 
 
-def workspace_outside(models: ControllerModels, curves: Sequence[str]) -> dict[str, list[dict]]:
+def workspace_outside(models: ControllerModels, curves: Sequence[str | TerrainCurve]
+                      ) -> dict[str, list[dict]]:
     """Where each curve leaves the workspace of the controller's force model.
 
     Parameters
     ----------
     models : pneuhaptic.models.controller.ControllerModels
         The controller's models (force model and supply pressure).
-    curves : sequence of str
-        Curve names.
+    curves : sequence of str or TerrainCurve
+        Curve names, files or curves.
 
     Returns
     -------
     dict
-        Curve -> ranges ``{"from_mm", "to_mm", "side"}`` (empty where inside throughout).
+        Curve name -> ranges ``{"from_mm", "to_mm", "side"}`` (empty where inside throughout).
     """
     ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
-    return {c: ws.outside_ranges(get_curve(c)) for c in curves}
+    out = {}
+    for c in curves:
+        curve = as_curve(c)
+        out[curve.name if isinstance(c, TerrainCurve) else c] = ws.outside_ranges(curve)
+    return out
 
 
 @dataclass
@@ -136,7 +142,7 @@ class EvaluationRun:
     log_paths: list[Path] = field(default_factory=list)
 
 
-def run(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S, *,
+def run(curves: Sequence[str | TerrainCurve] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S, *,
         quick: bool = False, law: Law = "smc", params: TwinParams | None = None,
         models: ControllerModels | None = None, cycles: int | None = None, hold_s: float = 1.0,
         jobs: int = 1, faults: Sequence[Any] = (), gains: dict | None = None,
@@ -146,8 +152,8 @@ def run(curves: Sequence[str] = CURVES, rates_mm_s: Sequence[float] = RATES_MM_S
 
     Parameters
     ----------
-    curves : sequence of str
-        Curve names.
+    curves : sequence of str or TerrainCurve
+        Curve names, files or curves.
     rates_mm_s : sequence of float
         Compression rates [mm/s].
     quick : bool
