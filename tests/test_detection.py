@@ -19,17 +19,17 @@ import pytest
 
 from pneuhaptic.control.detection import (
     DETECTION_TIMES,
-    ST_LATCHED,
     force_drift_time,
     pressure_drift_time,
 )
 from pneuhaptic.control.force_step import force_tracking_step
-from pneuhaptic.control.mass_balance import ST_MASS_BALANCE
 from pneuhaptic.control.signals import (
     CMD,
     MEAS,
     ST_IMPLAUSIBLE,
     ST_INVALID,
+    ST_LATCHED,
+    ST_MASS_BALANCE,
     ST_SAFE,
     ST_STALE,
 )

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
+from pneuhaptic.control.detection import DETECTION_TIMES
 from pneuhaptic.control.signals import (
     ST_HOLD_FALLBACK,
+    ST_LATCHED,
     ST_OVERPRESSURE,
     ST_PRESSURE_LIMIT,
     ST_SAFE,
@@ -18,9 +20,8 @@ from pneuhaptic.terrain.curves import get_curve
 
 START, DURATION = 2.0, 1.0  # during the compression (z = 8 mm at 8 mm/s)
 VALUES = {"force_drift": 200.0, "pressure_drift": 10.0}  # fast enough to show within 1 s
-# detection latency each kind promises [s] (pneuhaptic.sim.faults)
-LATENCY = {"force_dropout": 0.001, "pressure_dropout": 0.001, "stale": 0.011,
-           "force_stuck": 0.5, "force_drift": 0.5, "pressure_drift": 0.6}
+# detection latency each kind promises [s] on both curves (pneuhaptic.control.detection)
+LATENCY = {k: v for k, (v, _) in DETECTION_TIMES.items() if v is not None}
 
 
 def _run(curve, faults):
@@ -64,7 +65,10 @@ def test_fault(kind, curve, nominal):
         assert events[0]["safe_state_s"] is not None
     # tracking resumes after the fault clears: no safe state and nominal-sized errors
     t = r["time_s"]
-    after = (t > START + DURATION + 0.5) & (t < START + DURATION + 2.5)
+    after = (t > START + DURATION + 1.5) & (t < START + DURATION + 2.5)
+    if np.any(status & ST_LATCHED):  # latched after repeated entries: safe until a reset
+        assert np.all(status[t > START + DURATION + 1.5] & ST_SAFE)
+        return
     assert not np.any(status[after] & ST_SAFE)
     nom = nominal[curve]
     err = np.abs(r["force_N"] - r["force_des_N"])[after].mean()

@@ -90,20 +90,16 @@ def test_adiabatic_fill_matches_independent_integration():
     np.testing.assert_allclose(twin, sol.y[0] / PA_PER_PSI, atol=2e-4)
 
 
-def test_sealed_adiabatic_compression_keeps_p_v_to_the_n(monkeypatch):
+def test_sealed_adiabatic_compression_keeps_p_v_to_the_n():
     # a bench test with no person on the device: no relief valve, the actuator's limit
     # raised to the sensor's range (the sealed compression reaches ~20 psig)
-    from functools import partial
-
-    from pneuhaptic.control import actuator
-    from pneuhaptic.sim import simulate as sim_mod
+    from pneuhaptic.control.actuator import default_actuator
     from pneuhaptic.sim.relief import without_relief
 
-    monkeypatch.setattr(sim_mod, "default_actuator",
-                        partial(actuator.default_actuator, hard_limit_psig=45.0))
     params = without_relief(_params(n=1.4))
     prof = Profile.ramp(15.0, rate_mm_s=10.0).then(Profile.hold(0.2))
-    r = simulate(prof, OpenLoop().build(1000, 1), params=params)
+    r = simulate(prof, OpenLoop().build(1000, 1), params=params, person_on_device=False,
+                 actuator=default_actuator(hard_limit_psig=45.0))
     p = (r["pressure_true_psi"] + params.environment.atmosphere_psia) * PA_PER_PSI
     b = params.bladder
     c = b.force_poly_mm_psi

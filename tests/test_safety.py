@@ -5,7 +5,6 @@ The full nominal sweep and fault matrix are in ``tests/test_safety_matrix.py`` (
 a representative subset runs here.
 """
 
-import functools
 import math
 
 import numpy as np
@@ -24,7 +23,6 @@ from pneuhaptic.control.signals import (
 from pneuhaptic.control.smc import ForceController
 from pneuhaptic.errors import ParameterError
 from pneuhaptic.physics.lee import lee_flow_slpm
-from pneuhaptic.sim import simulate as sim_mod
 from pneuhaptic.sim.components import EnvironmentParams, ReliefValveParams, SensorParams
 from pneuhaptic.sim.faults import Fault
 from pneuhaptic.sim.params import TwinParams
@@ -43,26 +41,16 @@ def twin(supply_psig: float = 10.0, **kw) -> TwinParams:
     return TwinParams(environment=EnvironmentParams(supply_psig=supply_psig), **kw)
 
 
-@pytest.fixture
-def supply_aware(monkeypatch):
-    """The actuator told the supply pressure, as simulate() will pass it (see docs/safety.md)."""
-    def use(supply_psig: float) -> None:
-        monkeypatch.setattr(sim_mod, "default_actuator",
-                            functools.partial(actuator.default_actuator, supply_psig=supply_psig))
-    return use
-
-
-def nominal_run(curve: str, rate: float, supply: float, supply_aware=None, **ctrl_kw):
-    if supply_aware is not None:
-        supply_aware(supply)
+def nominal_run(curve: str, rate: float, supply: float, **ctrl_kw):
+    """A nominal run; simulate() tells the actuator layer the twin's supply (bench_actuator)."""
     ctrl = ForceController(get_curve(curve), **ctrl_kw).build(1000)
     return simulate(Profile.afs_protocol(rate_mm_s=rate), ctrl, params=twin(supply), seed=0)
 
 
 @pytest.mark.parametrize("supply", [10.0, 30.0])
-def test_nominal_fast_compression_stays_below_the_limit(supply, supply_aware):
+def test_nominal_fast_compression_stays_below_the_limit(supply):
     # the sweep's worst case (C2 at 20 mm/s reached 13.5 psig before the limits)
-    r = nominal_run("C2", 20.0, supply, supply_aware)
+    r = nominal_run("C2", 20.0, supply)
     p = r["pressure_true_psi"]
     assert p.max() <= HARD + TOL, p.max()
     print(f"C2 20 mm/s at {supply:g} psig: worst true pressure {p.max():.3f} psig")
@@ -90,14 +78,13 @@ def test_missing_command_vents():
     assert np.all(r["duty_in_pct"] == 0.0) and np.all(r["duty_out_pct"] == 100.0)
 
 
-def test_open_loop_full_inlet_at_30_psig_stays_below_the_limit(supply_aware):
+def test_open_loop_full_inlet_at_30_psig_stays_below_the_limit():
     prof = Profile.hold(3.0)
     # the actuator as simulate() builds it today (it assumes the paper's 10 psig supply):
     # the relief valve holds the bladder at 11.85 psig
     r = simulate(prof, OpenLoop(100.0, 0.0).build(1000), params=twin(30.0))
     assert r["pressure_true_psi"].max() <= HARD + TOL
     # told the 30 psig supply, the actuator layer vents before the relief valve cracks
-    supply_aware(30.0)
     r = simulate(prof, OpenLoop(100.0, 0.0).build(1000), params=twin(30.0))
     assert r["pressure_true_psi"].max() <= HARD + TOL
     assert np.any(r["status"].astype(int) & ST_PRESSURE_LIMIT)
@@ -125,16 +112,17 @@ def test_watchdog_vents_when_no_command_arrives_in_time():
     assert np.all(r["duty_in_pct"][(t >= 0.5) & (t < first)] == 30.0)
 
 
-def test_pressure_sensor_saturates_at_its_range(monkeypatch):
+def test_pressure_sensor_saturates_at_its_range():
     params = TwinParams(sensors=SensorParams(pressure_max_psig=8.0))
     prof = Profile.hold(0.2).then(Profile.ramp(20.0, rate_mm_s=20.0))
-    r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params))
+    big_limit = actuator.default_actuator(hard_limit_psig=45.0, sensor_range_psig=50.0)
+    r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params),
+                 actuator=big_limit, person_on_device=False)
     assert r["pressure_true_psi"].max() > 9.0
     assert r["pressure_psi"].max() == pytest.approx(8.0)
     # an actuator that knows the sensor's range reads full scale as overpressure
-    monkeypatch.setattr(sim_mod, "default_actuator",
-                        functools.partial(actuator.default_actuator, sensor_range_psig=8.0))
-    r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params))
+    r = simulate(prof, OpenLoop(0.0, 0.0).build(1000), params=without_relief(params),
+                 person_on_device=False)  # the twin's bench_actuator knows the 8 psig range
     st = r["status"].astype(int)
     assert np.any(st & ST_PRESSURE_LIMIT)
     assert np.all(st[r["pressure_psi"] >= 8.0] & ST_PRESSURE_LIMIT)

@@ -11,13 +11,10 @@ The full matrices are ``slow``; a representative subset runs by default. Run wit
 to see the worst figures (also in ``docs/safety.md``).
 """
 
-import functools
 
 import pytest
 
-from pneuhaptic.control import actuator
 from pneuhaptic.control.smc import ForceController
-from pneuhaptic.sim import simulate as sim_mod
 from pneuhaptic.sim.components import EnvironmentParams
 from pneuhaptic.sim.faults import KINDS, Fault
 from pneuhaptic.sim.params import TwinParams
@@ -54,10 +51,8 @@ def _slow(cases, fast):
 
 
 @pytest.mark.parametrize(("curve", "rate", "supply"), _slow(NOMINAL_ALL, NOMINAL_FAST))
-def test_nominal_sweep(curve, rate, supply, monkeypatch):
-    # the actuator told the regulator's setting, as simulate() is to pass it
-    monkeypatch.setattr(sim_mod, "default_actuator",
-                        functools.partial(actuator.default_actuator, supply_psig=supply))
+def test_nominal_sweep(curve, rate, supply):
+    # simulate() tells the actuator layer the regulator's setting (bench_actuator)
     ctrl = ForceController(get_curve(curve)).build(1000)
     params = TwinParams(environment=EnvironmentParams(supply_psig=supply))
     r = simulate(Profile.afs_protocol(rate_mm_s=rate), ctrl, params=params, seed=0)

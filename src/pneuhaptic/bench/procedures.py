@@ -20,6 +20,7 @@ from typing import Literal
 
 from ..control.openloop import OpenLoop
 from ..errors import PneuhapticError
+from ..sim.backend import bench_actuator
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.relief import relief_metadata, without_relief
@@ -110,8 +111,11 @@ def volume_test(params: TwinParams | None = None, *, rate_mm_s: float = 2.0,
         rate_mm_s = max(rate_mm_s, 5.0)
     profile = Profile.hold(0.5).then(Profile.ramp(depth_mm, rate_mm_s=rate_mm_s)).then(
         Profile.hold(0.5))
+    # nobody on the device: the sealed bladder may exceed the 12 psig limit of a worn rig,
+    # so the actuator's limit sits just below the pressure sensor's range instead
     r = simulate(profile, OpenLoop().build(params.sensors.sample_rate_hz, 1), params=sealed,
-                 seed=seed)
+                 seed=seed, person_on_device=False,
+                 actuator=bench_actuator(sealed, hard_limit_psig=0.9 * params.sensors.pressure_max_psig))
     meta = {"procedure": "volume", "rate_mm_s": rate_mm_s, "depth_mm": depth_mm,
             "polytropic_exponent": params.bladder.polytropic_exponent,
             "params": sealed.to_dict(),

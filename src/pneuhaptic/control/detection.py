@@ -70,9 +70,6 @@ from numba import njit
 
 from ..layout import Layout
 
-ST_LATCHED = 1 << 11
-"""Status bit: the safe state is latched until a reset (proposed for :mod:`.signals`)."""
-
 FROZEN_SAMPLES = 30
 """Equal readings in a row that make a reading frozen [samples]."""
 LIVE_SAMPLES = 2000.0

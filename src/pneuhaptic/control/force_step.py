@@ -30,13 +30,13 @@ channel, see :mod:`.signals`; detection times in :mod:`.detection`):
   force model at the measured pressure within ``20 N + 15 %`` (a disagreement persisting
   for ``plausibility_time_s``, 50 ms, is a fault until agreement has held as long), and
   neither reading may repeat one value for ``frozen_samples`` (30) samples;
-* mass balance (:data:`.mass_balance.ST_MASS_BALANCE`): the measured pressure change per
+* mass balance (:data:`.signals.ST_MASS_BALANCE`): the measured pressure change per
   PWM period against the change the commanded duties, the gas law and the compression
   allow (:mod:`.mass_balance`);
 * safe state (64): ``"vent"`` (inlet shut, outlets open; default) or ``"hold"`` (all shut);
   the valves resume, with the filters restarted and F_des ramping from the measured force
   through the rate limit, when the readings agree again; ``latch_entries`` (3) entries
-  within ``latch_window_s`` (10 s) latch it (:data:`.detection.ST_LATCHED`) until the host
+  within ``latch_window_s`` (10 s) latch it (:data:`.signals.ST_LATCHED`) until the host
   calls :func:`.smc.reset_force_latch`;
 * no inflow at or above ``max_inflow_psig`` (default the supply) (8);
 * the desired force is rate limited to ``force_rate_limit_n_s`` (5,000 N/s, above the
@@ -61,7 +61,6 @@ from .detection import (
     DETECT_PARAMS,
     DETECT_STATE,
     DS,
-    ST_LATCHED,
     frozen_readings,
     latch_update,
 )
@@ -71,7 +70,6 @@ from .force_model import K as FK
 from .mass_balance import (
     MB_PARAMS,
     MB_STATE,
-    ST_MASS_BALANCE,
     mass_balance_accumulate,
     mass_balance_begin,
     mass_balance_latch,
@@ -87,7 +85,17 @@ from .safeguards import (
     reading_valid,
     safe_state,
 )
-from .signals import ST_IMPLAUSIBLE, ST_INVALID, ST_OVERPRESSURE, ST_SAFE, ST_STALE, C, M
+from .signals import (
+    ST_IMPLAUSIBLE,
+    ST_INVALID,
+    ST_LATCHED,
+    ST_MASS_BALANCE,
+    ST_OVERPRESSURE,
+    ST_SAFE,
+    ST_STALE,
+    C,
+    M,
+)
 from .smc_law import (
     balance_boundary_layer,
     partial_bounds,

@@ -38,7 +38,7 @@ uncertainty measured on the twin (``tests/test_detection.py`` keeps it honest):
 Measured change and bounds are summed over a leaky window of ``window_periods`` periods
 (factor ``lambda = 1 - 1 / W``, W = 8: 200 ms at 40 Hz). A measured sum outside the
 window's interval by more than ``eps_pa`` for ``persist_periods`` (2) periods in a row is
-a mass-balance fault (:data:`ST_MASS_BALANCE`): the pressure sensor (stuck, drifting) or
+a mass-balance fault (:data:`.signals.ST_MASS_BALANCE`): the pressure sensor (stuck, drifting) or
 the pneumatics (a valve stuck open or shut, supply loss, a leak) disagree with the
 commands. The fault clears after as many agreeing periods.
 
@@ -61,10 +61,6 @@ from ..layout import Layout
 from ..units import PA_PER_PSI, STD_PRESSURE_PA
 from .allocation import A as AL
 from .allocation import signed_map_flow
-
-ST_MASS_BALANCE = 1 << 10
-"""Status bit: the measured pressure disagrees with the mass balance of the commands
-(proposed for :mod:`.signals`)."""
 
 DUTY_MARGIN = 0.06
 """Uncertainty of the duty at which a map's flow starts [0-1]: 6 % = 1.5 ms of a 25 ms

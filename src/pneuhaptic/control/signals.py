@@ -49,6 +49,11 @@ ST_IMPLAUSIBLE = 32
 ST_SAFE = 64
 """The safe state (vent or hold) is active."""
 
+ST_MASS_BALANCE = 1 << 10
+"""Measured pressure disagrees with the mass balance of the commanded valves: safe state."""
+ST_LATCHED = 1 << 11
+"""The safe state is latched after repeated entries, until the host's reset."""
+
 ST_PRESSURE_LIMIT = 1 << 13
 """Actuator layer: the predicted pressure reached the hard limit; vent at once."""
 ST_NO_COMMAND = 1 << 14
@@ -63,5 +68,6 @@ STATUS_BITS: dict[str, int] = {
     "nan_command": ST_NAN_COMMAND, "invalid": ST_INVALID, "overpressure": ST_OVERPRESSURE,
     "inflow_limit": ST_INFLOW_LIMIT, "stale": ST_STALE, "implausible": ST_IMPLAUSIBLE,
     "safe": ST_SAFE, "pressure_limit": ST_PRESSURE_LIMIT, "no_command": ST_NO_COMMAND,
-    "watchdog": ST_WATCHDOG, "hold_fallback": ST_HOLD_FALLBACK}
+    "watchdog": ST_WATCHDOG, "hold_fallback": ST_HOLD_FALLBACK,
+    "mass_balance": ST_MASS_BALANCE, "latched": ST_LATCHED}
 """Name -> bit of every status flag."""

@@ -256,7 +256,7 @@ def initial_force_state() -> np.ndarray:
 
 
 def reset_force_latch(state: np.ndarray) -> None:
-    """The host's reset of a latched safe state (:data:`.detection.ST_LATCHED`).
+    """The host's reset of a latched safe state (:data:`.signals.ST_LATCHED`).
 
     Parameters
     ----------

@@ -182,6 +182,32 @@ class Backend(Protocol):
         """
 
 
+def bench_actuator(params: TwinParams, *, hard_limit_psig: float = 12.0,
+                   safe_mode: str = "vent") -> np.ndarray:
+    """The actuator layer's parameters for a twin's bench (its supply, atmosphere, sensor
+    range and sample rate; the margin terms are the layer's identified defaults).
+
+    Parameters
+    ----------
+    params : TwinParams
+        The twin whose bench the actuator drives.
+    hard_limit_psig : float
+        Hard limit on the bladder's gauge pressure [psi].
+    safe_mode : {"vent", "rate"}
+        How a safe-state vent empties the bladder (see
+        :func:`~pneuhaptic.control.actuator.default_actuator`).
+
+    Returns
+    -------
+    ndarray
+        The ``ACTUATOR`` parameter array.
+    """
+    env, sen = params.environment, params.sensors
+    return default_actuator(hard_limit_psig=hard_limit_psig, supply_psig=env.supply_psig,
+                            p_atm_psia=env.atmosphere_psia, sensor_range_psig=sen.pressure_max_psig,
+                            sample_rate_hz=sen.sample_rate_hz, safe_mode=safe_mode)
+
+
 class TwinBackend:
     """The twin as a :class:`Backend`, logging every sample (layout ``LOG``).
 
@@ -204,10 +230,7 @@ class TwinBackend:
         setup = BenchSetup() if setup is None else setup
         self.prm, self.setup, self.y, self.vs, self.pwm, self.n_ticks = prepare(
             params, profile, setup, duration_s)
-        env, sen = params.environment, params.sensors
-        self.aprm = default_actuator(supply_psig=env.supply_psig, p_atm_psia=env.atmosphere_psia,
-                                     sensor_range_psig=sen.pressure_max_psig,
-                                     sample_rate_hz=sen.sample_rate_hz)
+        self.aprm = bench_actuator(params)
         self.kt, self.kz = profile.t_s, profile.z_m
         self.rng = seed_rng(seed)
         self.sample_period_s = float(self.prm[P.CTRL_DT])

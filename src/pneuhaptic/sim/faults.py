@@ -4,22 +4,11 @@ Syntax on the command line: ``KIND@START[:DURATION][=VALUE]`` with times in seco
 value in the unit the kind lists (``pneuhaptic faults``), e.g. ``force_stuck@5:2`` or
 ``leak@3=2000``. Without a duration the fault lasts to the end of the run.
 
-What the force controller can detect, and how fast (tested in ``tests/test_faults.py``):
-
-* dropout (NaN) and out-of-range readings: at the next sample (one control period);
-* stale sensors (``stale``): after the staleness timeout plus one period;
-* stuck and drifting force or pressure readings: by the plausibility check of the measured
-  force against the identified force model at the measured pressure, once the disagreement
-  exceeds its tolerance for its persistence time: a stuck reading while the bladder moves
-  within about 0.5 s, a drift once it has accumulated past the tolerance. A stuck reading
-  of a bladder at rest is undetectable (it is still the right value);
-* outlets stuck closed while the robot compresses the sealed bladder: through the
-  overpressure it causes (hard limit);
-* noise bursts are not faults to the controller (the 40 Hz filter and dead zone absorb
-  them); inlet stuck open or closed, outlets stuck open, supply loss and leaks are not
-  detected as such: the controller keeps closing the loop on force, which compensates a
-  leak and a stuck-open outlet within the valves' authority, and the tracking error shows
-  the rest.
+What the force controller detects, by which check and how fast, is tabulated in
+:mod:`pneuhaptic.control.detection` (:data:`~pneuhaptic.control.detection.DETECTION_TIMES`,
+measured by ``tests/test_detection.py``); :func:`events` reports, per injected fault, its
+true onset, the first detection and by which check, the safe state, a latch and the
+recovery. Ordinary operation (the overpressure vent, the inflow limit) is not a detection.
 """
 
 from __future__ import annotations
@@ -31,7 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.signals import ST_IMPLAUSIBLE, ST_INVALID, ST_OVERPRESSURE, ST_SAFE, ST_STALE
+from ..control.detection import DETECTION_TIMES
+from ..control.signals import (
+    ST_IMPLAUSIBLE,
+    ST_INVALID,
+    ST_LATCHED,
+    ST_MASS_BALANCE,
+    ST_SAFE,
+    ST_STALE,
+    STATUS_BITS,
+)
 from ..errors import ParameterError
 from ..units import PA_PER_PSI
 from . import layouts as K
@@ -166,16 +164,23 @@ def describe() -> str:
     return "\n".join(lines)
 
 
+FAULT_BITS = ST_INVALID | ST_STALE | ST_IMPLAUSIBLE | ST_MASS_BALANCE
+"""Status bits that report a detected fault (the overpressure vent and the inflow limit are
+ordinary operation, not detections)."""
+
 DETECTED_BY = {
     "force_dropout": ST_INVALID, "pressure_dropout": ST_INVALID, "stale": ST_STALE,
     "force_stuck": ST_IMPLAUSIBLE, "pressure_stuck": ST_IMPLAUSIBLE,
-    "force_drift": ST_IMPLAUSIBLE, "pressure_drift": ST_IMPLAUSIBLE,
-    "outlets_stuck_closed": ST_OVERPRESSURE,
+    "force_drift": ST_IMPLAUSIBLE, "pressure_drift": ST_MASS_BALANCE | ST_IMPLAUSIBLE,
+    "inlet_stuck_open": ST_MASS_BALANCE, "inlet_stuck_closed": ST_MASS_BALANCE,
+    "outlets_stuck_open": ST_MASS_BALANCE, "outlets_stuck_closed": ST_MASS_BALANCE,
+    "supply_loss": ST_MASS_BALANCE, "leak": ST_MASS_BALANCE, "power_loss": ST_MASS_BALANCE,
 }
+"""The check expected to detect each kind (``expected`` in :func:`events`)."""
 
 
 def events(time_s: np.ndarray, status: np.ndarray, faults: Sequence[Fault]) -> list[dict]:
-    """Fault, detection, safe-state and recovery events with their times [s].
+    """Fault, detection, safe-state, latch and recovery events with their times [s].
 
     Parameters
     ----------
@@ -189,26 +194,33 @@ def events(time_s: np.ndarray, status: np.ndarray, faults: Sequence[Fault]) -> l
     Returns
     -------
     list of dict
-        One per fault: its description plus ``detected_s``, ``latency_s``,
-        ``safe_state_s`` and ``recovered_s`` where they apply (None if never).
+        One per fault: its description plus ``onset_s`` (the true onset), ``detected_s``,
+        ``latency_s``, ``detected_by`` (status names), ``expected`` (the check of
+        :data:`DETECTED_BY` fired), ``safe_state_s``, ``latched_s`` and ``recovered_s``
+        where they apply (None if never), and a ``note`` from
+        :data:`~pneuhaptic.control.detection.DETECTION_TIMES` when it was not detected.
     """
     out = []
     st = status.astype(np.int64)
     for f in faults:
         ev = f.to_dict()
-        bit = DETECTED_BY.get(f.kind)
+        ev["onset_s"] = f.start_s
         after = time_s >= f.start_s - 1e-9
-        if bit is not None:
-            hit = np.flatnonzero(after & ((st & bit) != 0))
-            ev["detected_s"] = float(time_s[hit[0]]) if hit.size else None
-            ev["latency_s"] = (ev["detected_s"] - f.start_s) if hit.size else None
-            safe = np.flatnonzero(after & ((st & ST_SAFE) != 0))
-            ev["safe_state_s"] = float(time_s[safe[0]]) if safe.size else None
-            if math.isfinite(f.end_s) and hit.size:
-                clear = np.flatnonzero((time_s >= f.end_s) & ((st & (bit | ST_SAFE)) == 0))
-                ev["recovered_s"] = float(time_s[clear[0]]) if clear.size else None
-        else:
-            ev["detected_s"] = None
-            ev["note"] = "not detected as such (see pneuhaptic.sim.faults)"
+        hit = np.flatnonzero(after & ((st & FAULT_BITS) != 0))
+        ev["detected_s"] = float(time_s[hit[0]]) if hit.size else None
+        ev["latency_s"] = (ev["detected_s"] - f.start_s) if hit.size else None
+        first = int(st[hit[0]]) if hit.size else 0
+        ev["detected_by"] = [n for n, b in STATUS_BITS.items() if first & FAULT_BITS & b]
+        ev["expected"] = bool(first & DETECTED_BY.get(f.kind, 0))
+        safe = np.flatnonzero(after & ((st & ST_SAFE) != 0))
+        ev["safe_state_s"] = float(time_s[safe[0]]) if safe.size else None
+        latch = np.flatnonzero(after & ((st & ST_LATCHED) != 0))
+        ev["latched_s"] = float(time_s[latch[0]]) if latch.size else None
+        if math.isfinite(f.end_s) and hit.size:
+            clear = np.flatnonzero((time_s >= f.end_s) & ((st & (FAULT_BITS | ST_SAFE)) == 0))
+            ev["recovered_s"] = float(time_s[clear[0]]) if clear.size else None
+        if not hit.size:
+            ev["note"] = DETECTION_TIMES[f.kind][1] if f.kind in DETECTION_TIMES else \
+                "not detected (see pneuhaptic.control.detection)"
         out.append(ev)
     return out

@@ -10,16 +10,18 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..control.actuator import default_actuator
+from ..control.actuator import ACTUATOR
 from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..io.logs import StreamingLog
-from .backend import BenchSetup, TwinBackend, prepare
+from ..units import PA_PER_PSI
+from .backend import BenchSetup, TwinBackend, bench_actuator, prepare
 from .faults import events as fault_events
 from .layouts import CHANNELS, LOG, L
 from .loops import batch_for, loop_for
 from .params import TwinParams
 from .profiles import Profile
+from .relief import check_protected, relief_metadata
 from .result import ChannelStats, SimulationResult
 from .sensors import seed_rng
 
@@ -79,7 +81,9 @@ def simulate(profile: Profile, controller: CompiledController, *,
              params: TwinParams | None = None, setup: BenchSetup | None = None,
              duration_s: float | None = None, seed: int = 0,
              metadata: dict | None = None, stream_to: str | Path | None = None,
-             chunk_s: float = 1.0, keep_log: bool | None = None) -> SimulationResult:
+             chunk_s: float = 1.0, keep_log: bool | None = None,
+             actuator: np.ndarray | None = None,
+             person_on_device: bool = True) -> SimulationResult:
     """Run the compiled closed loop of one bladder.
 
     Parameters
@@ -111,22 +115,34 @@ def simulate(profile: Profile, controller: CompiledController, *,
         Keep every sample in memory as well (default: only when not streaming). A streamed
         run without it returns a result holding the last chunk, the per-channel
         min/max/sum and the log's path (:class:`~pneuhaptic.sim.result.SimulationResult`).
+    actuator : ndarray, optional
+        The actuator layer's parameters (``ACTUATOR`` layout; default
+        :func:`~pneuhaptic.sim.backend.bench_actuator` of ``params``: a 12 psig hard limit).
+    person_on_device : bool
+        A person may be on the device: a twin without a relief valve whose supply exceeds
+        the hard limit is refused (:func:`~pneuhaptic.sim.relief.check_protected`). Bench
+        procedures with nobody on the device pass False, and the log's metadata says so.
 
     Returns
     -------
     SimulationResult
     """
     params = TwinParams() if params is None else params
+    aprm = bench_actuator(params) if actuator is None else np.asarray(actuator, dtype=float)
+    if person_on_device:
+        check_protected(params, float(ACTUATOR.unpack(aprm)["p_hard_pa"]) / PA_PER_PSI)
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = prepare(params, profile, setup, duration_s)
     meta = _metadata(params, controller.metadata, setup, seed, profile, metadata)
+    meta.setdefault("relief_valve", relief_metadata(
+        params, None if person_on_device else "bench procedure, no person on the device"))
+    meta["actuator"] = ACTUATOR.unpack(aprm)
     keep = stream_to is None if keep_log is None else bool(keep_log) or stream_to is None
     chunk = n_ticks if stream_to is None else max(1, int(round(chunk_s * params.sensors.sample_rate_hz)))
     # a kept log is one array written in place; a streamed one reuses a single chunk buffer
     log = np.zeros((n_ticks if keep else min(chunk, n_ticks), LOG.size))
     state = controller.state0.copy()
     rng = seed_rng(seed)
-    aprm = default_actuator()
     writer = None if stream_to is None else StreamingLog(stream_to, CHANNELS, meta)
     stats = None if keep else ChannelStats(LOG.size)
     marks = _StatusMarks(setup.faults) if (setup.faults and not keep) else None
@@ -278,7 +294,8 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     force = np.zeros((nb, n_out))
     pressure = np.zeros((nb, n_out))
     seeds = np.array([seed_rng(seed + i)[0] for i in range(nb)], dtype=np.uint64)
-    batch_for(kernel)(np.stack(prms), st, default_actuator(), profile.t_s, profile.z_m,
+    check_protected(params_list[0])
+    batch_for(kernel)(np.stack(prms), st, bench_actuator(params_list[0]), profile.t_s, profile.z_m,
                       np.stack(y0s), cparams, cstates, n_ticks, seeds, decimate, force, pressure)
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     return BatchResult(np.arange(n_out) * dt * decimate, force, pressure)
