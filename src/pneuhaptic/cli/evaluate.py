@@ -23,9 +23,7 @@ from .checks import (
     load_model,
 )
 from .common import (
-    add_curve_columns,
     add_jobs_arg,
-    curve_columns,
     emit_json,
     info,
     jobs,
@@ -33,6 +31,7 @@ from .common import (
     number,
     outside_text,
 )
+from .curves import add_curve_columns, curve_columns
 
 P_SENSOR_MAX = PRESSURE_RANGE_PSIG[1]
 

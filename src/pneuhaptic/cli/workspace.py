@@ -6,7 +6,8 @@ import argparse
 from typing import Any
 
 from .checks import check_curves, check_out, load_model
-from .common import add_curve_columns, curve_columns, emit_json, number, outside_text
+from .common import emit_json, number, outside_text
+from .curves import add_curve_columns, curve_columns
 
 #: Most grid points ``--points`` accepts (the band's arrays then take a few MB).
 MAX_POINTS = 100_000

@@ -55,7 +55,19 @@ def eq4_with_partials(z_mm: float, p_psi: float, c1: float, c2: float, c3: float
 
 @njit(cache=True, inline="always")
 def wall_force_n(z_mm: float, c1: float, c2: float, c4: float) -> float:
-    """Wall force F_kw(z) = F(z, 0) [N]; zero without contact."""
+    """Wall force F_kw(z) = F(z, 0) [N]; zero without contact.
+
+    Parameters
+    ----------
+    z_mm : float
+        Compression [mm].
+    c1, c2, c4 : float
+        Coefficients of z, z^2 and z^3 [N/mm^i].
+
+    Returns
+    -------
+    float
+    """
     if z_mm <= 0.0:
         return 0.0
     return z_mm * (c1 + z_mm * (c2 + z_mm * c4))
@@ -65,6 +77,20 @@ def wall_force_n(z_mm: float, c1: float, c2: float, c4: float) -> float:
 def quasi_static_force_n(z_mm: float, p_gauge_psi: float, c1: float, c2: float, c3: float,
                          c4: float, c5: float, c6: float) -> float:
     """Quasi-static force F(z, P) [N] at compression ``z_mm`` [mm], gauge pressure [psi].
+
+    Parameters
+    ----------
+    z_mm : float
+        Compression [mm].
+    p_gauge_psi : float
+        Gauge pressure [psi].
+    c1, c2, c3, c4, c5, c6 : float
+        Coefficients of z, z^2, zP, z^3, z^2 P, z^3 P [N / (mm^i psi^j)].
+
+    Returns
+    -------
+    float
+        Zero without contact (z <= 0).
 
     Examples
     --------

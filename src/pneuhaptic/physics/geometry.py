@@ -23,7 +23,19 @@ _MM3_PER_M3_SCALE = 1e-3 / PA_PER_PSI  # (N mm / psi) -> m^3
 
 @njit(cache=True, inline="always")
 def contact_area_m2(z_mm: float, c3: float, c5: float, c6: float) -> float:
-    """Contact area A(z) = dF/dP [m^2] at compression ``z_mm`` [mm]."""
+    """Contact area A(z) = dF/dP [m^2] at compression ``z_mm`` [mm].
+
+    Parameters
+    ----------
+    z_mm : float
+        Compression [mm].
+    c3, c5, c6 : float
+        The force model's pressure coefficients (zP, z^2 P, z^3 P) [N / (mm^i psi)].
+
+    Returns
+    -------
+    float
+    """
     if z_mm <= 0.0:
         return 0.0
     return (c3 * z_mm + c5 * z_mm * z_mm + c6 * z_mm * z_mm * z_mm) / PA_PER_PSI
@@ -31,7 +43,19 @@ def contact_area_m2(z_mm: float, c3: float, c5: float, c6: float) -> float:
 
 @njit(cache=True, inline="always")
 def swept_volume_m3(z_mm: float, c3: float, c5: float, c6: float) -> float:
-    """Volume swept by the contact area from 0 to ``z_mm`` [m^3]."""
+    """Volume swept by the contact area from 0 to ``z_mm`` [m^3].
+
+    Parameters
+    ----------
+    z_mm : float
+        Compression [mm].
+    c3, c5, c6 : float
+        The force model's pressure coefficients (zP, z^2 P, z^3 P) [N / (mm^i psi)].
+
+    Returns
+    -------
+    float
+    """
     if z_mm <= 0.0:
         return 0.0
     z2 = z_mm * z_mm
@@ -40,5 +64,19 @@ def swept_volume_m3(z_mm: float, c3: float, c5: float, c6: float) -> float:
 
 @njit(cache=True, inline="always")
 def volume_m3(z_mm: float, v0_m3: float, c3: float, c5: float, c6: float) -> float:
-    """Gas volume V(z) = V0 - swept volume [m^3]."""
+    """Gas volume V(z) = V0 - swept volume [m^3].
+
+    Parameters
+    ----------
+    z_mm : float
+        Compression [mm].
+    v0_m3 : float
+        Volume without contact [m^3].
+    c3, c5, c6 : float
+        The force model's pressure coefficients (zP, z^2 P, z^3 P) [N / (mm^i psi)].
+
+    Returns
+    -------
+    float
+    """
     return v0_m3 - swept_volume_m3(z_mm, c3, c5, c6)

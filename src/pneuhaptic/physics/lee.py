@@ -120,6 +120,21 @@ def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
     Positive from ``p_up`` to ``p_down``; if ``p_down > p_up`` the flow reverses (the same
     law applied the other way). Pressures are absolute [psia]; ``lohm`` > 0.
 
+    Parameters
+    ----------
+    p_up_psia, p_down_psia : float
+        Upstream and downstream absolute pressures [psia].
+    lohm : float
+        Flow resistance [Lohm].
+    k_gas : float
+        Lee gas constant (271 for air, 276 for nitrogen).
+    f_t : float
+        Lee temperature factor (1 at 70 degF).
+
+    Returns
+    -------
+    float
+
     Examples
     --------
     Lee's worked example: nitrogen at 90 degF from 5 psig to atmosphere through 4640 Lohm
@@ -133,7 +148,23 @@ def lee_flow_slpm(p_up_psia: float, p_down_psia: float, lohm: float,
 
 def lee_flow_slpm_handbook(p_up_psia: float, p_down_psia: float, lohm: float,
                            k_gas: float = K_AIR, f_t: float = 1.0) -> float:
-    """Forward flow by the handbook's literal 1.9 rule [SLPM] (``p_up >= p_down``)."""
+    """Forward flow by the handbook's literal 1.9 rule [SLPM] (``p_up >= p_down``).
+
+    Parameters
+    ----------
+    p_up_psia, p_down_psia : float
+        Upstream and downstream absolute pressures [psia].
+    lohm : float
+        Flow resistance [Lohm].
+    k_gas : float
+        Lee gas constant (271 for air, 276 for nitrogen).
+    f_t : float
+        Lee temperature factor (1 at 70 degF).
+
+    Returns
+    -------
+    float
+    """
     if p_up_psia / p_down_psia < HANDBOOK_RATIO:
         return 2.0 * k_gas * f_t * math.sqrt((p_up_psia - p_down_psia) * p_down_psia) / lohm
     return k_gas * f_t * p_up_psia / lohm
@@ -153,6 +184,15 @@ def lohm_from_flow(p_up_psia, p_down_psia, flow_slpm, k_gas: float = K_AIR,
         Upstream and downstream absolute pressures [psia].
     flow_slpm : array_like
         Measured flow, positive downstream [SLPM].
+    k_gas : float
+        Lee gas constant (271 for air, 276 for nitrogen).
+    f_t : float
+        Lee temperature factor (1 at 70 degF).
+
+    Returns
+    -------
+    ndarray
+        Resistance [Lohm]; NaN where undetermined.
     """
     p_up = np.asarray(p_up_psia, dtype=float)
     p_down = np.asarray(p_down_psia, dtype=float)
@@ -171,6 +211,19 @@ def lohm_drive(p_up_psia: float, p_down_psia: float, k_gas: float, f_t: float) -
 
     ``lee_flow_slpm = lohm_drive / L`` for ``p_up >= p_down``. Used by the flow-to-duty
     allocation to find the Lohm value that delivers a desired flow.
+
+    Parameters
+    ----------
+    p_up_psia, p_down_psia : float
+        Upstream and downstream absolute pressures [psia].
+    k_gas : float
+        Lee gas constant (271 for air, 276 for nitrogen).
+    f_t : float
+        Lee temperature factor (1 at 70 degF).
+
+    Returns
+    -------
+    float
     """
     if p_up_psia <= p_down_psia or p_down_psia <= 0.0:
         return 0.0
