@@ -31,6 +31,7 @@ def test_importable_kernel_gets_a_generated_module_written_once(tmp_path, monkey
     assert loops.loop_for(open_loop_step) is loops.loop_for(open_loop_step)  # memoised
 
 
+@pytest.mark.slow  # an uncached loop compiles on every run (about 12 s)
 def test_closure_kernel_falls_back_to_the_generic_loop():
     @njit
     def hold_inlet(t, meas, params, state, out):
