@@ -182,3 +182,24 @@ def test_relief_valve_table_roundtrips(tmp_path):
     q = without_relief(p)
     q.save(tmp_path / "u.toml")
     assert not TwinParams.load(tmp_path / "u.toml").relief_valve.fitted
+
+
+def test_rate_limited_safe_state_through_the_evaluation():
+    """``safe_state="rate"`` (``evaluate --safe-state rate``): a dropout's safe state lets the
+    bladder down at about the 10 psi/s ramp instead of dumping it in tens of ms."""
+    from pneuhaptic.experiments.cases import EvaluationCase, run_case
+    from pneuhaptic.models.controller import ControllerModels
+    from pneuhaptic.sim.faults import Fault
+
+    times = {}
+    for mode in ("vent", "rate"):
+        case = EvaluationCase(get_curve("C4"), 8.0, cycles=1,
+                              faults=(Fault("force_dropout", 2.6, 1.0),))
+        f = run_case(case, TwinParams(), ControllerModels(), {"safe_state": mode}).frame
+        t, p = f["time_s"].to_numpy(), f["pressure_true_psi"].to_numpy()
+        p0 = float(p[np.searchsorted(t, 2.6)])
+        assert p0 > 4.0  # a pressurised bladder when the sensor drops out
+        below = np.flatnonzero((t > 2.6) & (p < p0 - 4.0))
+        times[mode] = float(t[below[0]] - 2.6)
+    assert times["vent"] < 0.15  # a full vent: 4 psi in tens of ms
+    assert 0.3 < times["rate"] < 0.6  # 4 psi at 10 psi/s = 0.4 s, within a PWM period or two

@@ -74,8 +74,9 @@ def add_parser(sub: Any) -> None:
     add_jobs_arg(p)
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
                    help="inject a fault (repeatable; times in s; list: pneuhaptic faults)")
-    p.add_argument("--safe-state", choices=["vent", "hold"], default="vent",
-                   help="valve state on invalid, stale or implausible readings")
+    p.add_argument("--safe-state", choices=["vent", "hold", "rate"], default="vent",
+                   help="valve state on invalid, stale or implausible readings: vent (outlets open), "
+                        "hold (all shut; vents if the pressure rises) or rate (a vent ramped at 10 psi/s)")
     p.add_argument("--out", metavar="DIR", help="write logs, Figs. 12-14 and table1.json")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
     p.set_defaults(func=run, check=check)

@@ -21,6 +21,7 @@ import pandas as pd
 from ..control.smc import ForceController, paper_gains
 from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
+from ..sim.backend import bench_actuator
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.relief import check_protected
@@ -143,7 +144,9 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
         Models the controller is built from.
     gains : dict, optional
         Controller keyword arguments overriding the paper's ``beta0_m3_s`` [m^3/s] and
-        ``mu_n`` [N] (e.g. ``safe_state``).
+        ``mu_n`` [N] (e.g. ``safe_state``: ``"vent"``, ``"hold"``, or ``"rate"`` for the
+        actuator layer's rate-limited vent; ``hard_limit_psig`` [psi] is the limit the
+        actuator layer holds too).
     log_path : str or pathlib.Path, optional
         Stream the run's log here while it runs (``.parquet`` or ``.csv``; a killed run
         leaves ``<log>.partial.csv``, readable and flagged truncated).
@@ -156,7 +159,12 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
     kw: dict[str, Any] = {"beta0_m3_s": beta0, "mu_n": mu}
     kw.update(gains or {})
     kw.setdefault("pwm_hz", params.pwm_hz)  # the mass-balance check assumes the valves' PWM
+    rate_vent = kw.get("safe_state") == "rate"  # the controller vents, the actuator ramps it
+    if rate_vent:
+        kw["safe_state"] = "vent"
     ctrl = ForceController(case.curve, law=case.law, models=models, **kw)
+    actuator = bench_actuator(params, hard_limit_psig=ctrl.hard_limit_psig,
+                              safe_mode="rate" if rate_vent else "vent")
     profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
                                    cycles=case.cycles, hold_s=case.hold_s)
     result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
@@ -164,7 +172,7 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
                       metadata={"experiment": "evaluate", "curve": case.curve.name,
                                 "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
                                 "hold_s": case.hold_s},
-                      stream_to=log_path, keep_log=True)
+                      stream_to=log_path, keep_log=True, actuator=actuator)
     frame = result.to_frame()
     ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
     mean, std, n = tracking_stats(frame, ws)
