@@ -45,7 +45,7 @@ BATCH_CHUNK = 64
 @njit(cache=True, inline="always")
 def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n_ticks, rng,
               log):
-    """Ticks ``k0 .. k0 + n_ticks - 1`` of one bladder, logging row ``k - k0``.
+    """Run n_ticks ticks of one bladder from tick k0, logging tick k in row k - k0.
 
     Parameters
     ----------
@@ -266,7 +266,7 @@ def _loops(kernel: Any) -> tuple[Any, Any]:
 
 
 def loop_for(kernel: Any) -> Any:
-    """The compiled single-bladder loop for ``kernel`` (cached on disk when importable).
+    """The compiled single-bladder loop for a kernel, cached on disk when importable.
 
     Parameters
     ----------

@@ -96,7 +96,7 @@ def scratch():
 @njit(cache=True, inline="always")
 def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work, log,
          row0, decimate):
-    """Control periods ``k0 .. k0 + n - 1``, each: sense, control, actuate, integrate, record.
+    """Run n control periods from k0, each: sense, control, actuate, integrate, record.
 
     The one tick of the twin; ``n`` runs that many in a row (the single loop and the batch
     loop each run chunks of ticks). The loop over ticks lives here rather than in the
