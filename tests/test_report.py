@@ -153,3 +153,20 @@ def test_long_time_responses_are_drawn_through_their_envelope():
     assert yy.max() == 9.0 and yy.min() == pytest.approx(y.min(), abs=1e-6)
     short = np.arange(100.0)
     assert plots._envelope(short, short)[0] is not None and plots._envelope(short, short)[0].size == 100
+
+
+def test_identified_models_predict_held_out_logs(reproduced):
+    """Every identified model is scored on a log it was not fitted to (issue 12's compare):
+    eq. 4 within the twin's hysteresis and noise, the duty maps within a few points."""
+    from pneuhaptic.report.html import holdout_html
+
+    _, doc, _ = reproduced
+    rows = doc["holdout"]
+    assert set(rows) >= {"eq. 4 force model", "eq. 6 outlet map", "eq. 7 inlet map"}
+    assert rows["eq. 4 force model"]["held_out"] and rows["eq. 4 force model"]["fit_pct"] > 80.0
+    assert rows["eq. 4 force model"]["rmse"] < 15.0  # N
+    for name in ("eq. 6 outlet map", "eq. 7 inlet map"):
+        assert rows[name]["fit_pct"] > 60.0 and rows[name]["rmse"] < 8.0  # duty points
+    assert not rows["eq. 8 at 40 Hz PWM"]["held_out"]  # labelled a consistency check
+    text = holdout_html(doc)
+    assert "held out (not fitted)" in text and "consistency check" in text

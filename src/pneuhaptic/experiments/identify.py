@@ -17,7 +17,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -37,6 +37,11 @@ from ..sim.params import TwinParams
 from .pool import process_pool
 
 SWEEP_PWM_HZ = paper.SWEEP_PWM_HZ
+HOLDOUT_SEED = 1000
+"""Noise seed of the held-out logs: the quick force and flow protocols run again, never
+fitted, so the report can show each identified model predicting data it has not seen."""
+HOLDOUT_JOBS = ("holdout_force", "holdout_flow_out", "holdout_flow_in")
+"""Names of the held-out bench logs."""
 #: Saved model files: (file stem in the output folder, attribute path in IdentifiedModels).
 MODEL_FILES = (("force_model", "force"), ("volume_model", "volume"), ("flow_out", "flows.out"),
                ("flow_in", "flows.in"))
@@ -70,7 +75,13 @@ def bench_jobs(params: TwinParams, quick: bool) -> dict[str, tuple[Callable[...,
     }
     for hz in SWEEP_PWM_HZ:
         jobs[f"sweep_{hz:g}hz"] = (pr.sweep_test, params.replace(pwm_hz=hz), {})
-    return {k: (fn, p, {**kw, "quick": quick}) for k, (fn, p, kw) in jobs.items()}
+    out = {k: (fn, p, {**kw, "quick": quick}) for k, (fn, p, kw) in jobs.items()}
+    # held-out logs (another noise seed, quick protocols) that no model is fitted to
+    procedures: tuple[Callable[..., Any], ...] = (pr.force_test, pr.outlet_flow_test,
+                                                  pr.inlet_flow_test)
+    for name, fn in zip(HOLDOUT_JOBS, procedures, strict=True):
+        out[name] = (fn, params, {"seed": HOLDOUT_SEED, "quick": True})
+    return out
 
 
 def _run_bench_job(item: tuple) -> str:
@@ -278,5 +289,53 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     return ident
 
 
-__all__ = ["IdentifiedModels", "MODEL_FILES", "SWEEP_PWM_HZ", "bench_jobs", "identify_logs",
+def holdout_comparisons(ident: IdentifiedModels, params: TwinParams) -> dict[str, dict[str, Any]]:
+    """Each identified model predicting a log it was not fitted to (MATLAB ``compare``).
+
+    The force model and both flow maps predict the held-out logs (:data:`HOLDOUT_JOBS`:
+    the same procedures with another noise seed); the 40 Hz eq. 8 model is compared with
+    its own sweep, which is a consistency check, not a validation, and is labelled so.
+
+    Parameters
+    ----------
+    ident : IdentifiedModels
+        The fitted models and their log paths (including the held-out logs).
+    params : pneuhaptic.sim.params.TwinParams
+        Twin parameters (the atmosphere [psia] and supply [psi gauge] of the bench).
+
+    Returns
+    -------
+    dict
+        Model name -> ``{"model", "channel", "unit", "fit_pct", "rmse", "n_samples",
+        "log", "held_out"}``.
+    """
+    from ..ident.compare import compare_flow, compare_force, compare_sweep
+
+    env = params.environment
+    atm = env.atmosphere_psia
+    out: dict[str, dict[str, Any]] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        path = ident.paths["holdout_force"]
+        frame = read_log(path, required=["z_mm", "pressure_psi", "force_N"], atmosphere_psia=atm)
+        out["eq. 4 force model"] = {**compare_force(ident.force.model_, frame).to_json_dict(),
+                                    "log": path.name, "held_out": True}
+        valves: tuple[tuple[Literal["in", "out"], int], ...] = (("out", 6), ("in", 7))
+        for valve, eq in valves:
+            path = ident.paths[f"holdout_flow_{valve}"]
+            m = ident.flows[valve]
+            frame = read_log(path, required=m.required_columns(), atmosphere_psia=atm)
+            c = compare_flow(m.model_, frame, valve=valve, atmosphere_psia=atm,
+                             supply_psig=env.supply_psig)
+            out[f"eq. {eq} {valve}let map"] = {**c.to_json_dict(), "log": path.name, "held_out": True}
+        key = f"{SWEEP_PWM_HZ[-1]:g}"
+        path = ident.paths[f"sweep_{key}hz"]
+        frame = read_log(path, required=["time_s", "pressure_des_psi", "pressure_psi"])
+        c = compare_sweep(ident.sweeps[key].model_, frame)
+        out[f"eq. 8 at {key} Hz PWM"] = {**c.to_json_dict(), "log": path.name, "held_out": False}
+    return out
+
+
+__all__ = ["HOLDOUT_JOBS", "HOLDOUT_SEED", "IdentifiedModels", "MODEL_FILES", "SWEEP_PWM_HZ",
+           "bench_jobs", "holdout_comparisons", "identify_logs",
            "run", "run_bench"]

@@ -34,7 +34,7 @@ from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from . import evaluate as ev
 from .cases import CaseResult, Law
-from .identify import SWEEP_PWM_HZ, IdentifiedModels, identify_logs, run_bench
+from .identify import SWEEP_PWM_HZ, IdentifiedModels, holdout_comparisons, identify_logs, run_bench
 
 PAPER_VALUES = {
     "force_model": {"coefficients": dict(paper.EQ4_COEFFICIENTS), "r2": paper.EQ4_R2},
@@ -171,6 +171,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "provenance": provenance(),
         "quick": quick,
         "faults": [f.to_dict() for f in faults],
+        "holdout": holdout_comparisons(ident, params),
     }
     timing["total"] = time.perf_counter() - t0
     doc["timing_s"] = timing

@@ -88,6 +88,38 @@ def _time_responses(made: dict[str, tuple[Path, str]]) -> list[str]:
     return parts
 
 
+def holdout_html(doc: dict) -> str:
+    """The table of each identified model predicting a log (``doc["holdout"]``).
+
+    Parameters
+    ----------
+    doc : dict
+        The results.json document.
+
+    Returns
+    -------
+    str
+        An HTML section ("" when the document has no comparisons).
+    """
+    rows = doc.get("holdout") or {}
+    if not rows:
+        return ""
+    parts = ["<h3>The models predicting logs (MATLAB <code>compare</code>'s fit)</h3>"
+             "<div class='wide'><table><tr><th class='l'>model</th><th class='l'>log</th>"
+             "<th class='l'>channel</th><th>fit [%]</th><th>RMSE</th><th class='l'>data</th></tr>"]
+    for name, c in rows.items():
+        kind = "held out (not fitted)" if c.get("held_out") else "its own fit (consistency check)"
+        parts.append(f"<tr><td class='l'>{html.escape(name)}</td><td class='l'>"
+                     f"{html.escape(str(c.get('log', '')))}</td><td class='l'>"
+                     f"{html.escape(str(c['channel']))}</td><td>{c['fit_pct']:.1f}</td>"
+                     f"<td>{c['rmse']:.3g} {html.escape(str(c['unit']))}</td>"
+                     f"<td class='l'>{kind}</td></tr>")
+    parts.append("</table></div><p class='prov'>fit = 100 (1 - |y - y_hat| / |y - mean(y)|); "
+                 "the held-out logs are the quick force and flow procedures run again with "
+                 "another noise seed.</p>")
+    return "".join(parts)
+
+
 def write_report(result: ReproduceResult) -> Path:
     """Write the figures (``figures/``, PNG and SVG) and ``report.html`` into the run's folder.
 
@@ -123,6 +155,7 @@ def write_report(result: ReproduceResult) -> Path:
                      f"<td>{html.escape(format_interval(ci))}</td></tr>")
     parts.append("</table></div><p class='prov'>Intervals: block bootstrap over the experiment's "
                  "compression cycles, duty steps or sweep frequencies (95 %).</p>")
+    parts.append(holdout_html(doc))
     vm = doc["volume_model"]
     parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
                  f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")
