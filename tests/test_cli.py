@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from pneuhaptic.cli import main
+from pneuhaptic.experiments.identify import HOLDOUT_JOBS
 from pneuhaptic.sim.params import TwinParams
 
 
@@ -185,7 +186,7 @@ def test_reproduce_quick_end_to_end(reproduced):
         assert (out / "figures" / f"{name}.png").exists() and (out / "figures" / f"{name}.svg").exists()
     assert {p.name for p in out.glob("*.json")} >= {"results.json", "force_model.json",
                                                     "volume_model.json", "flow_in.json", "flow_out.json"}
-    assert len(list((out / "logs").glob("bench_*.csv"))) == 7
+    assert len(list((out / "logs").glob("bench_*.csv"))) == 7 + len(HOLDOUT_JOBS)  # + held-out logs
     assert len(list((out / "logs").glob("evaluate_smc_*.parquet"))) == 16
 
 
