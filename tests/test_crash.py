@@ -115,11 +115,11 @@ def test_streamed_parquet_is_finished_from_the_stream(tmp_path):
 
 def test_a_streamed_run_holds_one_chunk_in_memory(tmp_path):
     # bounded memory, independent of the run's length: the kernel loop fills one chunk
-    # buffer at a time; a kept 4 s log alone is 4,000 x 16 x 8 B = 512 kB
+    # buffer at a time; a kept 16 s log alone would be 16,000 x 16 x 8 B = 2 MB
     ctrl = OpenLoop(30.0, 30.0).build(1000, 1)
-    simulate(Profile.hold(0.01), ctrl)  # compiled outside the measurement
-    peaks = {}
-    for dur in (1.0, 4.0):
+    simulate(Profile.hold(0.3), ctrl, stream_to=tmp_path / "warm.csv", chunk_s=0.25)  # compiled,
+    peaks = {}                                                                 # writers loaded
+    for dur in (2.0, 16.0):
         tracemalloc.start()
         run = simulate(Profile.hold(dur), ctrl, stream_to=tmp_path / f"r{dur:g}.csv", chunk_s=0.25)
         peaks[dur] = tracemalloc.get_traced_memory()[1]
@@ -127,7 +127,8 @@ def test_a_streamed_run_holds_one_chunk_in_memory(tmp_path):
         assert run.n_samples == int(dur * 1000) and run.data.shape[0] == 250
         assert run.summary()["duration_s"] == pytest.approx(dur)
         assert len(run["time_s"]) == int(dur * 1000)  # channels are read back from the log
-    assert peaks[4.0] < 1.5 * peaks[1.0] and peaks[4.0] < 512e3 * 0.75, peaks
+    # 8 x the run, not 8 x the memory: the growth stays far below the 1.8 MB more samples
+    assert peaks[16.0] < peaks[2.0] + 300e3 and peaks[16.0] < 1e6, peaks
 
 
 def test_fault_events_of_a_streamed_run_equal_the_kept_runs(tmp_path):
