@@ -26,7 +26,8 @@ def add_parser(sub: Any) -> None:
                                    "results.json, logs/ and figures/ into --out. Reuses up-to-date "
                                    "logs unless --force.")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder")
-    p.add_argument("--quick", action="store_true", help="shortened protocols (about 20 s)")
+    p.add_argument("--quick", action="store_true",
+                   help="shortened protocols (about 13 s warm; the first run also compiles, about 80 s)")
     p.add_argument("--params", metavar="TOML", help="twin parameters (default: the calibrated bench)")
     add_jobs_arg(p)
     p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
