@@ -161,14 +161,17 @@ def nominal_err():
 @pytest.mark.parametrize("curve", ["C1", "C3"])
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_fault_matrix_8mm_s(kind, curve, nominal_err):
-    _matrix(kind, curve, 8.0, nominal_err)
+    """Detected within the stated time (or never, as stated); tracking resumes unless latched
+    (the assertions are in :func:`_matrix`)."""
+    assert _matrix(kind, curve, 8.0, nominal_err) is None
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("curve", ["C1", "C3"])
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_fault_matrix_20mm_s(kind, curve, nominal_err):
-    _matrix(kind, curve, 20.0, nominal_err)
+    """As at 8 mm/s (the assertions are in :func:`_matrix`)."""
+    assert _matrix(kind, curve, 20.0, nominal_err) is None
 
 
 @pytest.mark.parametrize("curve", ["C1", "C3"])

@@ -83,3 +83,5 @@ def test_print_worst():
         k_max = max(runs, key=runs.get)
         reason = RELIEF_BOUND.get(key[1], "") if key[0] == "fault" else ""
         print(f"{key}: worst {runs[k_max]:.3f} psig in {k_max[2:]} ({len(runs)} runs) {reason}")
+    # the summary agrees with the runs: every worst value is within its bound
+    assert max(WORST.values()) <= HARD + TOL  # the relief valve is fully open at the limit

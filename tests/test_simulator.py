@@ -52,25 +52,28 @@ def test_python_controller_path_agrees_with_compiled():
     np.testing.assert_allclose(interpreted["duty_in_pct"], compiled["duty_in_pct"], atol=1e-6)
 
 
-def _batch_equals_single(ctrl):
+def _batch_minus_single(ctrl) -> float:
+    """Largest difference [N or psi] between a batch row and the single run of its bladder."""
     profile = Profile.triangle(20.0, rate_mm_s=20.0)
     params = [TwinParams(), TwinParams().replace(pwm_hz=25.0)]
     batch = simulate_batch(profile, [ctrl, ctrl], params, seed=7)
+    worst = 0.0
     for i, p in enumerate(params):
         single = simulate(profile, ctrl, params=p, seed=7 + i)
-        np.testing.assert_allclose(batch.force_N[i], single["force_N"], atol=1e-9)
-        np.testing.assert_allclose(batch.pressure_psi[i], single["pressure_true_psi"], atol=1e-9)
+        worst = max(worst, float(np.max(np.abs(batch.force_N[i] - single["force_N"]))),
+                    float(np.max(np.abs(batch.pressure_psi[i] - single["pressure_true_psi"]))))
+    return worst
 
 
 def test_batch_rows_equal_single_runs():
     """Each row of the parallel batch is the single run with the same parameters and seed."""
     n = 2000  # 2 s of open-loop duties: the batch loop is the same tick for every kernel
-    _batch_equals_single(OpenLoop(np.linspace(0, 80, n), np.linspace(60, 0, n)).build(1000, n))
+    assert _batch_minus_single(OpenLoop(np.linspace(0, 80, n), np.linspace(60, 0, n)).build(1000, n)) <= 1e-9
 
 
 @pytest.mark.slow  # compiles the parallel batch loop of the force controller (minutes cold)
 def test_batch_rows_equal_single_runs_with_the_force_controller():
-    _batch_equals_single(ForceController(get_curve("C1"), beta0_m3_s=5e-5).build(1000))
+    assert _batch_minus_single(ForceController(get_curve("C1"), beta0_m3_s=5e-5).build(1000)) <= 1e-9
 
 
 def test_nan_duty_from_a_controller_vents():
