@@ -22,7 +22,6 @@ least ``min_drop_psi`` and at least ``settle_s`` after a step of the duty.
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 from typing import Any, Literal
@@ -31,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
+from ..io.writers import write_json_atomic
 from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
@@ -329,7 +329,7 @@ class PowerFlowModel(Estimator):
         path : str or Path
             File to write.
         """
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path, *, valve: Literal["in", "out"] | None = None) -> FlowMap:

@@ -33,13 +33,13 @@ range refuse the fit unless ``allow_degenerate``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import IdentificationError, NotFittedError, ParameterError
+from ..io.writers import write_json_atomic
 from ..models.force import ForceModel, design_matrix, term_name
 from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
@@ -305,7 +305,7 @@ class PolynomialForceModel(Estimator):
         path : str or Path
             File to write.
         """
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> ForceModel:

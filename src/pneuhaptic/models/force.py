@@ -12,7 +12,6 @@ controller use ``bound_fraction`` = delta.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ import numpy as np
 from .. import paper
 from ..errors import ParameterError
 from ..io.models import load_json
+from ..io.writers import write_json_atomic
 
 PAPER_BASIS: tuple[str, ...] = ("z", "z2", "zP", "z3", "z2P")
 """Term names of the paper's eq. 4 basis, in the paper's order."""
@@ -235,7 +235,7 @@ class ForceModel:
         path : str or Path
             File to write.
         """
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> ForceModel:

@@ -12,7 +12,6 @@ response points the fit used travel with it (:meth:`SecondOrderModel.to_frd`).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io.models import load_json
+from ..io.writers import write_json_atomic
 
 
 @dataclass(frozen=True)
@@ -277,7 +277,7 @@ class SecondOrderModel:
         path : str or Path
             File to write.
         """
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> SecondOrderModel:

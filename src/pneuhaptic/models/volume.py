@@ -3,7 +3,6 @@ estimator (:mod:`pneuhaptic.ident.volume`) produces and the force controller con
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +11,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io.models import load_json
+from ..io.writers import write_json_atomic
 from ..units import STANDARD_ATMOSPHERE_PSIA
 
 
@@ -103,7 +103,7 @@ class VolumeFit:
         path : str or Path
             File to write.
         """
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2))
+        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> VolumeFit:
