@@ -7,6 +7,8 @@ import pytest
 from pneuhaptic.control.openloop import OpenLoop
 from pneuhaptic.control.smc import ForceController
 from pneuhaptic.errors import ParameterError
+from pneuhaptic.sim.backend import bench_actuator
+from pneuhaptic.sim.layouts import CHANNELS
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import simulate, simulate_batch, simulate_python
@@ -52,23 +54,40 @@ def test_python_controller_path_agrees_with_compiled():
     np.testing.assert_allclose(interpreted["duty_in_pct"], compiled["duty_in_pct"], atol=1e-6)
 
 
-def _batch_minus_single(ctrl) -> float:
-    """Largest difference [N or psi] between a batch row and the single run of its bladder."""
+def _batch_minus_single(ctrl, parallel: bool = True) -> float:
+    """Largest difference [in each channel's unit] between a batch row and the single run of
+    its bladder, over every log channel (each bladder with its own actuator limit)."""
     profile = Profile.triangle(20.0, rate_mm_s=20.0)
     params = [TwinParams(), TwinParams().replace(pwm_hz=25.0)]
-    batch = simulate_batch(profile, [ctrl, ctrl], params, seed=7)
+    acts = [bench_actuator(p, hard_limit_psig=h) for p, h in zip(params, (12.0, 3.0), strict=True)]
+    channels = [c for c in CHANNELS if c != "time_s"]
+    batch = simulate_batch(profile, [ctrl, ctrl], params, seed=7, channels=channels,
+                           actuators=acts, parallel=parallel)
     worst = 0.0
     for i, p in enumerate(params):
-        single = simulate(profile, ctrl, params=p, seed=7 + i)
-        worst = max(worst, float(np.max(np.abs(batch.force_N[i] - single["force_N"]))),
-                    float(np.max(np.abs(batch.pressure_psi[i] - single["pressure_true_psi"]))))
+        single = simulate(profile, ctrl, params=p, seed=7 + i, actuator=acts[i])
+        for c in channels:
+            worst = max(worst, float(np.max(np.abs(batch[c][i] - single[c]))))
+        np.testing.assert_array_equal(batch.result(i)["time_s"], single["time_s"])
     return worst
 
 
 def test_batch_rows_equal_single_runs():
     """Each row of the parallel batch is the single run with the same parameters and seed."""
     n = 2000  # 2 s of open-loop duties: the batch loop is the same tick for every kernel
-    assert _batch_minus_single(OpenLoop(np.linspace(0, 80, n), np.linspace(60, 0, n)).build(1000, n)) <= 1e-9
+    ctrl = OpenLoop(np.linspace(0, 80, n), np.linspace(60, 0, n)).build(1000, n)
+    assert _batch_minus_single(ctrl) <= 1e-9
+    # the serial batch (worker processes) runs the same ticks through the single loop
+    assert _batch_minus_single(ctrl, parallel=False) == 0.0
+
+
+def test_batch_refuses_channels_it_does_not_log():
+    ctrl = OpenLoop(0.0, 0.0).build(1000, 10)
+    with pytest.raises(ParameterError, match="pressure_kpa"):
+        simulate_batch(Profile.hold(0.01), [ctrl], [TwinParams()], channels=["pressure_kpa"])
+    res = simulate_batch(Profile.hold(0.01), [ctrl], [TwinParams()], parallel=False)
+    with pytest.raises(KeyError, match="did not record 'status'"):
+        res["status"]
 
 
 @pytest.mark.slow  # compiles the parallel batch loop of the force controller (minutes cold)

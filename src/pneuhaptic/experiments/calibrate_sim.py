@@ -1,12 +1,12 @@
-"""Run replays on candidate twins: many parameter sets per call, batched where the loop allows.
+"""Run replays on candidate twins: many parameter sets per call through the batch loop.
 
-A replay whose compared channel the compiled batch loop records (measured force, gauge
-pressure) and whose plumbing it supports (a shared setup, the bench's actuator and relief
-valve) runs all candidates at once through :func:`~pneuhaptic.sim.simulate.simulate_batch`
-(one thread per core). The flow meter's channel and the sealed compression (no relief
-valve, the actuator limit at the transducer's range, as in
-:func:`~pneuhaptic.bench.procedures.volume_test`) run one candidate at a time through
-:func:`~pneuhaptic.sim.simulate.simulate`.
+Every replay runs all candidates at once through
+:func:`~pneuhaptic.sim.simulate.simulate_batch` (one thread per core), recording exactly
+the compared log channel (the measured force, the measured pressure, the flow meter's
+reading, ...). A sealed compression runs without the relief valve and with the actuator
+limit at the transducer's range, as :func:`~pneuhaptic.bench.procedures.volume_test` does,
+with nobody on the device. Every candidate runs with the same noise seed, as a single run
+of each would.
 """
 
 from __future__ import annotations
@@ -21,11 +21,8 @@ from ..errors import LogFormatError
 from ..sim.backend import bench_actuator
 from ..sim.params import TwinParams
 from ..sim.relief import without_relief
-from ..sim.simulate import simulate, simulate_batch
+from ..sim.simulate import simulate_batch
 from .calibrate_replay import Replay
-
-#: Channels the batch loop records (``BatchResult`` attribute per log column).
-BATCH_CHANNELS = {"force_N": "force_N", "pressure_psi": "pressure_psi"}
 
 
 def quiet(params: TwinParams) -> TwinParams:
@@ -88,23 +85,16 @@ def run_replay(replay: Replay, params_list: Sequence[TwinParams], *, seed: int =
     fs = params_list[0].sensors.sample_rate_hz
     n = replay.n
     ctrl = OpenLoop(replay.duty_in_pct, replay.duty_out_pct).build(fs, n)
-    dur = n / fs
-    if replay.channel in BATCH_CHANNELS and not replay.sealed:
-        res = simulate_batch(replay.profile, [ctrl] * len(params_list), list(params_list),
-                             setup=replay.setup, duration_s=dur, seed=seed)
-        return np.asarray(getattr(res, BATCH_CHANNELS[replay.channel]))[:, :n]
-    out = np.zeros((len(params_list), n))
-    for i, p in enumerate(params_list):
-        if replay.sealed:
-            sealed = without_relief(p)
-            act = bench_actuator(sealed, hard_limit_psig=0.9 * p.sensors.pressure_max_psig)
-            r = simulate(replay.profile, ctrl, params=sealed, setup=replay.setup, duration_s=dur,
-                         seed=seed, person_on_device=False, actuator=act)
-        else:
-            r = simulate(replay.profile, ctrl, params=p, setup=replay.setup, duration_s=dur,
-                         seed=seed)
-        out[i] = r[replay.channel][:n]
-    return out
+    runs = list(params_list)
+    actuators = None
+    if replay.sealed:
+        runs = [without_relief(p) for p in params_list]
+        actuators = [bench_actuator(s, hard_limit_psig=0.9 * s.sensors.pressure_max_psig)
+                     for s in runs]
+    res = simulate_batch(replay.profile, [ctrl] * len(runs), runs, setup=replay.setup,
+                         duration_s=n / fs, seed=[seed] * len(runs), channels=(replay.channel,),
+                         actuators=actuators, person_on_device=not replay.sealed)
+    return res[replay.channel][:, :n]
 
 
-__all__ = ["BATCH_CHANNELS", "check_rate", "quiet", "run_replay"]
+__all__ = ["check_rate", "quiet", "run_replay"]

@@ -71,15 +71,17 @@ def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n
 
 
 @njit(cache=True, parallel=True, inline="always")
-def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
-               decimate, force_out, pressure_out):
+def batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+               decimate, cols, out):
     """Many bladders in parallel (rows of ``prm2``), recording every ``decimate`` ticks.
 
     Parameters
     ----------
     prm2 : ndarray, shape (n_bladders, PLANT.size)
-    setup : ndarray
-    aprm : ndarray, shape (ACTUATOR.size,)
+    setup2 : ndarray, shape (n_bladders, setup size)
+        Each bladder's setup array (one fault list: one size).
+    aprm2 : ndarray, shape (n_bladders, ACTUATOR.size)
+        Each bladder's actuator layer.
     kt, kz : ndarray, shape (n_knots,)
     y0s : ndarray, shape (n_bladders, STATE.size)
         Initial states.
@@ -88,10 +90,13 @@ def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks,
     n_ticks : int
     seeds : ndarray of uint64, shape (n_bladders,)
     decimate : int
-    force_out, pressure_out : ndarray, shape (n_bladders, n_samples)
-        Receive the measured force [N] and the true gauge pressure [psi].
+    cols : ndarray of int64, shape (n_channels,)
+        ``LOG`` indices of the recorded channels.
+    out : ndarray, shape (n_bladders, n_samples, n_channels)
+        Receives the recorded channels (in their log units).
     """
     nb = prm2.shape[0]
+    nc = cols.size
     for b in prange(nb):
         prm = prm2[b]
         y = y0s[b].copy()
@@ -108,12 +113,12 @@ def batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks,
         j = 0
         while k < n_ticks:
             n = min(BATCH_CHUNK * decimate, n_ticks - k)
-            tick(k, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, work,
-                 chunk, 0, decimate)
+            tick(k, n, prm, setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng,
+                 work, chunk, 0, decimate)
             n_rec = (n + decimate - 1) // decimate
             for r in range(n_rec):
-                force_out[b, j + r] = chunk[r, L.FORCE_N]
-                pressure_out[b, j + r] = chunk[r, L.PRESSURE_TRUE_PSI]
+                for c in range(nc):
+                    out[b, j + r, c] = chunk[r, cols[c]]
             j += n_rec
             k += n
 
@@ -136,10 +141,10 @@ def run_loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, r
 
 
 @njit(cache=True, parallel=True)
-def run_batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-              force_out, pressure_out):
-    batch_body(prm2, setup, aprm, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks, seeds,
-               decimate, force_out, pressure_out)
+def run_batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
+              cols, out):
+    batch_body(prm2, setup2, aprm2, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks, seeds,
+               decimate, cols, out)
 """
 
 _MEMO: dict[Any, tuple[Any, Any]] = {}
@@ -153,10 +158,10 @@ def _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0,
 
 
 @njit(parallel=True)
-def _generic_batch(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
-                   decimate, force_out, pressure_out):
-    batch_body(prm2, setup, aprm, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
-               decimate, force_out, pressure_out)
+def _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+                   decimate, cols, out):
+    batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+               decimate, cols, out)
 
 
 def cache_dir() -> Path:
@@ -255,11 +260,10 @@ def _loops(kernel: Any) -> tuple[Any, Any]:
             _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0,
                           n_ticks, rng, log)
 
-        def generic_batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds,
-                          decimate, force_out, pressure_out):
-            _generic_batch(prm2, setup, aprm, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks,
-                           seeds, decimate, force_out, pressure_out)
-
+        def generic_batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds,
+                          decimate, cols, out):
+            _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks,
+                           seeds, decimate, cols, out)
         got = (generic, generic_batch)
     _MEMO[kernel] = got
     return got
@@ -282,7 +286,10 @@ def loop_for(kernel: Any) -> Any:
 
 
 def batch_for(kernel: Any) -> Any:
-    """The compiled batch loop for ``kernel`` (see :func:`loop_for`).
+    """The compiled parallel batch loop for ``kernel`` (see :func:`loop_for`).
+
+    It runs the bladders on numba's threads (the OpenMP layer here: a process forked after
+    its parent used it cannot use it again).
 
     Parameters
     ----------
@@ -292,7 +299,8 @@ def batch_for(kernel: Any) -> Any:
     Returns
     -------
     callable
-        ``batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-        force_out, pressure_out)``.
+        ``batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
+        cols, out)`` (per-bladder rows of the plant, setup and actuator arrays; ``cols`` the
+        ``LOG`` indices recorded into ``out[bladder, sample, channel]``).
     """
     return _loops(kernel)[1]
