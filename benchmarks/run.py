@@ -312,34 +312,52 @@ def design_levers_lhs(n: int, seed: int) -> dict:
 
 
 def bench_design_agreement(n: int = 16, seed: int = 3) -> dict:
-    """Bandwidth of the short protocol against the full one on a sample of designs."""
-    from pneuhaptic.design.evaluate import PROTOCOLS, identify_flows, measure_bandwidth
+    """Bandwidth of the short protocol against the full one on a sample of designs.
+
+    Each protocol identifies its own flow maps and plant; the bandwidth is the design row's
+    (eq. 8, or the measured -3 dB frequency where eq. 8 is refused: ``bandwidth_source``).
+    """
+    from pneuhaptic.design.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
     from pneuhaptic.design.levers import apply_levers, lever_values
     from pneuhaptic.design.spec import parse_spec
-    from pneuhaptic.errors import PneuhapticError
+    from pneuhaptic.errors import PneuhapticError, PneuhapticWarning
 
     base = TwinParams()
     start = lever_values(base)
-    rel, failed, cpu = [], 0, {"full": 0.0, "short": 0.0}
-    for v in parse_spec(design_levers_lhs(n, seed)).designs(start):
-        p = apply_levers(base, {k: x for k, x in v.items() if x != start[k]})
-        bw = {}
-        for name in ("full", "short"):
-            c0 = time.process_time()
-            try:
-                bw[name] = measure_bandwidth(p, identify_flows(p, PROTOCOLS[name]),
-                                             PROTOCOLS[name])["bandwidth_hz"]
-            except PneuhapticError:
-                bw[name] = float("nan")
-            cpu[name] += time.process_time() - c0
-        if np.isfinite(bw["full"]) and np.isfinite(bw["short"]):
-            rel.append(bw["short"] / bw["full"] - 1.0)
-        else:
-            failed += 1
+    rel, rel_eq8, failed, cpu = [], [], 0, {"full": 0.0, "short": 0.0}
+    sources = {"eq8": 0, "measured": 0}
+    eq8_vs_measured = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        for v in parse_spec(design_levers_lhs(n, seed)).designs(start):
+            p = apply_levers(base, {k: x for k, x in v.items() if x != start[k]})
+            row = {}
+            for name in ("full", "short"):
+                c0 = time.process_time()
+                P = PROTOCOLS[name]
+                try:
+                    row[name] = measure_bandwidth(p, identify_flows(p, P), P, plant=identify_plant(p, P))
+                except PneuhapticError:
+                    row[name] = None
+                cpu[name] += time.process_time() - c0
+            if row["full"] is None or row["short"] is None:
+                failed += 1
+                continue
+            full, short = row["full"], row["short"]
+            sources[full["bandwidth_source"]] += 1
+            rel.append(short["bandwidth_hz"] / full["bandwidth_hz"] - 1.0)
+            if full["bandwidth_source"] == short["bandwidth_source"] == "eq8":
+                rel_eq8.append(short["bandwidth_hz"] / full["bandwidth_hz"] - 1.0)
+                eq8_vs_measured.append(full["bandwidth_measured_hz"] / full["bandwidth_hz"] - 1.0)
     r = np.abs(np.array(rel))
+    m = np.array(eq8_vs_measured)
     return {"name": "design_short_vs_full", "n_designs": n + 1, "n_compared": int(r.size),
-            "n_unmeasurable": failed, "max_abs_rel": float(r.max()), "median_abs_rel": float(np.median(r)),
+            "n_unmeasurable": failed, "bandwidth_source_full": sources,
+            "max_abs_rel": float(r.max()), "median_abs_rel": float(np.median(r)),
             "n_within_3pct": int((r <= 0.03).sum()),
+            "max_abs_rel_eq8_only": float(np.abs(rel_eq8).max()) if rel_eq8 else float("nan"),
+            "measured_over_eq8_minus_1": {"min": float(m.min()), "median": float(np.median(m)),
+                                          "max": float(m.max())} if m.size else {},
             "cpu_s_per_design": {k: c / (n + 1) for k, c in cpu.items()}}
 
 

@@ -224,3 +224,26 @@ def test_a_60s_log_chirp_on_the_twin_agrees_with_the_stepped_sine():
     assert fit.bandwidth_hz_ == pytest.approx(7.3, rel=0.15)
     lo, hi = fit.ci95_["bandwidth_hz"]
     assert lo < fit.bandwidth_hz_ < hi and hi - lo < 3.0
+
+
+@pytest.mark.parametrize("zeta", [0.5, 0.86, 3.0])
+def test_measured_bandwidth_is_the_models_minus_3db_frequency(zeta):
+    # points of a known loop, 5 % apart in frequency: the model-free -3 dB frequency must be
+    # python-control's bandwidth of that loop within the log-linear interpolation error
+    # between neighbours (well under 1 %), underdamped to overdamped (where eq. 8's fit sits
+    # on its damping bound and the design study falls back to this one)
+    import control
+
+    from pneuhaptic.ident.response import measured_bandwidth_hz
+    from pneuhaptic.models.second_order import ResponsePoint
+
+    wn = 2 * np.pi * 9.0
+    sys = control.tf([wn**2], [1, 2 * zeta * wn, wn**2])
+    f = 0.5 * 1.05 ** np.arange(120)
+    h = control.frequency_response(sys, 2 * np.pi * f).complex.ravel()
+    pts = [ResponsePoint(float(fi), float(20 * np.log10(abs(hi))), float(np.degrees(np.angle(hi))), 1.0)
+           for fi, hi in zip(f, h, strict=True)]
+    expected = float(control.bandwidth(sys)) / (2 * np.pi)
+    assert measured_bandwidth_hz(pts) == pytest.approx(expected, rel=0.01)
+    # not measurable: every point within 3 dB (the bandwidth is above the last one)
+    assert np.isnan(measured_bandwidth_hz([p for p in pts if p.freq_hz < 0.5 * expected]))

@@ -14,10 +14,12 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from ..control.base import CompiledController
 from ..control.pressure import PressureController, tune_crossover
 from ..errors import ParameterError, PneuhapticWarning
 from ..ident.flow import PowerFlowModel
@@ -27,6 +29,7 @@ from ..ident.valve_delay import ValveDelayModel
 from ..models.flow import AllocationParams
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
+from ..sim.result import SimulationResult
 from ..sim.simulate import BenchSetup, simulate
 from .flow import inlet_flow_test, outlet_flow_test
 from .log import BenchLog, Sink, log_frame
@@ -134,6 +137,124 @@ def identified_pressure_plant(params: TwinParams, *, seed: int = 0) -> tuple[flo
     return vol.v0_m3_, delay.dead_time_s_
 
 
+@dataclass(frozen=True)
+class SweepRun:
+    """A pressure sweep prepared to run (:func:`prepare_sweep`), finished by :func:`finish_sweep`.
+
+    Attributes
+    ----------
+    controller : pneuhaptic.control.base.CompiledController
+        The tuned pressure controller with its reference.
+    profile : pneuhaptic.sim.profiles.Profile
+        The uncompressed hold the sweep runs on.
+    setup : pneuhaptic.sim.backend.BenchSetup
+        The bench's setup (initial pressure at the offset).
+    reference_psi : ndarray
+        Reference per sample [psi gauge].
+    frequency_hz : ndarray
+        Sweep frequency per sample [Hz] (0 in the lead-in).
+    metadata : dict
+        The log's metadata (without ``frequencies_hz``, which the cut sets).
+    """
+
+    controller: CompiledController
+    profile: Profile
+    setup: BenchSetup
+    reference_psi: np.ndarray
+    frequency_hz: np.ndarray
+    metadata: dict
+
+
+def prepare_sweep(params: TwinParams, *, offset_psi: float = 5.0, amplitude_psi: float = 1.0,
+                  f_start_hz: float = 0.5, f_ratio: float = 1.25, f_max_hz: float = 40.0,
+                  crossover_rad_s: float | None = None,
+                  allocation: AllocationParams | None = None, volume_m3: float | None = None,
+                  valve_delay_s: float | None = None, seed: int = 0,
+                  quick: bool = False) -> SweepRun:
+    """The controller, reference and setup of :func:`sweep_test`, not yet run.
+
+    Sweeps of designs that share a sample rate and a protocol have one profile and one
+    reference length, so they run together in the batch loop
+    (:func:`~pneuhaptic.sim.simulate.simulate_batch`); :func:`finish_sweep` turns each run
+    into the log :func:`sweep_test` returns.
+
+    Parameters
+    ----------
+    params : pneuhaptic.sim.params.TwinParams
+        Twin parameters.
+    offset_psi, amplitude_psi, f_start_hz, f_ratio, f_max_hz : float
+        As for :func:`sweep_test` [psi gauge, Hz].
+    crossover_rad_s, allocation, volume_m3, valve_delay_s, seed, quick
+        As for :func:`sweep_test`.
+
+    Returns
+    -------
+    SweepRun
+    """
+    if amplitude_psi <= 0 or offset_psi - amplitude_psi < 0:
+        raise ParameterError(
+            f"sweep: offset {offset_psi} psi and amplitude {amplitude_psi} psi must keep the "
+            "reference above 0 psi")
+    if offset_psi + amplitude_psi >= params.environment.supply_psig:
+        raise ParameterError(
+            f"sweep: offset + amplitude = {offset_psi + amplitude_psi} psi must stay below the "
+            f"supply ({params.environment.supply_psig} psi)")
+    fs = params.sensors.sample_rate_hz
+    if quick:
+        f_ratio = max(f_ratio, 1.6)
+    freqs = [f_start_hz]
+    while freqs[-1] * f_ratio <= f_max_hz:
+        freqs.append(freqs[-1] * f_ratio)
+    if volume_m3 is None or valve_delay_s is None:
+        v0_id, delay_id = identified_pressure_plant(params, seed=seed)
+        volume_m3 = v0_id if volume_m3 is None else volume_m3
+        valve_delay_s = delay_id if valve_delay_s is None else valve_delay_s
+    w_c = crossover_rad_s or tune_crossover(params.pwm_hz, valve_delay_s)
+    alloc = allocation or identified_allocation(params, seed=seed)
+    cycles = 4 if quick else 6
+    ref, fcol = stepped_sine(freqs, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
+                             sample_hz=fs, cycles=cycles)
+    ctrl = PressureController(ref, w_c, volume_m3=volume_m3, allocation=alloc)
+    meta = {"procedure": "sweep", "pwm_hz": params.pwm_hz, "offset_psi": offset_psi,
+            "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
+            "volume_m3": volume_m3, "valve_delay_s": valve_delay_s,
+            "inlet_map": dataclasses.asdict(alloc.inlet),
+            "outlet_map": dataclasses.asdict(alloc.outlet),
+            "params": params.to_dict()}
+    return SweepRun(ctrl.build(fs), Profile.hold(ref.size / fs), BenchSetup(initial_psig=offset_psi),
+                    ref, fcol, meta)
+
+
+def finish_sweep(run: SweepRun, result: SimulationResult, *, stop_gain_db: float = -10.0,
+                 sink: Sink | None = None) -> BenchLog:
+    """The sweep's log from its run, cut after the first frequency below ``stop_gain_db``.
+
+    Parameters
+    ----------
+    run : SweepRun
+        The prepared sweep.
+    result : pneuhaptic.sim.result.SimulationResult
+        Its run (every bench log column, one sample per reference sample).
+    stop_gain_db : float
+        Gain [dB] below which the sweep stops.
+    sink : callable, optional
+        Receives the cut log (one segment).
+
+    Returns
+    -------
+    BenchLog
+        With ``pressure_des_psi`` and ``sweep_freq_hz`` columns.
+    """
+    frame = log_frame(result)
+    frame["pressure_des_psi"] = run.reference_psi
+    frame["sweep_freq_hz"] = run.frequency_hz
+    frame = _truncate_sweep(frame, stop_gain_db)
+    if sink is not None:
+        sink(frame)
+    meta = {**run.metadata, "frequencies_hz": sorted(set(frame["sweep_freq_hz"]) - {0.0})}
+    return BenchLog(frame, meta)
+
+
 def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
                amplitude_psi: float = 1.0, f_start_hz: float = 0.5, f_ratio: float = 1.25,
                f_max_hz: float = 40.0, stop_gain_db: float = -10.0,
@@ -188,46 +309,12 @@ def sweep_test(params: TwinParams | None = None, *, offset_psi: float = 5.0,
         With ``pressure_des_psi`` and ``sweep_freq_hz`` columns.
     """
     params = TwinParams() if params is None else params
-    if amplitude_psi <= 0 or offset_psi - amplitude_psi < 0:
-        raise ParameterError(
-            f"sweep: offset {offset_psi} psi and amplitude {amplitude_psi} psi must keep the "
-            "reference above 0 psi")
-    if offset_psi + amplitude_psi >= params.environment.supply_psig:
-        raise ParameterError(
-            f"sweep: offset + amplitude = {offset_psi + amplitude_psi} psi must stay below the "
-            f"supply ({params.environment.supply_psig} psi)")
-    fs = params.sensors.sample_rate_hz
-    if quick:
-        f_ratio = max(f_ratio, 1.6)
-    freqs = [f_start_hz]
-    while freqs[-1] * f_ratio <= f_max_hz:
-        freqs.append(freqs[-1] * f_ratio)
-    if volume_m3 is None or valve_delay_s is None:
-        v0_id, delay_id = identified_pressure_plant(params, seed=seed)
-        volume_m3 = v0_id if volume_m3 is None else volume_m3
-        valve_delay_s = delay_id if valve_delay_s is None else valve_delay_s
-    w_c = crossover_rad_s or tune_crossover(params.pwm_hz, valve_delay_s)
-    alloc = allocation or identified_allocation(params, seed=seed)
-    cycles = 4 if quick else 6
-    ref, fcol = stepped_sine(freqs, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
-                             sample_hz=fs, cycles=cycles)
-    ctrl = PressureController(ref, w_c, volume_m3=volume_m3, allocation=alloc)
-    r = simulate(Profile.hold(ref.size / fs), ctrl.build(fs), params=params,
-                 setup=BenchSetup(initial_psig=offset_psi), seed=seed)
-    frame = log_frame(r)
-    frame["pressure_des_psi"] = ref
-    frame["sweep_freq_hz"] = fcol
-    frame = _truncate_sweep(frame, stop_gain_db)
-    if sink is not None:
-        sink(frame)
-    meta = {"procedure": "sweep", "pwm_hz": params.pwm_hz, "offset_psi": offset_psi,
-            "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
-            "volume_m3": volume_m3, "valve_delay_s": valve_delay_s,
-            "inlet_map": dataclasses.asdict(alloc.inlet),
-            "outlet_map": dataclasses.asdict(alloc.outlet),
-            "frequencies_hz": sorted(set(frame["sweep_freq_hz"]) - {0.0}),
-            "params": params.to_dict()}
-    return BenchLog(frame, meta)
+    run = prepare_sweep(params, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
+                        f_start_hz=f_start_hz, f_ratio=f_ratio, f_max_hz=f_max_hz,
+                        crossover_rad_s=crossover_rad_s, allocation=allocation,
+                        volume_m3=volume_m3, valve_delay_s=valve_delay_s, seed=seed, quick=quick)
+    result = simulate(run.profile, run.controller, params=params, setup=run.setup, seed=seed)
+    return finish_sweep(run, result, stop_gain_db=stop_gain_db, sink=sink)
 
 
 def _truncate_sweep(frame: pd.DataFrame, stop_gain_db: float) -> pd.DataFrame:
@@ -249,4 +336,5 @@ def _truncate_sweep(frame: pd.DataFrame, stop_gain_db: float) -> pd.DataFrame:
     return frame.iloc[:end].reset_index(drop=True)
 
 
-__all__ = ["identified_allocation", "identified_pressure_plant", "stepped_sine", "sweep_test"]
+__all__ = ["SweepRun", "finish_sweep", "identified_allocation", "identified_pressure_plant",
+           "prepare_sweep", "stepped_sine", "sweep_test"]

@@ -24,7 +24,8 @@ from .levers import LEVERS
 GOAL_HZ = 10.0
 """The paper's bandwidth goal [Hz]."""
 #: Columns reported for a design in the JSON summary.
-SUMMARY_COLUMNS = ("design_id", "n_changes", "bandwidth_hz", "track_mean_N", "track_std_N",
+SUMMARY_COLUMNS = ("design_id", "n_changes", "bandwidth_hz", "bandwidth_source", "track_mean_N",
+                   "track_std_N",
                    "air_ml_per_compression", "switching_hz", "peak_pressure_psi", "safe_frac")
 
 
@@ -179,10 +180,13 @@ def summary(table: pd.DataFrame, goal_hz: float = GOAL_HZ, limit: int = 20) -> d
     -------
     dict
         ``n_designs``, ``n_ok``, ``baseline`` (a design record), ``pareto`` and
-        ``reach_10hz`` (lists of records: id, levers changed, bandwidth [Hz] and whether it
-        lies above the sweep's last frequency (``bandwidth_extrapolated``), tracking
+        ``reach_10hz`` (lists of records: id, levers changed, bandwidth [Hz], where it comes
+        from (``bandwidth_source``: ``"eq8"`` fitted, ``"measured"`` read off the sweep where
+        eq. 8 was refused) and whether it lies above the sweep's last frequency
+        (``bandwidth_extrapolated``), tracking
         mean/std [N], air [standard mL per compression], switching [1/s], peak [psi
-        gauge]), ``lever_effects_hz`` and ``max_bandwidth_hz``.
+        gauge]), ``n_bandwidth_measured`` (designs whose bandwidth is read off the sweep),
+        ``lever_effects_hz`` and ``max_bandwidth_hz``.
     """
     levers = swept_levers(table)
     ok = ok_rows(table)
@@ -192,6 +196,7 @@ def summary(table: pd.DataFrame, goal_hz: float = GOAL_HZ, limit: int = 20) -> d
             "pareto": [_record(r, levers) for _, r in pareto(table).head(limit).iterrows()],
             "reach_10hz": [_record(r, levers) for _, r in reach.head(limit).iterrows()],
             "n_reach_10hz": int(len(reach)),
+            "n_bandwidth_measured": int((ok["bandwidth_source"] == "measured").sum()),
             "max_bandwidth_hz": float(ok["bandwidth_hz"].max()) if len(ok) else float("nan"),
             "lever_effects_hz": lever_effects(table)}
 

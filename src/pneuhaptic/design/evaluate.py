@@ -18,154 +18,38 @@ For a design (twin parameters), the procedures of ``reproduce``
    identified models by issue #13's procedure (:func:`pneuhaptic.experiments.controllers.tune`).
 
 Nothing here reads the twin's true parameters into an estimator or controller: every model
-comes from a log. The protocol (:class:`Protocol`) sets how long each procedure runs.
+comes from a log. The protocol (:class:`~pneuhaptic.design.protocol.Protocol`) sets how long
+each procedure runs.
+
+**Batched.** :func:`evaluate_designs` takes a group of designs (a sweep's task). Steps 1-2
+run design by design (their procedures differ in setup and length from design to
+design); the sweeps of step 3 share one profile and one reference length (one sample rate,
+one protocol) and the tracking runs of step 4 share a curve, a rate and the controller's
+kernel, so each of them runs for the whole group at once in the (serial) batch loop
+(:func:`~pneuhaptic.sim.simulate.simulate_batch`, bladder ``i`` being the single run of
+design ``i`` sample for sample). A design refused at any step gets its ``failed`` row and
+leaves the others running.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from ..bench.settings import bench_settings
-from ..bench.sweep import sweep_test
 from ..control.signals import ST_SAFE
 from ..errors import PneuhapticError, PneuhapticWarning
-from ..experiments.cases import EvaluationCase, Law, as_curve, run_case
+from ..experiments.cases import EvaluationCase, as_curve, case_result, prepare_case
 from ..experiments.plant import PlantFits
-from ..ident.bootstrap import DEFAULT_RESAMPLES
-from ..ident.flow import PowerFlowModel
-from ..ident.sweep import SecondOrderFit
-from ..models.flow import AllocationParams
 from ..sim.params import TwinParams
+from ..sim.relief import check_protected
+from .bandwidth import bandwidth_row, measure_bandwidth, sweep_run
+from .batching import BATCH_MAX, CASE_CHANNELS, SWEEP_CHANNELS, run_together
 from .identify import identify_flows, identify_plant, tuned_controller
-
-
-@dataclass(frozen=True)
-class Protocol:
-    """How long the procedures of one design run.
-
-    Attributes
-    ----------
-    name : str
-        ``"full"`` (the bench procedures' defaults) or ``"short"``.
-    outlet_ramp_s : float
-        Duration of each outlet duty ramp [s] (the procedure's default: 20).
-    outlet_level_step : int
-        Every n-th of the outlet test's regulated levels 10, 9, ..., 1 psi is run.
-    inlet_quick : bool
-        The inlet flow test's quick protocol.
-    quick_identification : bool
-        Quick force and sealed-compression tests (their ``quick=True`` protocols).
-    quick_steps : bool
-        Quick valve step tests (the inlet dead time they give sets the sweep's crossover).
-    sweep_f_start_hz : float
-        First frequency of the pressure sweep [Hz].
-    sweep_f_ratio : float
-        Ratio of successive sweep frequencies [-].
-    sweep_quick : bool
-        The sweep's quick protocol (4 cycles per frequency instead of 6).
-    n_resamples : int
-        Bootstrap resamples of the fits' confidence intervals (0: point estimates only).
-    """
-
-    name: str
-    outlet_ramp_s: float
-    outlet_level_step: int
-    inlet_quick: bool
-    quick_identification: bool
-    quick_steps: bool = False
-    sweep_f_start_hz: float = 0.5
-    sweep_f_ratio: float = 1.25
-    sweep_quick: bool = False
-    n_resamples: int = 0
-
-
-PROTOCOLS = {
-    "full": Protocol("full", 20.0, 1, False, False, n_resamples=DEFAULT_RESAMPLES),
-    "short": Protocol("short", 8.0, 1, False, True),
-}
-"""The protocols by name. ``short`` keeps the sweep of ``full`` (the bandwidth's own
-procedure), the inlet flow test and the valve step tests, runs the outlet ramps in 8 s
-instead of 20 s (every level), and the quick force and sealed-compression tests;
-``docs/design.md`` gives the measured agreement of the bandwidths."""
-
-
-@dataclass(frozen=True)
-class Tracking:
-    """The Table 1 subset run for every design.
-
-    Attributes
-    ----------
-    curves : tuple of str
-        Curve names (C1-C4 or library names).
-    rates_mm_s : tuple of float
-        Compression rates [mm/s].
-    cycles : int
-        Compression cycles per case.
-    hold_s : float
-        Holds [s].
-    law : str
-        Force controller (:data:`pneuhaptic.experiments.controllers.CONTROLLERS`); default
-        the sound sliding mode ``"smc"``, tuned per design from its identified models.
-    """
-
-    curves: tuple[str, ...] = ("C1",)
-    rates_mm_s: tuple[float, ...] = (20.0,)
-    cycles: int = 1
-    hold_s: float = 0.5
-    law: Law = "smc"
-
-
-def measure_bandwidth(params: TwinParams, flows: dict[str, PowerFlowModel], protocol: Protocol,
-                      seed: int = 0, plant: PlantFits | None = None) -> dict[str, float]:
-    """The closed-loop pressure bandwidth of a design (eq. 8 fitted to its sweep).
-
-    The sweep's pressure controller allocates with the identified maps and is given the
-    identified V0 and inlet dead time, as ``reproduce``'s sweeps are
-    (:func:`~pneuhaptic.experiments.bench_stage.sweep_jobs`).
-
-    Parameters
-    ----------
-    params : pneuhaptic.sim.params.TwinParams
-        The design.
-    flows : dict
-        Identified flow maps (:func:`~pneuhaptic.design.identify.identify_flows`).
-    protocol : Protocol
-        Sweep settings (and the plant's identification protocol when ``plant`` is None).
-    seed : int
-        Sensor noise seed.
-    plant : pneuhaptic.experiments.plant.PlantFits, optional
-        Identified plant (:func:`~pneuhaptic.design.identify.identify_plant`): V0 [m^3]
-        and the inlet's dead time [s]; default identified here from the design's sealed
-        and step tests under ``protocol``.
-
-    Returns
-    -------
-    dict
-        ``bandwidth_hz`` [Hz], ``zeta`` [-], ``wn_rad_s`` [rad/s], ``crossover_rad_s``
-        [rad/s] of the retuned pressure loop, ``sweep_max_hz`` [Hz] (last frequency played).
-    """
-    if plant is None:
-        plant = identify_plant(params, protocol, seed)
-    s = bench_settings(params)
-    alloc = AllocationParams(inlet=flows["in"].map_, outlet=flows["out"].map_,
-                             atmosphere_psia=s.atmosphere_psia, supply_psig=flows["in"].supply_psig,
-                             exhaust_psig=s.exhaust_psig)
-    log = sweep_test(params, allocation=alloc, volume_m3=plant.volume.v0_m3_,
-                     valve_delay_s=plant.delays["in"].dead_time_s_, seed=seed,
-                     quick=protocol.sweep_quick, f_start_hz=protocol.sweep_f_start_hz,
-                     f_ratio=protocol.sweep_f_ratio)
-    f = log.frame
-    est = SecondOrderFit(pwm_hz=params.pwm_hz, n_resamples=protocol.n_resamples)
-    fit = est.fit(f["time_s"], f["pressure_des_psi"], f["pressure_psi"], source="design sweep")
-    m = fit.model_
-    return {"bandwidth_hz": float(fit.bandwidth_hz_), "zeta": float(m.zeta),
-            "wn_rad_s": float(m.wn_rad_s), "crossover_rad_s": float(log.metadata["crossover_rad_s"]),
-            "sweep_max_hz": float(max(log.metadata["frequencies_hz"]))}
+from .protocol import PROTOCOLS, Protocol, Tracking
 
 
 def plant_row(plant: PlantFits) -> dict[str, float]:
@@ -224,9 +108,13 @@ def run_metrics(frame: Any, pwm_hz: float, cycles: int) -> dict[str, float]:
             "peak_pressure_psi": float(frame["pressure_true_psi"].max())}
 
 
-def evaluate_design(params: TwinParams, protocol: Protocol, tracking: Tracking,
-                    seed: int = 0) -> dict[str, Any]:
-    """Bandwidth and tracking of one design.
+def _failed(exc: PneuhapticError) -> dict[str, Any]:
+    return {"status": "failed", "error": str(exc).splitlines()[0][:300]}
+
+
+def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking: Tracking,
+                     seed: int = 0) -> list[dict[str, Any]]:
+    """Bandwidth and tracking of a group of designs, the sweeps and tracking runs batched.
 
     A design the procedures refuse (a :class:`~pneuhaptic.errors.PneuhapticError`: a supply
     below the sweep's reference, a fit with too few points) gets ``status = "failed"`` and
@@ -234,11 +122,111 @@ def evaluate_design(params: TwinParams, protocol: Protocol, tracking: Tracking,
 
     Parameters
     ----------
+    designs : sequence of pneuhaptic.sim.params.TwinParams
+        The designs (one sample rate).
+    protocol : pneuhaptic.design.protocol.Protocol
+        Procedure lengths.
+    tracking : pneuhaptic.design.protocol.Tracking
+        Table 1 subset.
+    seed : int
+        Sensor noise seed (every design's).
+
+    Returns
+    -------
+    list of dict
+        One row per design: ``status``, ``error``, the :func:`bandwidth_row` values,
+        ``track_mean_N`` and ``track_std_N`` [N] (mean over the cases of the Table 1
+        statistics), ``track_n`` (samples counted), the :func:`run_metrics` values (mean
+        over the cases; peak pressure and safe share: the largest), ``eval_s`` [s of wall
+        time] and ``cpu_s`` [s of this process's CPU time]: the design's own identification
+        and tuning plus an equal share of the group's batched runs.
+    """
+    t_start, c_start = time.perf_counter(), time.process_time()
+    rows: list[dict[str, Any]] = [{"status": "ok", "error": ""} for _ in designs]
+    own = np.zeros((len(designs), 2))  # wall, cpu of each design's own (unbatched) work
+    work: dict[int, dict[str, Any]] = {}
+
+    def timed(i: int, fn: Any) -> None:
+        t0, c0 = time.perf_counter(), time.process_time()
+        try:
+            fn()
+        except PneuhapticError as exc:
+            rows[i] = _failed(exc)
+            work.pop(i, None)
+        own[i] += (time.perf_counter() - t0, time.process_time() - c0)
+
+    def identify(i: int, p: TwinParams) -> None:
+        flows = identify_flows(p, protocol, seed)
+        rows[i]["flow_degenerate"] = "; ".join(
+            f"{k}: {r}" for k, m in flows.items() for r in m.degenerate_)[:300]
+        plant = identify_plant(p, protocol, seed)
+        rows[i].update(plant_row(plant))
+        sweep = sweep_run(p, flows, plant, protocol, seed)
+        check_protected(p)  # as the single run would refuse it, before it joins a batch
+        work[i] = {"flows": flows, "plant": plant, "sweep": sweep}
+
+    def tune(i: int) -> None:
+        w = work[i]
+        w["models"], w["config"] = tuned_controller(designs[i], w["flows"], w["plant"],
+                                                    tracking.curves, tracking.rates_mm_s)
+
+    cases = [EvaluationCase(as_curve(c), float(r), law=tracking.law, cycles=tracking.cycles,
+                            hold_s=tracking.hold_s, seed=seed)
+             for c in tracking.curves for r in tracking.rates_mm_s]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        for i, p in enumerate(designs):
+            timed(i, lambda i=i, p=p: identify(i, p))
+        ok = sorted(work)
+        sweeps = run_together([(work[i]["sweep"].profile, work[i]["sweep"].controller,
+                                designs[i], work[i]["sweep"].setup, None) for i in ok],
+                              SWEEP_CHANNELS, seed)
+        for i, res in zip(ok, sweeps, strict=True):
+            timed(i, lambda i=i, res=res: (rows[i].update(bandwidth_row(
+                designs[i], work[i]["sweep"], res, protocol)), tune(i)))
+        ok = sorted(work)
+        prepared: dict[int, list[Any]] = {i: [] for i in ok}
+        for i in ok:
+            timed(i, lambda i=i: prepared[i].extend(
+                prepare_case(case, designs[i], work[i]["models"], config=work[i]["config"])
+                for case in cases))
+        ok = sorted(work)
+        results: dict[int, list[Any]] = {i: [] for i in ok}
+        for k, case in enumerate(cases):
+            runs = [(prepared[i][k].profile, prepared[i][k].controller, designs[i],
+                     prepared[i][k].setup, prepared[i][k].actuator) for i in ok]
+            for i, res in zip(ok, run_together(runs, CASE_CHANNELS, case.seed), strict=True):
+                results[i].append(case_result(case, work[i]["models"], res))
+    for i in ok:
+        rows[i].update(_tracking_row(results[i], designs[i].pwm_hz, tracking.cycles))
+    shared = np.array([time.perf_counter() - t_start, time.process_time() - c_start]) - own.sum(0)
+    for i, row in enumerate(rows):
+        row["eval_s"], row["cpu_s"] = (own[i] + shared / max(len(designs), 1)).tolist()
+    return rows
+
+
+def _tracking_row(results: list[Any], pwm_hz: float, cycles: int) -> dict[str, Any]:
+    row: dict[str, Any] = {"track_mean_N": float(np.mean([r.mean_n for r in results])),
+                           "track_std_N": float(np.mean([r.std_n for r in results])),
+                           "track_n": int(sum(r.n_samples for r in results))}
+    metrics = [run_metrics(r.frame, pwm_hz, cycles) for r in results]
+    for key in metrics[0]:
+        agg = np.max if key in ("peak_pressure_psi", "safe_frac") else np.mean
+        row[key] = float(agg([m[key] for m in metrics]))
+    return row
+
+
+def evaluate_design(params: TwinParams, protocol: Protocol, tracking: Tracking,
+                    seed: int = 0) -> dict[str, Any]:
+    """Bandwidth and tracking of one design (:func:`evaluate_designs` of a group of one).
+
+    Parameters
+    ----------
     params : pneuhaptic.sim.params.TwinParams
         The design.
-    protocol : Protocol
+    protocol : pneuhaptic.design.protocol.Protocol
         Procedure lengths.
-    tracking : Tracking
+    tracking : pneuhaptic.design.protocol.Tracking
         Table 1 subset.
     seed : int
         Sensor noise seed.
@@ -246,41 +234,11 @@ def evaluate_design(params: TwinParams, protocol: Protocol, tracking: Tracking,
     Returns
     -------
     dict
-        ``status``, ``error``, the :func:`measure_bandwidth` values, ``track_mean_N`` and
-        ``track_std_N`` [N] (mean over the cases of the Table 1 statistics), ``track_n``
-        (samples counted), the :func:`run_metrics` values (mean over the cases),
-        ``eval_s`` [s of wall time] and ``cpu_s`` [s of this process's CPU time].
+        As one row of :func:`evaluate_designs`.
     """
-    t0, c0 = time.perf_counter(), time.process_time()
-    row: dict[str, Any] = {"status": "ok", "error": ""}
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PneuhapticWarning)
-            flows = identify_flows(params, protocol, seed)
-            row["flow_degenerate"] = "; ".join(
-                f"{k}: {r}" for k, m in flows.items() for r in m.degenerate_)[:300]
-            plant = identify_plant(params, protocol, seed)
-            row.update(plant_row(plant))
-            row.update(measure_bandwidth(params, flows, protocol, seed, plant=plant))
-            models, config = tuned_controller(params, flows, plant, tracking.curves,
-                                              tracking.rates_mm_s)
-            cases = [EvaluationCase(as_curve(c), float(r), law=tracking.law,
-                                    cycles=tracking.cycles, hold_s=tracking.hold_s, seed=seed)
-                     for c in tracking.curves for r in tracking.rates_mm_s]
-            results = [run_case(case, params, models, config=config) for case in cases]
-        row["track_mean_N"] = float(np.mean([r.mean_n for r in results]))
-        row["track_std_N"] = float(np.mean([r.std_n for r in results]))
-        row["track_n"] = int(sum(r.n_samples for r in results))
-        metrics = [run_metrics(r.frame, params.pwm_hz, tracking.cycles) for r in results]
-        for key in metrics[0]:
-            agg = np.max if key in ("peak_pressure_psi", "safe_frac") else np.mean
-            row[key] = float(agg([m[key] for m in metrics]))
-    except PneuhapticError as exc:
-        row = {"status": "failed", "error": str(exc).splitlines()[0][:300]}
-    row["eval_s"] = time.perf_counter() - t0
-    row["cpu_s"] = time.process_time() - c0
-    return row
+    return evaluate_designs([params], protocol, tracking, seed)[0]
 
 
-__all__ = ["PROTOCOLS", "Protocol", "Tracking", "evaluate_design", "identify_flows",
-           "identify_plant", "measure_bandwidth", "plant_row", "run_metrics", "tuned_controller"]
+__all__ = ["BATCH_MAX", "PROTOCOLS", "Protocol", "Tracking", "bandwidth_row", "evaluate_design",
+           "evaluate_designs", "identify_flows", "identify_plant", "measure_bandwidth",
+           "plant_row", "run_metrics", "run_together", "sweep_run", "tuned_controller"]

@@ -13,10 +13,11 @@ does only the rest.
   ``task_designs`` designs each (a few hundred) submitted to the cluster and gathered
   with ``distributed.as_completed``; workers need pneuhaptic importable.
 
-Designs run one at a time per worker: the batch loop
-(:func:`~pneuhaptic.sim.simulate.simulate_batch`) records only the true pressure and the
-measured force, while the paper's procedures fit the measured pressure and the tracking
-statistics need the desired force, so each procedure runs the single-bladder loop.
+A task's designs are evaluated as one group (:func:`~pneuhaptic.design.evaluate.evaluate_designs`):
+each design's identification runs on its own, its sweeps and tracking runs go through the
+parallel batch loop with the other designs of the task. Local workers run the batch loop
+on ``cores // jobs`` threads each, so the workers and the loop's threads share the cores
+instead of oversubscribing them.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import pandas as pd
 
 from ..errors import ParameterError
 from ..sim.params import TwinParams
-from .evaluate import PROTOCOLS, Tracking, evaluate_design
+from .evaluate import PROTOCOLS, Tracking, evaluate_designs
 from .levers import apply_levers, lever_values
 from .spec import SweepSpec, design_id
 from .store import DesignStore, select
@@ -65,8 +66,9 @@ def n_changes(values: dict[str, float], start: dict[str, float]) -> int:
 
 
 def evaluate_task(items: Sequence[tuple[str, dict[str, float]]], base: TwinParams,
-                  protocol: str, tracking: Tracking, seed: int) -> list[dict[str, Any]]:
-    """Evaluate a task's designs one after the other (a worker's job).
+                  protocol: str, tracking: Tracking, seed: int,
+                  threads: int | None = None) -> list[dict[str, Any]]:
+    """Evaluate a task's designs as one group (a worker's job).
 
     Parameters
     ----------
@@ -80,26 +82,33 @@ def evaluate_task(items: Sequence[tuple[str, dict[str, float]]], base: TwinParam
         The Table 1 subset.
     seed : int
         Sensor noise seed.
+    threads : int, optional
+        Threads of the batch loop in this process (default: numba's, one per core).
 
     Returns
     -------
     list of dict
         One result row per design; a design the twin refuses has ``status = "invalid"``.
     """
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     start = lever_values(base)
-    rows = []
+    rows: list[dict[str, Any]] = []
+    valid: list[tuple[int, TwinParams]] = []
     for did, values in items:
         row: dict[str, Any] = {"design_id": did, **values, "n_changes": n_changes(values, start)}
         try:
             changed = {k: v for k, v in values.items()
                        if not np.isclose(v, start[k], rtol=1e-9, atol=1e-12)}
-            params = apply_levers(base, changed)
+            valid.append((len(rows), apply_levers(base, changed)))
         except ParameterError as exc:
             row.update(status="invalid", error=str(exc).splitlines()[0][:300])
-            rows.append(row)
-            continue
-        row.update(evaluate_design(params, PROTOCOLS[protocol], tracking, seed))
         rows.append(row)
+    results = evaluate_designs([p for _, p in valid], PROTOCOLS[protocol], tracking, seed)
+    for (i, _), result in zip(valid, results, strict=True):
+        rows[i].update(result)
     return rows
 
 
@@ -127,8 +136,10 @@ def _local(tasks: list[list[Any]], args: tuple, jobs: int) -> Iterator[list[dict
         return
     from ..experiments.pool import process_pool
 
-    with process_pool(min(jobs, len(tasks))) as pool:
-        futures = [pool.submit(evaluate_task, t, *args) for t in tasks]
+    workers = min(jobs, len(tasks))
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    with process_pool(workers) as pool:
+        futures = [pool.submit(evaluate_task, t, *args, threads) for t in tasks]
         try:
             for fut in as_completed(futures):
                 yield fut.result()

@@ -28,7 +28,9 @@ from .levers import LEVERS
 RESULT_COLUMNS: dict[str, str] = {
     "design_id": "str", "n_changes": "int64", "status": "str", "error": "str",
     "flow_degenerate": "str", "v0_ml": "float64", "heat_tau_s": "float64",
-    "dead_in_ms": "float64", "dead_out_ms": "float64", "bandwidth_hz": "float64", "zeta": "float64",
+    "dead_in_ms": "float64", "dead_out_ms": "float64", "bandwidth_hz": "float64",
+    "bandwidth_source": "str", "bandwidth_eq8_hz": "float64", "bandwidth_measured_hz": "float64",
+    "fit_note": "str", "zeta": "float64",
     "wn_rad_s": "float64", "crossover_rad_s": "float64", "sweep_max_hz": "float64",
     "track_mean_N": "float64", "track_std_N": "float64", "track_n": "int64",
     "air_ml_per_compression": "float64", "switching_hz": "float64",

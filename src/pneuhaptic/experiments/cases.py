@@ -11,165 +11,22 @@ is reported with them.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
-
-import pandas as pd
+from typing import Any
 
 from ..control.smc import ForceController
 from ..models.controller import ControllerModels
-from ..models.workspace import Workspace
-from ..sim.backend import bench_actuator
 from ..sim.params import TwinParams
-from ..sim.profiles import Profile
 from ..sim.relief import check_protected
-from ..sim.simulate import BenchSetup, simulate
 from ..terrain.curves import TerrainCurve, get_curve
-from .controllers import controller_kwargs, default_config
-from .metrics import counted_samples, run_metrics, tracking_stats
+from .case_run import CaseRun, case_result, prepare_case, run_case
+from .case_types import CURVES, CaseResult, EvaluationCase, Law
+from .controllers import default_config
+from .metrics import counted_samples, tracking_stats
 from .pool import process_pool
 
-CURVES = ("C1", "C2", "C3", "C4")
-Law = Literal["smc-paper", "smc", "pd", "cascade"]
-"""Controller names (:data:`pneuhaptic.experiments.controllers.CONTROLLERS`)."""
 #: ``progress(iterable, total=n)`` wrapping an iterable (a progress bar).
 Progress = Callable[..., Iterable[Any]]
-
-
-@dataclass(frozen=True)
-class EvaluationCase:
-    """One curve at one rate.
-
-    Attributes
-    ----------
-    curve : pneuhaptic.terrain.curves.TerrainCurve
-        Desired force-compression curve.
-    rate_mm_s : float
-        Compression and release rate [mm/s].
-    law : str
-        Controller: ``"smc-paper"``, ``"smc"`` (sound sliding mode), ``"pd"`` or
-        ``"cascade"`` (:mod:`pneuhaptic.experiments.controllers`).
-    cycles : int
-        Compression cycles.
-    hold_s : float
-        Holds before, at the bottom of and after each compression [s].
-    depth_mm : float
-        Compression depth [mm].
-    seed : int
-        Sensor noise seed.
-    faults : tuple of pneuhaptic.sim.faults.Fault
-        Faults injected into the twin.
-    """
-
-    curve: TerrainCurve
-    rate_mm_s: float
-    law: Law = "smc"
-    cycles: int = 3
-    hold_s: float = 1.0
-    depth_mm: float = 20.0
-    seed: int = 0
-    faults: tuple = ()
-
-
-@dataclass
-class CaseResult:
-    """Tracking statistics and the log of one case.
-
-    Attributes
-    ----------
-    curve : str
-        Curve name.
-    rate_mm_s : float
-        Compression rate [mm/s].
-    mean_n, std_n : float
-        Mean and standard deviation of ``|F - F_des|`` inside the workspace [N].
-    n_samples : int
-        Samples counted.
-    frame : pandas.DataFrame
-        The run's log (time_s, z_mm, force_N, force_des_N, q_des_lpm, ...).
-    metadata : dict
-        The run's metadata (controller, parameters, fault events).
-    metrics : dict
-        Chatter and cost (:func:`pneuhaptic.experiments.metrics.run_metrics`):
-        ``reversals_per_s`` [1/s], ``air_std_l`` [standard L per cycle], ``peak_psi``
-        [psi gauge], ``rho_clipped_fraction`` [-].
-    """
-
-    curve: str
-    rate_mm_s: float
-    mean_n: float
-    std_n: float
-    n_samples: int
-    frame: pd.DataFrame
-    metadata: dict
-    metrics: dict = field(default_factory=dict)
-
-    def stats(self) -> dict:
-        """The Table 1 cell as JSON (with fault events when faults were injected)."""
-        out = {"mean_N": self.mean_n, "std_N": self.std_n, "n_samples": self.n_samples,
-               **self.metrics}
-        if "events" in self.metadata:
-            out["events"] = self.metadata["events"]
-        return out
-
-
-def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
-             gains: dict | None = None, log_path: str | Path | None = None,
-             config: dict | None = None, overrides: dict | None = None) -> CaseResult:
-    """Simulate one case with its controller's gains (the paper's, or the design's).
-
-    Parameters
-    ----------
-    case : EvaluationCase
-        Curve, rate and protocol.
-    params : pneuhaptic.sim.params.TwinParams
-        Twin parameters.
-    models : pneuhaptic.models.controller.ControllerModels
-        Models the controller is built from.
-    gains : dict, optional
-        Further controller keyword arguments (e.g. ``safe_state``: ``"vent"``, ``"hold"``,
-        or ``"rate"`` for the actuator layer's rate-limited vent; ``hard_limit_psig``
-        [psi] is the limit the actuator layer holds too).
-    log_path : str or pathlib.Path, optional
-        Stream the run's log here while it runs (``.parquet`` or ``.csv``; a killed run
-        leaves ``<log>.partial.csv``, readable and flagged truncated).
-    config : dict, optional
-        Controller config (``pneuhaptic tune``); default: the design from ``models``
-        alone (:func:`pneuhaptic.experiments.controllers.default_config`).
-    overrides : dict, optional
-        ``--gain NAME=VALUE`` values, applied last.
-
-    Returns
-    -------
-    CaseResult
-    """
-    if config is None and case.law != "smc-paper":
-        config = default_config(models, params, [case.curve])
-    kw: dict[str, Any] = controller_kwargs(case.law, case.curve.name, case.rate_mm_s, config,
-                                           overrides)
-    kw.update(gains or {})
-    kw.setdefault("pwm_hz", params.pwm_hz)  # the mass-balance check assumes the valves' PWM
-    rate_vent = kw.get("safe_state") == "rate"  # the controller vents, the actuator ramps it
-    if rate_vent:
-        kw["safe_state"] = "vent"
-    ctrl = ForceController(case.curve, models=models, **kw)
-    actuator = bench_actuator(params, hard_limit_psig=ctrl.hard_limit_psig,
-                              safe_mode="rate" if rate_vent else "vent")
-    profile = Profile.afs_protocol(rate_mm_s=case.rate_mm_s, depth_mm=case.depth_mm,
-                                   cycles=case.cycles, hold_s=case.hold_s)
-    result = simulate(profile, ctrl.build(params.sensors.sample_rate_hz), params=params,
-                      seed=case.seed, setup=BenchSetup(faults=tuple(case.faults)),
-                      metadata={"experiment": "evaluate", "curve": case.curve.name,
-                                "rate_mm_s": case.rate_mm_s, "cycles": case.cycles,
-                                "hold_s": case.hold_s},
-                      stream_to=log_path, keep_log=True, actuator=actuator)
-    frame = result.to_frame()
-    ws = Workspace.from_model(models.force, supply_psi=models.allocation.supply_psig)
-    mean, std, n = tracking_stats(frame, ws)
-    metrics = run_metrics(frame, case.cycles, counted_samples(frame, ws))
-    return CaseResult(case.curve.name, case.rate_mm_s, mean, std, n, frame,
-                      {**result.metadata, "controller_name": case.law}, metrics)
 
 
 def _run_star(args: tuple) -> CaseResult:
@@ -316,5 +173,6 @@ def _rate_key(rate: float) -> str:
     return str(int(rate)) if float(rate).is_integer() else str(rate)
 
 
-__all__ = ["CURVES", "CaseResult", "EvaluationCase", "Law", "Progress", "counted_samples", "evaluate",
-           "run_case", "table1", "tracking_stats"]
+__all__ = ["CURVES", "CaseResult", "CaseRun", "EvaluationCase", "Law", "Progress", "as_curve",
+           "case_result", "counted_samples", "evaluate", "prepare_case", "run_case", "table1",
+           "tracking_stats"]

@@ -30,7 +30,8 @@ from ..errors import IdentificationError
 from ..models.second_order import ResponsePoint
 
 __all__ = ["CHIRP_MIN_COHERENCE", "MIN_FREQUENCIES", "SweepMethod", "check_method", "chirp_response",
-           "find_segments", "is_stepped", "point_response", "stepped_sine_response", "to_frd"]
+           "find_segments", "is_stepped", "measured_bandwidth_hz", "point_response", "stepped_sine_response",
+           "to_frd"]
 
 CHIRP_MIN_COHERENCE = 0.6
 """Default coherence threshold of a chirp band [-]."""
@@ -292,3 +293,44 @@ def to_frd(points: Sequence[ResponsePoint]) -> control.FrequencyResponseData:
     f, h, _ = point_response(points)
     order = np.argsort(f)
     return control.FrequencyResponseData(h[order], 2 * np.pi * f[order])
+
+
+def measured_bandwidth_hz(points: Sequence[ResponsePoint], *, drop_db: float = -3.0,
+                          static_gain_db: float = 0.0) -> float:
+    """The closed loop's bandwidth read off measured response points, without a model.
+
+    The bandwidth is the first frequency where the gain falls ``drop_db`` below the loop's
+    static gain (0 dB for a loop with integral action, as the pressure loop), interpolated
+    linearly in (log frequency, dB) between that point and the one before. The static gain
+    is given rather than taken from the lowest point: a sweep's first frequency need not be
+    far below the bandwidth. Eq. 8's bandwidth (:class:`~pneuhaptic.ident.sweep.SecondOrderFit`) is the same
+    -3 dB frequency of the fitted model; this one needs no model, so it exists also where
+    eq. 8 cannot describe the loop (an overdamped or delay-dominated loop whose fit ends on
+    its bounds).
+
+    Parameters
+    ----------
+    points : sequence of ResponsePoint
+        Measured points (any order).
+    drop_db : float
+        Gain drop that defines the bandwidth [dB] (negative).
+    static_gain_db : float
+        The loop's gain at zero frequency [dB].
+
+    Returns
+    -------
+    float
+        The bandwidth [Hz]; NaN when fewer than two points or none below ``drop_db`` (the
+        bandwidth lies above the highest frequency measured).
+    """
+    pts = sorted((p for p in points if np.isfinite(p.gain_db)), key=lambda p: p.freq_hz)
+    if len(pts) < 2:
+        return float("nan")
+    f = np.array([p.freq_hz for p in pts])
+    g = np.array([p.gain_db for p in pts]) - static_gain_db
+    below = np.flatnonzero(g < drop_db)
+    if below.size == 0 or below[0] == 0:
+        return float("nan")
+    k = int(below[0])
+    x0, x1 = np.log(f[k - 1]), np.log(f[k])
+    return float(np.exp(x0 + (drop_db - g[k - 1]) * (x1 - x0) / (g[k] - g[k - 1])))

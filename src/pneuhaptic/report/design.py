@@ -159,6 +159,10 @@ def write_design_report(table: pd.DataFrame, summary: dict[str, Any], out: str |
         "img{max-width:100%}</style></head><body>",
         "<h1>Design study</h1>",
         f"<p>{summary['n_designs']} designs, {summary['n_ok']} evaluated. {html.escape(verdict)}.</p>",
+        f"<p>Bandwidth: eq. 8 fitted to each design's sweep (Fig. 8); for "
+        f"{summary['n_bandwidth_measured']} designs whose sweep eq. 8 cannot describe (its fit "
+        "refused: an overdamped or delay-dominated loop) the -3 dB frequency read off the "
+        "measured gains (column bandwidth_source).</p>",
         "<h2>Starting design</h2>", _table_html(table[table["n_changes"] == 0], levers),
         "<h2>Lever effects (spread of the partial dependence) [Hz]</h2>",
         f"<table><tr><th>lever</th><th>effect [Hz]</th></tr>{eff_rows}</table>",

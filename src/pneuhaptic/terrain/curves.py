@@ -30,6 +30,7 @@ from the tracking statistics, as in the paper.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -238,19 +239,26 @@ class TerrainCurve:
 
 
 def library() -> dict[str, TerrainCurve]:
-    """Every curve shipped in ``terrain/data``.
+    """Every curve shipped in ``terrain/data`` (read once per process).
 
     Returns
     -------
     dict of str to TerrainCurve
-        Library name -> curve.
+        Library name -> curve (a new dict; the curves' arrays are read-only, shared).
     """
+    return dict(_library())
+
+
+@functools.lru_cache(maxsize=1)
+def _library() -> dict[str, TerrainCurve]:
     out = {}
     data = resources.files("pneuhaptic.terrain") / "data"
     for entry in sorted(data.iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".csv"):
             with resources.as_file(entry) as path:
                 curve = TerrainCurve.from_csv(path)
+            curve.z_mm.flags.writeable = False
+            curve.force_n.flags.writeable = False
             out[curve.name] = curve
     return out
 
