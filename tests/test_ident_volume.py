@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -161,3 +162,26 @@ def test_valve_delay_errors_and_json(tmp_path):
     back = ValveDelayModel.load(tmp_path / "d.json")
     assert isinstance(back, ValveDelay) and back.dead_time_s == pytest.approx(m.dead_time_s_)
     assert math.isfinite(back.opening_time_s)
+
+
+def _assert_same_value(back, model) -> None:
+    """Field by field: the file holds mL, mm^2 and ms, so a float comes back equal to the
+    rounding of the unit conversion (relative 1e-12); an unknown (NaN) comes back unknown."""
+    for field in dataclasses.fields(model):
+        a, b = getattr(back, field.name), getattr(model, field.name)
+        if isinstance(b, float) and math.isnan(b):
+            assert math.isnan(a), field.name
+        elif isinstance(b, (float, np.ndarray)):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0.0, err_msg=field.name)
+        else:
+            assert a == b, field.name
+
+
+@pytest.mark.parametrize("name", ["sealed", "valve delay"])
+def test_a_saved_fit_loads_back_as_the_same_value(name, tmp_path):
+    est = (SealedChamberModel().fit(_sealed_log(62e-6, 0.8, noise_psi=0.01)) if name == "sealed"
+           else ValveDelayModel("out").fit(_step_log(4.0e-3, 5.0e-3, "out")))
+    est.save(tmp_path / "m.json")
+    back = type(est).load(tmp_path / "m.json")
+    assert type(back) is type(est).model_type is type(est.model_)
+    _assert_same_value(back, est.model_)

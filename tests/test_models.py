@@ -104,7 +104,7 @@ def test_fit_returns_self_and_model_is_the_frozen_value(name):
     est, fitted, _ = _fit(name)
     assert fitted is est
     model = est.model_
-    assert type(model) is CASES[name][1]
+    assert type(model) is CASES[name][1] is type(est).model_type  # what load builds
     assert dataclasses.is_dataclass(model)
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(model, dataclasses.fields(model)[0].name, 1.0)

@@ -2,29 +2,107 @@
 
 ``__init__`` stores hyperparameters only; ``fit(...)`` returns ``self``; fitted values end
 in ``_``; ``predict`` and ``score`` work on data; ``model_`` is the frozen value in
-:mod:`pneuhaptic.models` that controllers consume; ``load`` reads a saved model back as
-that value; ``repr`` shows the hyperparameters and, once fitted, the fitted summary.
+:mod:`pneuhaptic.models` that controllers consume; ``save`` writes it as JSON and ``load``
+reads a saved model back as that value (both here, once, for every estimator);
+``repr`` shows the hyperparameters and, once fitted, the fitted summary.
 Asking an unfitted estimator for any fitted value raises
 :class:`~pneuhaptic.errors.NotFittedError`.
 """
 
 from __future__ import annotations
 
-from typing import Any, NoReturn
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, NoReturn, Protocol, TypeVar, cast
 
 from ..errors import NotFittedError
+from ..io.writers import write_json_atomic
+
+_M = TypeVar("_M")  # an estimator's fitted value: its model_, a frozen dataclass in models/
 
 
-class Estimator:
+class _JsonModel(Protocol):
+    def to_json_dict(self) -> dict[str, Any]: ...
+
+
+class Estimator(Generic[_M]):
     """Base of the estimators: any missing public attribute ending in ``_`` (a fitted
-    value) raises :class:`~pneuhaptic.errors.NotFittedError` instead of ``AttributeError``.
+    value) raises :class:`~pneuhaptic.errors.NotFittedError` instead of ``AttributeError``;
+    the saved form of the fit is that of ``model_`` (:meth:`to_json_dict`, :meth:`save`,
+    :meth:`load`).
+
+    An estimator names its fitted value's type twice: as the type argument
+    (``class VolumeModel(Estimator[VolumeFit])``, for the type checker) and as
+    :attr:`model_type` (for :meth:`load` at run time).
+
+    Attributes
+    ----------
+    model_type : type
+        The frozen value in :mod:`pneuhaptic.models` that ``model_`` is and :meth:`load`
+        builds (its ``load(path)`` reads a file :meth:`save` wrote); set by each estimator.
     """
+
+    model_type: ClassVar[type[Any]]
+    if TYPE_CHECKING:  # each estimator defines it: a property, or an attribute fit sets
+        @property
+        def model_(self) -> _M: ...
 
     def __getattr__(self, name: str) -> NoReturn:
         if name.endswith("_") and not name.startswith("_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet ({name} is set "
                                  "by fit); call fit first")
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The saved JSON object: the fitted value's own (``model_.to_json_dict()``).
+
+        Values are in paper units (this is an edge), the unit named in the key where there
+        is one (``V0_mL``, ``dead_time_ms``, ...), as the model's ``to_json_dict``
+        documents. An estimator whose saved form carries more than its fitted value (fit
+        statistics, selection counts) overrides this.
+
+        Returns
+        -------
+        dict
+            JSON-serialisable object.
+
+        Raises
+        ------
+        NotFittedError
+            Before :meth:`fit`.
+        """
+        return cast(_JsonModel, self.model_).to_json_dict()
+
+    def save(self, path: str | Path) -> None:
+        """Write :meth:`to_json_dict` as JSON, atomically (:meth:`load` reads it back).
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+
+        Raises
+        ------
+        NotFittedError
+            Before :meth:`fit` (nothing is written).
+        """
+        write_json_atomic(path, self.to_json_dict())
+
+    @classmethod
+    def load(cls, path: str | Path) -> _M:
+        """Read a model written by :meth:`save` as the fitted value, a :attr:`model_type`.
+
+        Parameters
+        ----------
+        path : str or Path
+            Model JSON file.
+
+        Returns
+        -------
+        model_type
+            As ``model_`` was when saved (``model_type.load(path)``; errors name the file
+            and the key).
+        """
+        return cls.model_type.load(path)
 
 
 def fitted_value(name: str, doc: str) -> Any:

@@ -30,7 +30,6 @@ import numpy as np
 import pandas as pd
 
 from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
-from ..io.writers import write_json_atomic
 from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
@@ -43,7 +42,7 @@ from .guards import resolve
 __all__ = ["FlowSelection", "PowerFlowModel"]
 
 
-class PowerFlowModel(Estimator):
+class PowerFlowModel(Estimator[FlowMap]):
     """Estimator of ``DC = a L^(-b) + c`` (paper eqs. 6-7): ``fit(frame)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.flow.FlowMap`), ``predict``, ``score``.
 
@@ -100,6 +99,8 @@ class PowerFlowModel(Estimator):
     degenerate_ : tuple of str
         Why the fit is degenerate (empty when it is not).
     """
+
+    model_type = FlowMap
 
     def __init__(self, valve: Literal["in", "out"], *, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
                  supply_psig: float = 10.0, lee_k: float = K_AIR, temperature_f: float = 70.0,
@@ -320,16 +321,6 @@ class PowerFlowModel(Estimator):
                 "excluded": {"saturated": sel.n_saturated, "below_floor": sel.n_below_floor,
                              "settling": sel.n_settling,
                              "valve_closed": sel.n_closed, "small_drop": sel.n_small_drop}}
-
-    def save(self, path: str | Path) -> None:
-        """Write the fitted model as JSON (:meth:`load` reads its map back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        write_json_atomic(path, self.to_json_dict())
 
     @classmethod
     def load(cls, path: str | Path, *, valve: Literal["in", "out"] | None = None) -> FlowMap:

@@ -33,13 +33,11 @@ range refuse the fit unless ``allow_degenerate``.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import IdentificationError, NotFittedError, ParameterError
-from ..io.writers import write_json_atomic
 from ..models.force import ForceModel, design_matrix, term_name
 from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
@@ -56,7 +54,7 @@ from .tare import estimate_tare
 
 __all__ = ["PolynomialForceModel", "basis_terms", "check_range", "contact_cycles"]
 
-class PolynomialForceModel(Estimator):
+class PolynomialForceModel(Estimator[ForceModel]):
     """Estimator of F(z, P) (eq. 4): ``fit(z, p, f)`` returns self; then ``model_``,
     ``predict``, ``score``.
 
@@ -109,6 +107,9 @@ class PolynomialForceModel(Estimator):
     tare_ : Tare
         The load cell's offset: the median force without contact (z <= 0) [N].
     """
+
+    model_type = ForceModel
+    model_: ForceModel  # set by fit (an attribute here, not a property)
 
     def __init__(self, z_order: int = 3, p_order: int = 1, *, n_resamples: int = DEFAULT_RESAMPLES,
                  allow_degenerate: bool = False, seed: int = 0, subtract_tare: bool = False) -> None:
@@ -296,28 +297,3 @@ class PolynomialForceModel(Estimator):
                   "degenerate": list(self.degenerate_),
                   "tare": {"force_N": {**self.tare_.to_json_dict(), "subtracted": self.subtract_tare}}})
         return d
-
-    def save(self, path: str | Path) -> None:
-        """Write :meth:`to_json_dict` as JSON (:meth:`ForceModel.load` reads it back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        write_json_atomic(path, self.to_json_dict())
-
-    @classmethod
-    def load(cls, path: str | Path) -> ForceModel:
-        """Read a saved model (the fitted value, :class:`ForceModel`).
-
-        Parameters
-        ----------
-        path : str or Path
-            Model JSON file.
-
-        Returns
-        -------
-        ForceModel
-        """
-        return ForceModel.load(path)

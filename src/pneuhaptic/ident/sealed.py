@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -63,7 +61,7 @@ class _Segment:
         return self.p0 * theta * v0 / v
 
 
-class SealedChamberModel(Estimator):
+class SealedChamberModel(Estimator[VolumeFit]):
     """Estimator of V0, the heat-transfer time and V(z) from sealed compressions.
 
     ``fit(frame)`` returns self; then ``model_`` (a :class:`~pneuhaptic.models.volume.VolumeFit`
@@ -104,6 +102,8 @@ class SealedChamberModel(Estimator):
     n_segments_, n_samples_ : int
         Segments and samples used.
     """
+
+    model_type = VolumeFit
 
     required_columns = ("time_s", "z_mm", "pressure_psi")
 
@@ -314,35 +314,6 @@ class SealedChamberModel(Estimator):
         segs = self._segments(frame, "score", float(m.z_mm[-1]))
         err = np.concatenate([s.pressure(m.v0_m3, m.heat_transfer_time_s) - s.p for s in segs])
         return float(np.sqrt(np.mean(err ** 2))) / PA_PER_PSI
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """The saved object (volumes in mL, areas in mm^2, the heat-transfer time in s)."""
-        return self.model_.to_json_dict()
-
-    def save(self, path: str | Path) -> None:
-        """Write the fit as JSON (:meth:`load` reads it back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        self.model_.save(path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> VolumeFit:
-        """Read a fit written by :meth:`save` (the fitted value, :class:`VolumeFit`).
-
-        Parameters
-        ----------
-        path : str or Path
-            Model JSON file.
-
-        Returns
-        -------
-        VolumeFit
-        """
-        return VolumeFit.load(path)
 
 
 __all__ = ["CONTACT_MM", "TAU_BOUNDS_S", "SealedChamberModel"]

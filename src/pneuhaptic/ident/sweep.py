@@ -27,7 +27,6 @@ fits (:func:`~pneuhaptic.ident.frf_fit.response_guards`) are refused unless allo
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 from typing import Any
 
 import control
@@ -55,7 +54,7 @@ from .response import check_method as _check_method
 __all__ = ["MIN_FREQUENCIES", "ResponsePoint", "SecondOrderFit", "SecondOrderModel", "SweepMethod",
            "chirp_response", "find_segments", "second_order", "stepped_sine_response"]
 
-class SecondOrderFit(Estimator):
+class SecondOrderFit(Estimator[SecondOrderModel]):
     """Estimator of eq. 8 from a closed-loop sweep: ``fit(t, ref, out)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.second_order.SecondOrderModel`), ``predict``,
     ``score``.
@@ -113,6 +112,8 @@ class SecondOrderFit(Estimator):
     degenerate_ : tuple of str
         Reasons the fit is degenerate (empty when it is not).
     """
+
+    model_type = SecondOrderModel
 
     def __init__(self, method: SweepMethod = "auto", *, min_coherence: float = CHIRP_MIN_COHERENCE,
                  fit: FitKind = "auto", pwm_hz: float | None = None, model_hold: bool = False,
@@ -319,32 +320,3 @@ class SecondOrderFit(Estimator):
         f = np.array([p.freq_hz for p in points], float)
         g = np.array([p.gain_db for p in points], float)
         return float(np.sqrt(np.mean((m.predict(f) - g) ** 2)))
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """The ``identify bandwidth --json`` object."""
-        return self.model_.to_json_dict()
-
-    def save(self, path: str | Path) -> None:
-        """Write the fit as JSON (:meth:`load` reads it back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        self.model_.save(path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> SecondOrderModel:
-        """Read a fit written by :meth:`save` (the fitted value, :class:`SecondOrderModel`).
-
-        Parameters
-        ----------
-        path : str or Path
-            Model JSON file.
-
-        Returns
-        -------
-        SecondOrderModel
-        """
-        return SecondOrderModel.load(path)

@@ -26,8 +26,6 @@ command; a driver that latches a new duty only at its next PWM period start adds
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -73,7 +71,7 @@ def _ramp_onset(tt: np.ndarray, y: np.ndarray, crossing: float) -> tuple[float, 
     return float(x[0]), float(x[1])
 
 
-class ValveDelayModel(Estimator):
+class ValveDelayModel(Estimator[ValveDelay]):
     """Estimator of a valve's dead time from a step-test log: ``fit(frame)`` returns self.
 
     Parameters
@@ -106,6 +104,8 @@ class ValveDelayModel(Estimator):
     n_steps_ : int
         Steps used.
     """
+
+    model_type = ValveDelay
 
     def __init__(self, valve: str = "in", *, band_sigmas: float = 5.0, persist: int = 3,
                  baseline_s: float = 0.1, onset_bands: float = 30.0) -> None:
@@ -211,35 +211,6 @@ class ValveDelayModel(Estimator):
         if "_model" not in vars(self):
             raise NotFittedError("this ValveDelayModel is not fitted yet; call fit first")
         return self._model
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """The saved object (times in ms)."""
-        return self.model_.to_json_dict()
-
-    def save(self, path: str | Path) -> None:
-        """Write the fit as JSON (:meth:`load` reads it back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        self.model_.save(path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> ValveDelay:
-        """Read a fit written by :meth:`save` (the fitted value, :class:`ValveDelay`).
-
-        Parameters
-        ----------
-        path : str or Path
-            Model JSON file.
-
-        Returns
-        -------
-        ValveDelay
-        """
-        return ValveDelay.load(path)
 
 
 __all__ = ["ValveDelayModel"]

@@ -23,7 +23,6 @@ A_b,u of the contact area (reported with a 10 % margin).
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,7 +36,7 @@ from .base import Estimator
 from .force import check_range
 
 
-class VolumeModel(Estimator):
+class VolumeModel(Estimator[VolumeFit]):
     """Estimator of V(z) from a sealed compression: ``fit(z, p)`` returns self; then
     ``model_`` (a :class:`~pneuhaptic.models.volume.VolumeFit`), ``predict``, ``score``.
 
@@ -74,6 +73,8 @@ class VolumeModel(Estimator):
     rmse_m3_ : float
         RMS residual of the V0 fit [m^3].
     """
+
+    model_type = VolumeFit
 
     def __init__(self, *, polytropic_exponent: float = 1.4, atmosphere_psia: float = STANDARD_ATMOSPHERE_PSIA,
                  force_model: ForceModel | None = None, area_margin: float = 0.10) -> None:
@@ -225,32 +226,3 @@ class VolumeModel(Estimator):
         contact = z > 0.05
         v = m.v0_m3 * (p0 / p[contact]) ** (1.0 / self.polytropic_exponent)
         return float(np.sqrt(np.mean((v - m.predict(z[contact])) ** 2)))
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """The ``identify volume --json`` object (volumes in mL, areas in mm^2)."""
-        return self.model_.to_json_dict()
-
-    def save(self, path: str | Path) -> None:
-        """Write the fit as JSON (:meth:`load` reads it back).
-
-        Parameters
-        ----------
-        path : str or Path
-            File to write.
-        """
-        self.model_.save(path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> VolumeFit:
-        """Read a fit written by :meth:`save` (the fitted value, :class:`VolumeFit`).
-
-        Parameters
-        ----------
-        path : str or Path
-            Model JSON file.
-
-        Returns
-        -------
-        VolumeFit
-        """
-        return VolumeFit.load(path)
