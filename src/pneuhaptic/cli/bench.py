@@ -8,6 +8,7 @@ from typing import Any
 from ..errors import PneuhapticError
 from .checks import check_out, check_pressure
 from .common import info, load_params, number
+from .options import add_params_arg, add_pwm_arg
 
 PROCEDURES = ("force", "flow", "sweep", "volume", "sealed", "step")
 """The bench procedures (``bench.procedures.PROCEDURES``, spelled out here so that parsing the
@@ -36,14 +37,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--valve", choices=["in", "out"], default="out",
                    help="valve of the flow and step tests: in (inlet fills, meter in the supply "
                         "line, eq. 7) or out (outlet duty ramps, meter on the outlet port, eq. 6)")
-    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
-                   help="PWM frequency [Hz] (default: the parameters', 40)")
+    add_pwm_arg(p)
     p.add_argument("--offset-psi", type=number(unit="psi", lo=0.0), default=5.0, metavar="PSI",
                    help="sweep offset [psi gauge]")
     p.add_argument("--amplitude-psi", type=number(unit="psi", lo=0.0, lo_open=True), default=1.0,
                    metavar="PSI", help="sweep amplitude [psi]; offset +- amplitude within 0 psi .. "
                                        "the supply")
-    p.add_argument("--params", metavar="TOML", help="twin parameters")
+    add_params_arg(p)
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--quick", action="store_true", help="shortened protocol (for tests)")
     p.set_defaults(func=run, check=check)

@@ -11,9 +11,9 @@ import math
 from typing import Any
 
 from ..errors import PneuhapticError
-from ..units import STANDARD_ATMOSPHERE_PSIA
 from .checks import check_out
-from .common import emit_json, info, load_params, number
+from .common import emit_json, info, load_params
+from .options import add_atmosphere_arg, add_json_arg, add_params_arg
 
 #: Experiment -> (flag, columns it needs, experiment name of the range checks).
 LOG_FLAGS: dict[str, tuple[str, list[str], Any]] = {
@@ -56,14 +56,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--step", metavar="STEP.csv", help="valve step test (duty steps, pressure logged)")
     p.add_argument("--holdout", metavar="TRACK.csv",
                    help="a tracking log not fitted: the calibrated twin predicts its force")
-    p.add_argument("--params", metavar="START.toml",
-                   help="starting twin (default: the paper's bench); sets sample rate and meter range")
-    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0),
-                   default=STANDARD_ATMOSPHERE_PSIA, metavar="PSIA", help="local atmospheric pressure [psia]")
+    add_params_arg(p, "starting twin (default: the paper's bench); sets sample rate and meter range",
+                   metavar="START.toml")
+    add_atmosphere_arg(p)
     p.add_argument("--out", required=True, metavar="twin.toml",
                    help="calibrated twin (TOML that --params accepts)")
     p.add_argument("--report", metavar="DIR", help="write the overlay figures and index.html here")
-    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    add_json_arg(p, "print the result as JSON on stdout")
     p.set_defaults(func=run, check=check)
 
 

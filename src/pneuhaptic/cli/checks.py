@@ -1,7 +1,8 @@
 """Checks of flag and file values that need more than one flag: memory and disk estimates,
-writable outputs, model files, faults within the run, pressures against the sensors and
-the supply. Each raises :class:`~pneuhaptic.errors.PneuhapticError` with one line naming the
-flag or file, what was expected and what was found, before any work starts."""
+writable outputs (logs: .csv or .parquet), model files, faults within the run, pressures
+against the sensors and the supply. Each raises :class:`~pneuhaptic.errors.PneuhapticError`
+with one line naming the flag or file, what was expected and what was found, before any work
+starts."""
 
 from __future__ import annotations
 
@@ -137,6 +138,25 @@ def check_out(flag: str, path: str | Path | None, *, folder: bool = False) -> Pa
         raise PneuhapticError(f"{flag} {p}: {where if folder else p} is not writable; expected "
                               "a writable location")
     return p
+
+
+def check_log_out(flag: str, path: str | Path | None) -> Path | None:
+    """Make sure a log output is a ``.csv`` or ``.parquet`` file that can be written.
+
+    Parameters
+    ----------
+    flag : str
+        The output flag (``--out``).
+    path : str or Path, optional
+        The log to write; None: nothing to check.
+
+    Returns
+    -------
+    Path or None
+    """
+    if path is not None and not str(path).endswith((".csv", ".parquet")):
+        raise PneuhapticError(f"{flag} {path}: expected a .csv or .parquet file")
+    return check_out(flag, path)
 
 
 def load_model(flag: str, path: str | Path | None, loader: Callable[[str | Path], T]) -> T | None:

@@ -1,6 +1,7 @@
 """Helpers shared by the command modules: the parser class (defaults in every ``--help``,
-global options anywhere, one-line usage errors), argument types that range-check, parameter
-files and JSON output."""
+global options anywhere, one-line usage errors), argument types that range-check, ``--jobs``,
+parameter files and JSON output. Flag blocks that several commands share (logs, model files,
+``--params``, ``--seed``, ``--json``, ...) are in :mod:`.options`."""
 
 from __future__ import annotations
 
@@ -13,17 +14,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import PneuhapticError
-from ..io.columns import Experiment
 from ..io.logs import json_default
-from ..units import STANDARD_ATMOSPHERE_PSIA
 
 if TYPE_CHECKING:
-    import pandas as pd
-
     from ..sim.params import TwinParams
 
-#: Highest sample or resampling rate a flag accepts [Hz] (the twin's sensors: 20 kHz).
-MAX_RATE_HZ = 20000.0
 #: Values of the global options when they are not given (``--debug``, ``--max-memory-gb``).
 GLOBAL_DEFAULTS: dict[str, Any] = {"debug": False, "max_memory_gb": 4.0}
 
@@ -250,83 +245,6 @@ def info(msg: str) -> None:
         The line.
     """
     sys.stderr.write(msg + "\n")
-
-
-def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
-    """Add the log-reading arguments (LOG..., --columns, --resample-hz, --p-atm-psia, --json).
-
-    Parameters
-    ----------
-    p : argparse.ArgumentParser
-        The command's parser.
-    many : bool
-        Accept several logs (pooled) rather than one.
-    """
-    what = ("CSV, Parquet or MAT logs, pooled" if many else "one CSV, Parquet or MAT log")
-    p.add_argument("logs", nargs="+" if many else 1, metavar="LOG",
-                   help=f"{what}; columns with unit suffixes (time_s, z_mm, pressure_psi gauge, "
-                        "force_N, flow_lpm, duty_in_pct, ...)")
-    p.add_argument("--columns", metavar="OLD=NEW,...", help="rename columns before reading units")
-    p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
-                   metavar="HZ",
-                   help="align channels recorded at different rates onto one clock [Hz]")
-    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0),
-                   default=STANDARD_ATMOSPHERE_PSIA, metavar="PSIA", help="local atmospheric pressure [psia]")
-    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
-
-
-def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Experiment | None = None,
-              supply_psi: float | None = None) -> pd.DataFrame:
-    """Read the command's logs with its column map, resampling and atmosphere.
-
-    With ``--resample-hz`` the logs are read once as recorded, the resampled size is
-    checked against the memory budget (``--max-memory-gb``), then they are resampled.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of a command with :func:`add_log_args`.
-    required : list of str
-        Columns that must be present (log convention, e.g. ``"z_mm"``).
-    experiment : {"force", "flow", "sweep", "volume"}, optional
-        The experiment the logs record, for the range checks that catch unit mistakes.
-    supply_psi : float, optional
-        Supply gauge pressure [psi] when the logs have no ``supply_psi`` column.
-
-    Returns
-    -------
-    pandas.DataFrame
-    """
-    from ..io.logs import parse_column_map, read_log
-    from .checks import check_memory
-
-    columns = parse_column_map(args.columns)
-    if args.resample_hz is not None:
-        raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
-                       atmosphere_psia=args.p_atm_psia, experiment=experiment,
-                       supply_psi=supply_psi)
-        span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
-        rows = float((span * args.resample_hz + 1).sum())
-        check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
-                     f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
-    return read_log(args.logs, required=required, columns=columns,
-                    resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia,
-                    experiment=experiment, supply_psi=supply_psi)
-
-
-def source(args: argparse.Namespace) -> str:
-    """The logs' names, recorded as a fitted model's source.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of a command with :func:`add_log_args`.
-
-    Returns
-    -------
-    str
-    """
-    return ", ".join(map(str, args.logs))
 
 
 def outside_text(ranges: list[dict]) -> str:

@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_log_args, emit_json, read_logs
+from .common import emit_json
+from .options import add_log_args, read_logs
 
 
 def add_parser(sub: Any) -> None:

@@ -9,6 +9,7 @@ from typing import Any
 
 from .checks import check_out
 from .common import add_jobs_arg, emit_json, info, jobs, load_params, number
+from .options import add_json_arg, add_params_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -34,8 +35,7 @@ def add_parser(sub: Any) -> None:
                                     "OUT/designs/*.parquet as they finish; a rerun resumes. Writes "
                                     "OUT/design_report.html with its figures.")
     s.add_argument("spec", metavar="SPEC.toml", help="sweep file (see examples/design_10hz.toml)")
-    s.add_argument("--params", metavar="TOML",
-                   help="starting twin parameters (default: the calibrated bench)")
+    add_params_arg(s, "starting twin parameters (default: the calibrated bench)")
     s.add_argument("--out", metavar="DIR", default="design_results", help="output folder")
     add_jobs_arg(s)
     s.add_argument("--scheduler", metavar="ADDRESS",
@@ -45,8 +45,7 @@ def add_parser(sub: Any) -> None:
                         "the store grows by one part per finished task")
     s.add_argument("--no-report", action="store_true", help="skip the HTML report and figures")
     s.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    s.add_argument("--json", action="store_true",
-                   help='print {"n_designs", "baseline", "pareto", "reach_10hz", ...} on stdout')
+    add_json_arg(s, 'print {"n_designs", "baseline", "pareto", "reach_10hz", ...} on stdout')
     s.set_defaults(func=run, check=check)
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..errors import PneuhapticError
-from .checks import check_out
+from .checks import check_log_out
 from .common import emit_json, info, load_params, number
+from .options import add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -40,12 +40,11 @@ def add_parser(sub: Any) -> None:
                    help="inject a link fault (repeatable): corrupt, drop, duplicate, delay or "
                         "disconnect, from T s after the handshake for DUR s (default 0.1; "
                         "disconnect: to the end)")
-    p.add_argument("--seed", type=number(lo=0, integer=True), default=0, help="sensor noise seed")
-    p.add_argument("--params", metavar="TOML", help="twin parameters")
+    add_seed_arg(p)
+    add_params_arg(p)
     p.add_argument("--out", metavar="LOG", help="write the twin's log (true channels) here "
                                                 "(.csv or .parquet)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout "
-                                                       "(after the path line)")
+    add_json_arg(p, "print the summary as JSON on stdout (after the path line)")
     p.set_defaults(func=run, check=check)
 
 
@@ -61,9 +60,7 @@ def check(args: argparse.Namespace) -> None:
 
     args.faults = [LinkFault.parse(f) for f in args.link_fault]
     load_params(args.params, None)
-    if args.out is not None and not str(args.out).endswith((".csv", ".parquet")):
-        raise PneuhapticError(f"--out {args.out}: expected a .csv or .parquet file")
-    check_out("--out", args.out)
+    check_log_out("--out", args.out)
 
 
 def _warm_up(profile: Any, params: Any) -> None:

@@ -20,7 +20,6 @@ from .checks import (
     check_out,
     check_pressure,
     check_relief,
-    load_model,
 )
 from .common import (
     add_jobs_arg,
@@ -33,6 +32,15 @@ from .common import (
 )
 from .curves import add_curve_columns, curve_columns
 from .gains import add_gain_args, load_config, parse_gains
+from .options import (
+    add_json_arg,
+    add_model_args,
+    add_params_arg,
+    add_pwm_arg,
+    controller_models,
+    load_model_files,
+    split_names,
+)
 
 P_SENSOR_MAX = PRESSURE_RANGE_PSIG[1]
 
@@ -66,17 +74,12 @@ def add_parser(sub: Any) -> None:
                    help="compression cycles")
     p.add_argument("--hold-s", type=number(unit="s", lo=0.0, hi=3600.0), default=1.0,
                    metavar="S", help="holds before, at the bottom of and after each compression [s]")
-    p.add_argument("--force-model", metavar="FORCE.json", help="identified force model (default eq. 4)")
-    p.add_argument("--flow-in", metavar="FLOW.json", help="identified inlet map (default eq. 7)")
-    p.add_argument("--flow-out", metavar="FLOW.json", help="identified outlet map (default eq. 6)")
-    p.add_argument("--volume-model", metavar="VOLUME.json",
-                   help="identified volume bounds (default: the paper's)")
+    add_model_args(p)
     p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True), metavar="PSI",
                    help="supply gauge pressure the controller assumes [psi], at most the twin's "
                         "(default: the twin's supply, 10)")
-    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
-                   help="PWM frequency [Hz] (default: the parameters', 40)")
-    p.add_argument("--params", metavar="TOML", help="twin parameters")
+    add_pwm_arg(p)
+    add_params_arg(p)
     add_jobs_arg(p)
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
                    help="inject a fault (repeatable; times in s; list: pneuhaptic faults)")
@@ -84,7 +87,7 @@ def add_parser(sub: Any) -> None:
                    help="valve state on invalid, stale or implausible readings: vent (outlets open), "
                         "hold (all shut; vents if the pressure rises) or rate (a vent ramped at 10 psi/s)")
     p.add_argument("--out", metavar="DIR", help="write logs, Figs. 12-14 and table1.json")
-    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(p)
     p.set_defaults(func=run, check=check)
 
 
@@ -118,15 +121,12 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..models.flow import FlowMap
-    from ..models.force import ForceModel
-    from ..models.volume import VolumeFit
     from ..sim.faults import Fault
 
     params = load_params(args.params, args.pwm_hz)
     check_relief(f"--params {args.params or '(default twin)'}", params)
     rates = parse_rates(args.rates)
-    curves = [c.strip() for c in args.curves.split(",") if c.strip()]
+    curves = split_names(args.curves)
     n_curves = len(curves)
     if n_curves == 0:
         raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
@@ -145,10 +145,7 @@ def check(args: argparse.Namespace) -> None:
                            "sets the controller's inflow limit")
     check_faults("--fault", [Fault.parse(f) for f in args.fault], min(durations))
     check_out("--out", args.out, folder=True)
-    load_model("--force-model", args.force_model, ForceModel.load)
-    load_model("--flow-in", args.flow_in, lambda p: FlowMap.load(p, valve="in"))
-    load_model("--flow-out", args.flow_out, lambda p: FlowMap.load(p, valve="out"))
-    load_model("--volume-model", args.volume_model, VolumeFit.load)
+    load_model_files(args)
     parse_gains(args.gain)
     config = load_config(args)
     if config is not None and args.controller != "smc-paper":
@@ -179,13 +176,11 @@ def run(args: argparse.Namespace) -> int:
 
     params = load_params(args.params, args.pwm_hz)
     supply = params.environment.supply_psig if args.supply_psi is None else args.supply_psi
-    models = ev.controller_models(args.force_model, args.flow_in, args.flow_out, args.volume_model,
-                                  supply_psi=supply)
+    models = controller_models(args, supply_psi=supply)
     from ..terrain.curves import get_curve
 
     columns = curve_columns(args)
-    curves = [get_curve(c.strip(), columns=columns) if columns else c.strip()
-              for c in args.curves.split(",") if c.strip()]
+    curves = [get_curve(c, columns=columns) if columns else c for c in split_names(args.curves)]
     rates = parse_rates(args.rates)
     for c, ranges in ev.workspace_outside(models, curves).items():
         if ranges:

@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from .checks import check_curves, check_out, load_model
+from .checks import check_curves, check_out
 from .common import emit_json, info, number
+from .options import add_json_arg, add_model_args, controller_models, load_model_files
 
 _NOT_CONFIG = {"curve", "law", "models"}
 
@@ -46,11 +47,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--controller-config", metavar="CTRL.toml",
                    help="ForceController settings (e.g. beta0_m3_s = 1e-5, mu_n = 5.0, "
                         "safe_state = \"vent\"), top level or under [controller]")
-    c.add_argument("--force-model", metavar="FORCE.json", help="identified force model (default eq. 4)")
-    c.add_argument("--flow-in", metavar="FLOW.json", help="identified inlet map (default eq. 7)")
-    c.add_argument("--flow-out", metavar="FLOW.json", help="identified outlet map (default eq. 6)")
-    c.add_argument("--volume-model", metavar="VOLUME.json",
-                   help="identified volume bounds (default: the paper's)")
+    add_model_args(c)
     c.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True), default=10.0,
                    metavar="PSI", help="supply gauge pressure the controller assumes [psi]")
     c.add_argument("--curve", default="C3", help="desired curve: C1-C4, a library name or a CSV "
@@ -68,7 +65,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--out", required=True, metavar="DIR",
                    help="folder to write into (the device side of the protocol, "
                         "pneuhaptic_device.c/.h, is written next to the controller)")
-    c.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(c)
     c.set_defaults(func=run_c, check=check_c)
     d = ex.add_parser("device", help="write the device side of the protocol (pneuhaptic_device.c/.h)",
                       description="Write the firmware side of the serial protocol (C99, no "
@@ -84,7 +81,7 @@ def add_parser(sub: Any) -> None:
     v.add_argument("dir", metavar="DIR", help="a folder written by `pneuhaptic export c`")
     v.add_argument("logs", nargs="+", metavar="LOG",
                    help="evaluation logs (`pneuhaptic evaluate --out`: logs/*.parquet)")
-    v.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(v)
     v.set_defaults(func=run_verify, check=check_verify)
 
 
@@ -112,14 +109,12 @@ def _config(path: str | None) -> dict[str, Any]:
 def _controller(args: argparse.Namespace) -> Any:
     from ..control.smc import ForceController
     from ..embedded.inloop import evaluate_kwargs
-    from ..experiments.evaluate import controller_models
     from ..terrain.curves import get_curve
 
     if args.controller == "smc-paper" and args.paper_gains_rate is None:
         raise ParameterError("--controller smc-paper: needs --paper-gains-rate MM_S (the "
                              "paper's gains depend on the compression rate)")
-    models = controller_models(args.force_model, args.flow_in, args.flow_out, args.volume_model,
-                               supply_psi=args.supply_psi)
+    models = controller_models(args, supply_psi=args.supply_psi)
     curve = get_curve(args.curve)
     rate = args.paper_gains_rate if args.paper_gains_rate is not None else 20.0
     kw = evaluate_kwargs(args.controller, curve.name, rate, models, args.pwm_hz, args.rate_hz)
@@ -138,15 +133,8 @@ def check_c(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..models.flow import FlowMap
-    from ..models.force import ForceModel
-    from ..models.volume import VolumeFit
-
     check_curves("--curve", [args.curve])
-    load_model("--force-model", args.force_model, ForceModel.load)
-    load_model("--flow-in", args.flow_in, lambda p: FlowMap.load(p, valve="in"))
-    load_model("--flow-out", args.flow_out, lambda p: FlowMap.load(p, valve="out"))
-    load_model("--volume-model", args.volume_model, VolumeFit.load)
+    load_model_files(args)
     _controller(args)  # every setting validated
     check_out("--out", args.out, folder=True)
 

@@ -8,7 +8,8 @@ from typing import Any
 
 from ..errors import PneuhapticError
 from .checks import check_out, load_model
-from .common import add_log_args, emit_json, number, read_logs, source
+from .common import emit_json, number
+from .options import add_log_args, add_pwm_arg, read_logs, source
 
 
 def add_parser(sub: Any) -> Any:
@@ -60,8 +61,7 @@ def add_models(ident: Any) -> None:
     p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True, hi=60.0),
                    default=10.0,
                    help="supply gauge pressure [psi] if the log has no supply_psi column")
-    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
-                   help="PWM frequency of the test [Hz] (recorded with the model)")
+    add_pwm_arg(p, "PWM frequency of the test [Hz] (recorded with the model)")
     p.add_argument("--temperature-f", type=number(unit="degF", lo=-40.0, hi=200.0), default=70.0,
                    help="gas temperature [degF] for f_T")
     p.add_argument("--flow-floor-lpm", type=number(unit="L/min", lo=0.0, hi=100.0), default=0.4,
@@ -81,8 +81,7 @@ def add_models(ident: Any) -> None:
     p.add_argument("--fit", choices=["auto", "complex", "magnitude"], default="auto",
                    help="complex fit with gain and delay, or the paper's fixed-DC magnitude fit "
                         "(auto: complex unless the phase leads eq. 8)")
-    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
-                   help="PWM frequency of the loop [Hz]: bands above half of it are dropped")
+    add_pwm_arg(p, "PWM frequency of the loop [Hz]: bands above half of it are dropped")
     p.add_argument("--model-hold", action="store_true",
                    help="model the PWM sample-and-hold explicitly (needs --pwm-hz)")
     _degenerate_flag(p)

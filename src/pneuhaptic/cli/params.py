@@ -9,6 +9,7 @@ from typing import Any
 from ..errors import PneuhapticError
 from .checks import check_out
 from .common import info, load_params
+from .options import add_params_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -24,7 +25,7 @@ def add_parser(sub: Any) -> None:
                                    "to edit and pass as --params anywhere.")
     p.add_argument("action", choices=["show", "write"], help="show (print) or write (to FILE)")
     p.add_argument("file", nargs="?", help="TOML file to write (params write)")
-    p.add_argument("--params", metavar="TOML", help="start from these parameters")
+    add_params_arg(p, "start from these parameters")
     p.set_defaults(func=run)
 
 

@@ -9,6 +9,7 @@ from typing import Any
 from .checks import afs_duration_s, check_faults, check_out, check_relief
 from .common import add_jobs_arg, emit_json, jobs, load_params
 from .gains import add_gain_args, load_config, parse_gains
+from .options import add_json_arg, add_params_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -30,14 +31,14 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", default="results", metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true",
                    help="shortened protocols (about 13 s warm; the first run also compiles, about 80 s)")
-    p.add_argument("--params", metavar="TOML", help="twin parameters (default: the calibrated bench)")
+    add_params_arg(p, "twin parameters (default: the calibrated bench)")
     add_jobs_arg(p)
     p.add_argument("--force", action="store_true", help="rerun every stage even if logs are current")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION][=VALUE]",
                    help="inject a fault into every sliding-mode evaluation run (repeatable)")
     add_gain_args(p)
-    p.add_argument("--json", action="store_true", help="print results.json on stdout")
+    add_json_arg(p, "print results.json on stdout")
     p.set_defaults(func=run, check=check)
 
 

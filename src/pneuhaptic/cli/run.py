@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PneuhapticError
-from .checks import check_curves, check_out
+from .checks import check_curves, check_log_out
 from .common import emit_json, info, load_params, number
+from .options import add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -43,11 +44,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--spin-us", type=number(unit="us", lo=0.0, hi=1000.0), default=150.0,
                    metavar="US", help="busy-wait this long before each deadline instead of "
                                       "sleeping [us]")
-    p.add_argument("--seed", type=number(lo=0, integer=True), default=0,
-                   help="sensor noise seed (twin backend)")
-    p.add_argument("--params", metavar="TOML", help="twin parameters (twin backend)")
+    add_seed_arg(p, "sensor noise seed (twin backend)")
+    add_params_arg(p, "twin parameters (twin backend)")
     p.add_argument("--out", metavar="LOG", help="stream the host's log here (.csv or .parquet)")
-    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(p)
     p.set_defaults(func=run, check=check)
 
 
@@ -86,9 +86,7 @@ def check(args: argparse.Namespace) -> None:
                               "is the rig plugged in, or pneuhaptic emulate --pty running?)")
     check_curves("--curve", [args.curve])
     load_params(args.params, None)
-    if args.out is not None and not str(args.out).endswith((".csv", ".parquet")):
-        raise PneuhapticError(f"--out {args.out}: expected a .csv or .parquet file")
-    check_out("--out", args.out)
+    check_log_out("--out", args.out)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,6 +18,7 @@ import pandas as pd
 from ..units import PA_PER_PSI
 from .checks import check_memory, check_out
 from .common import emit_json, info, load_params, number
+from .options import add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -38,15 +39,15 @@ def add_parser(sub: Any) -> None:
                         "roll:DEG, comma separated (e.g. stone@heel_lateral)")
     p.add_argument("--steps", type=number(lo=1, hi=1000, integer=True), default=10,
                    help="steps of the walker (the shoe lands every second one)")
-    p.add_argument("--params", metavar="TOML", help="every bladder's twin (pneuhaptic params write)")
+    add_params_arg(p, "every bladder's twin (pneuhaptic params write)")
     p.add_argument("--shoe", metavar="TOML", help="zones, foot, gait and pulse (default: shipped)")
     p.add_argument("--body-weight", type=number(unit="N", lo=20.0, hi=2000.0), metavar="N",
                    help="body weight [N] (default: the shoe file's)")
     p.add_argument("--cadence", type=number(unit="steps/min", lo=40.0, hi=160.0), metavar="SPM",
                    help="cadence [steps/min] (default: the shoe file's)")
-    p.add_argument("--seed", type=number(integer=True, lo=0), default=0, help="sensor noise seed")
+    add_seed_arg(p)
     p.add_argument("--out", metavar="DIR", help="write logs/, figures/ and report.html here")
-    p.add_argument("--json", action="store_true", help="print the metrics as JSON on stdout")
+    add_json_arg(p, "print the metrics as JSON on stdout")
     p.set_defaults(func=run)
 
 

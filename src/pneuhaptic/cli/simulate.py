@@ -17,6 +17,7 @@ from .checks import (
     check_pressure,
 )
 from .common import emit_json, info, load_params, number, percent
+from .options import add_json_arg, add_params_arg, add_pwm_arg
 
 #: Fastest compression rate a flag accepts [mm/s] (the AFS robot).
 MAX_RATE_MM_S = 200.0
@@ -59,13 +60,12 @@ def add_parser(sub: Any) -> None:
                    help="outlet valves duty [%%]")
     p.add_argument("--initial-psi", type=float, default=0.0, metavar="PSI",
                    help="initial bladder gauge pressure [psi], between 0 and the supply")
-    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ",
-                   help="PWM frequency [Hz] (default: the parameters', 40)")
-    p.add_argument("--params", metavar="TOML", help="twin parameters (pneuhaptic params write)")
+    add_pwm_arg(p)
+    add_params_arg(p, "twin parameters (pneuhaptic params write)")
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
     p.add_argument("--out", metavar="LOG",
                    help="stream the log to this file (.csv or .parquet) with a .json sidecar")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_json_arg(p, "print the summary as JSON")
     p.set_defaults(func=run, check=check)
 
 

@@ -7,6 +7,14 @@ from typing import Any
 
 from .checks import check_curves, check_out, load_model
 from .common import emit_json, info, load_params, number
+from .options import (
+    add_json_arg,
+    add_model_args,
+    add_params_arg,
+    controller_models,
+    load_model_files,
+    split_names,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -27,14 +35,8 @@ def add_parser(sub: Any) -> None:
                                    "predicted loop gain, dead time and boundary layer, and where "
                                    "rho is clipped. Uses identified models only.")
     p.add_argument("--curve", required=True, help="curve(s): C1-C4, library names or CSV files")
-    p.add_argument("--force-model", required=True, metavar="FORCE.json",
-                   help="identified force model (identify force --save)")
-    p.add_argument("--flow-in", required=True, metavar="FLOW.json", help="identified inlet map")
-    p.add_argument("--flow-out", required=True, metavar="FLOW.json", help="identified outlet map")
-    p.add_argument("--volume-model", metavar="VOLUME.json",
-                   help="identified volume fit (bounds of V(z) and the area; recommended)")
-    p.add_argument("--params", metavar="TOML",
-                   help="bench settings used: PWM frequency, sample rate, supply (not its physics)")
+    add_model_args(p, required=True)
+    add_params_arg(p, "bench settings used: PWM frequency, sample rate, supply (not its physics)")
     p.add_argument("--margin", type=number(lo=1.0, lo_open=True, hi=100.0), default=None,
                    help="gain margin on the identified dead time [-] (default 2.5)")
     p.add_argument("--valve-delay-model", action="append", default=[], metavar="VALVE.json",
@@ -45,7 +47,7 @@ def add_parser(sub: Any) -> None:
                    metavar="MS", help="a valve switching delay [ms] measured otherwise")
     p.add_argument("--rates", default="2,4,8,20", help="rates to predict [mm/s]")
     p.add_argument("--out", metavar="CTRL.toml", help="write the controller config")
-    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(p)
     p.set_defaults(func=run, check=check)
 
 
@@ -57,18 +59,12 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..models.flow import FlowMap
-    from ..models.force import ForceModel
     from ..models.valve import ValveDelay
-    from ..models.volume import VolumeFit
     from .evaluate import parse_rates
 
-    check_curves("--curve", [c.strip() for c in args.curve.split(",") if c.strip()], None)
+    check_curves("--curve", split_names(args.curve), None)
     parse_rates(args.rates)
-    load_model("--force-model", args.force_model, ForceModel.load)
-    load_model("--flow-in", args.flow_in, lambda p: FlowMap.load(p, valve="in"))
-    load_model("--flow-out", args.flow_out, lambda p: FlowMap.load(p, valve="out"))
-    load_model("--volume-model", args.volume_model, VolumeFit.load)
+    load_model_files(args)
     for path in args.valve_delay_model:
         load_model("--valve-delay-model", path, ValveDelay.load)
     if args.out:
@@ -115,13 +111,11 @@ def run(args: argparse.Namespace) -> int:
         Exit code.
     """
     from ..experiments import controllers as cc
-    from ..experiments import evaluate as ev
     from ..terrain.curves import get_curve
     from .evaluate import parse_rates
 
     params = load_params(args.params)
-    models = ev.controller_models(args.force_model, args.flow_in, args.flow_out,
-                                  args.volume_model, supply_psi=params.environment.supply_psig)
+    models = controller_models(args, supply_psi=params.environment.supply_psig)
     from ..models.valve import ValveDelay
 
     delay = None if args.valve_delay_ms is None else args.valve_delay_ms * 1e-3
@@ -130,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     inp = cc.inputs_from_files(models, args.flow_in, args.flow_out, args.volume_model,
                                pwm_hz=params.pwm_hz, sample_rate_hz=params.sensors.sample_rate_hz,
                                margin=args.margin, valve_delay_s=delay)
-    curves = [get_curve(c.strip()) for c in args.curve.split(",") if c.strip()]
+    curves = [get_curve(c) for c in split_names(args.curve)]
     config = cc.tune(inp, curves, parse_rates(args.rates))
     if args.out:
         cc.write_config(args.out, config)

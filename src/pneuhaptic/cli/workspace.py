@@ -8,6 +8,7 @@ from typing import Any
 from .checks import check_curves, check_out, load_model
 from .common import emit_json, number, outside_text
 from .curves import add_curve_columns, curve_columns
+from .options import add_json_arg, split_names
 
 #: Most grid points ``--points`` accepts (the band's arrays then take a few MB).
 MAX_POINTS = 100_000
@@ -32,7 +33,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--curve", metavar="C1,C3,...", help="report where these curves leave the band")
     add_curve_columns(p)
     p.add_argument("--plot", metavar="PNG", help="write Fig. 11")
-    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    add_json_arg(p)
     p.set_defaults(func=run, check=check)
 
 
@@ -48,8 +49,7 @@ def check(args: argparse.Namespace) -> None:
 
     load_model("--model", args.model, ForceModel.load)
     if args.curve:
-        check_curves("--curve", [c.strip() for c in args.curve.split(",") if c.strip()],
-                     curve_columns(args))
+        check_curves("--curve", split_names(args.curve), curve_columns(args))
     check_out("--plot", args.plot)
 
 

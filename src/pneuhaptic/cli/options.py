@@ -1,0 +1,282 @@
+"""Flag blocks that several commands share, and the reading behind them: bench logs
+(``LOG...``, ``--columns``, ``--resample-hz``, ``--p-atm-psia``), the identified model files
+(``--force-model``, ``--flow-in``, ``--flow-out``, ``--volume-model``), the twin's
+parameters (``--params``, ``--pwm-hz``; read by :func:`.common.load_params`), ``--seed``,
+``--json`` and comma-separated names.
+
+The parser class, the argument types and the output helpers are in :mod:`.common`; checks
+that need several flags in :mod:`.checks`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, Any
+
+from ..io.columns import Experiment
+from ..units import STANDARD_ATMOSPHERE_PSIA
+from .common import number
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..models.controller import ControllerModels
+
+#: Highest sample or resampling rate a flag accepts [Hz] (the twin's sensors: 20 kHz).
+MAX_RATE_HZ = 20000.0
+
+#: The identified model files a controller is built from: attribute -> (flag, metavar).
+MODEL_FLAGS: dict[str, tuple[str, str]] = {
+    "force_model": ("--force-model", "FORCE.json"),
+    "flow_in": ("--flow-in", "FLOW.json"),
+    "flow_out": ("--flow-out", "FLOW.json"),
+    "volume_model": ("--volume-model", "VOLUME.json"),
+}
+#: ``--help`` of the model flags when each is optional (the paper's model is the default).
+_OPTIONAL_MODEL_HELP = {
+    "force_model": "identified force model (default eq. 4)",
+    "flow_in": "identified inlet map (default eq. 7)",
+    "flow_out": "identified outlet map (default eq. 6)",
+    "volume_model": "identified volume bounds (default: the paper's)",
+}
+#: ``--help`` of the model flags when the force model and both maps are required.
+_REQUIRED_MODEL_HELP = {
+    "force_model": "identified force model (identify force --save)",
+    "flow_in": "identified inlet map",
+    "flow_out": "identified outlet map",
+    "volume_model": "identified volume fit (bounds of V(z) and the area; recommended)",
+}
+
+
+def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
+    """Add the log-reading arguments (LOG..., --columns, --resample-hz, --p-atm-psia, --json).
+
+    The logs are read by :func:`read_logs`.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    many : bool
+        Accept several logs (pooled) rather than one.
+    """
+    what = ("CSV, Parquet or MAT logs, pooled" if many else "one CSV, Parquet or MAT log")
+    p.add_argument("logs", nargs="+" if many else 1, metavar="LOG",
+                   help=f"{what}; columns with unit suffixes (time_s, z_mm, pressure_psi gauge, "
+                        "force_N, flow_lpm, duty_in_pct, ...)")
+    p.add_argument("--columns", metavar="OLD=NEW,...", help="rename columns before reading units")
+    p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
+                   metavar="HZ",
+                   help="align channels recorded at different rates onto one clock [Hz]")
+    add_atmosphere_arg(p)
+    add_json_arg(p, "print the result as JSON on stdout")
+
+
+def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Experiment | None = None,
+              supply_psi: float | None = None) -> pd.DataFrame:
+    """Read the command's logs with its column map, resampling and atmosphere.
+
+    With ``--resample-hz`` the logs are read once as recorded, the resampled size is
+    checked against the memory budget (``--max-memory-gb``), then they are resampled.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_log_args`.
+    required : list of str
+        Columns that must be present (log convention, e.g. ``"z_mm"``).
+    experiment : {"force", "flow", "sweep", "volume"}, optional
+        The experiment the logs record, for the range checks that catch unit mistakes.
+    supply_psi : float, optional
+        Supply gauge pressure [psi] when the logs have no ``supply_psi`` column.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    from ..io.logs import parse_column_map, read_log
+    from .checks import check_memory
+
+    columns = parse_column_map(args.columns)
+    if args.resample_hz is not None:
+        raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
+                       atmosphere_psia=args.p_atm_psia, experiment=experiment,
+                       supply_psi=supply_psi)
+        span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
+        rows = float((span * args.resample_hz + 1).sum())
+        check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
+                     f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
+    return read_log(args.logs, required=required, columns=columns,
+                    resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia,
+                    experiment=experiment, supply_psi=supply_psi)
+
+
+def source(args: argparse.Namespace) -> str:
+    """The logs' names, recorded as a fitted model's source.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_log_args`.
+
+    Returns
+    -------
+    str
+    """
+    return ", ".join(map(str, args.logs))
+
+
+def add_atmosphere_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--p-atm-psia``, the local atmospheric pressure the logs' gauge pressures refer to.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--p-atm-psia", type=number(unit="psia", lo=1.0, hi=20.0),
+                   default=STANDARD_ATMOSPHERE_PSIA, metavar="PSIA", help="local atmospheric pressure [psia]")
+
+
+def add_model_args(p: argparse.ArgumentParser, *, required: bool = False) -> None:
+    """Add ``--force-model``, ``--flow-in``, ``--flow-out`` and ``--volume-model``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    required : bool
+        The force model and both flow maps must be given (a design from identified models
+        only, as ``tune``'s); the volume fit stays optional. The help then says where each
+        file comes from instead of naming the paper's default.
+    """
+    helps = _REQUIRED_MODEL_HELP if required else _OPTIONAL_MODEL_HELP
+    for attr, (flag, metavar) in MODEL_FLAGS.items():
+        p.add_argument(flag, required=required and attr != "volume_model", metavar=metavar,
+                       help=helps[attr])
+
+
+def load_model_files(args: argparse.Namespace) -> dict[str, Any]:
+    """Load every model file of :func:`add_model_args`; a problem names the flag and the file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_model_args`.
+
+    Returns
+    -------
+    dict
+        Attribute (``force_model``, ``flow_in``, ``flow_out``, ``volume_model``) -> the
+        loaded model, or None where the flag is not given.
+
+    Raises
+    ------
+    ParameterError
+        A file that cannot be read or is not that kind of model (one line with the flag).
+    """
+    from ..models.flow import FlowMap
+    from ..models.force import ForceModel
+    from ..models.volume import VolumeFit
+    from .checks import load_model
+
+    loaders: dict[str, Any] = {
+        "force_model": ForceModel.load,
+        "flow_in": lambda path: FlowMap.load(path, valve="in"),
+        "flow_out": lambda path: FlowMap.load(path, valve="out"),
+        "volume_model": VolumeFit.load,
+    }
+    return {attr: load_model(flag, getattr(args, attr), loaders[attr])
+            for attr, (flag, _) in MODEL_FLAGS.items()}
+
+
+def controller_models(args: argparse.Namespace, *, supply_psi: float) -> ControllerModels:
+    """The controller's models from the files of :func:`add_model_args` (defaults: the paper's).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_model_args` (checked by
+        :func:`load_model_files`).
+    supply_psi : float
+        Supply gauge pressure the controller assumes [psi].
+
+    Returns
+    -------
+    pneuhaptic.models.controller.ControllerModels
+    """
+    from ..experiments.evaluate import controller_models as from_files
+
+    return from_files(args.force_model, args.flow_in, args.flow_out, args.volume_model,
+                      supply_psi=supply_psi)
+
+
+def add_params_arg(p: argparse.ArgumentParser, help: str = "twin parameters", *,
+                   metavar: str = "TOML") -> None:
+    """Add ``--params``, the twin's parameter file (read by :func:`.common.load_params`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    help : str
+        The flag's help (what the parameters are for in this command).
+    metavar : str
+        The file's name in the usage line.
+    """
+    p.add_argument("--params", metavar=metavar, help=help)
+
+
+def add_pwm_arg(p: argparse.ArgumentParser,
+                help: str = "PWM frequency [Hz] (default: the parameters', 40)") -> None:
+    """Add ``--pwm-hz``: a PWM frequency of 1-500 Hz, no default (None).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    help : str
+        The flag's help (by default: it overrides the ``--params`` file's frequency).
+    """
+    p.add_argument("--pwm-hz", type=number(unit="Hz", lo=1.0, hi=500.0), metavar="HZ", help=help)
+
+
+def add_seed_arg(p: argparse.ArgumentParser, help: str = "sensor noise seed") -> None:
+    """Add ``--seed``: an integer >= 0, default 0.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    help : str
+        The flag's help (what the seed draws).
+    """
+    p.add_argument("--seed", type=number(lo=0, integer=True), default=0, help=help)
+
+
+def add_json_arg(p: argparse.ArgumentParser, help: str = "print JSON on stdout") -> None:
+    """Add the ``--json`` switch (the command's result as JSON on standard output).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    help : str
+        The flag's help (what the JSON holds).
+    """
+    p.add_argument("--json", action="store_true", help=help)
+
+
+def split_names(text: str) -> list[str]:
+    """A comma-separated flag value (``--curve C1, C3``) as its names, stripped, empties dropped.
+
+    Parameters
+    ----------
+    text : str
+        The flag's value.
+
+    Returns
+    -------
+    list of str
+    """
+    return [name.strip() for name in text.split(",") if name.strip()]
