@@ -7,7 +7,7 @@ from typing import Any
 
 from .checks import check_log_out
 from .common import emit_json, info, load_params, number
-from .options import add_json_arg, add_params_arg, add_seed_arg
+from .options import add_afs_rate_arg, add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -28,8 +28,7 @@ def add_parser(sub: Any) -> None:
                     "serial:PATH.")
     p.add_argument("--pty", action="store_true", required=True,
                    help="serve on a new pseudo-terminal (the only transport so far)")
-    p.add_argument("--rate-mm-s", type=number(unit="mm/s", lo=0.0, hi=200.0, lo_open=True),
-                   default=8.0, metavar="MM_S", help="compression and release rate [mm/s]")
+    add_afs_rate_arg(p, "compression and release rate [mm/s]")
     p.add_argument("--duration", type=number(unit="s", lo=0.0, hi=3600.0, lo_open=True),
                    metavar="S", help="simulated time after the handshake [s] (default: the "
                                      "profile's, plus 1 s)")

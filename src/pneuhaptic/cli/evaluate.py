@@ -38,6 +38,7 @@ from .options import (
     add_params_arg,
     add_pwm_arg,
     controller_models,
+    design_inputs,
     load_model_files,
     split_names,
 )
@@ -197,10 +198,8 @@ def run(args: argparse.Namespace) -> int:
     if config is None and args.controller != "smc-paper" and args.flow_in and args.flow_out:
         from ..experiments import controllers as cc
 
-        inp = cc.inputs_from_files(models, args.flow_in, args.flow_out, args.volume_model,
-                                   pwm_hz=params.pwm_hz,
-                                   sample_rate_hz=params.sensors.sample_rate_hz)
-        config = cc.tune(inp, [ev.as_curve(c) for c in curves], rates)
+        config = cc.tune(design_inputs(args, models, params), [ev.as_curve(c) for c in curves],
+                         rates)
     evaluation = ev.run(curves, rates, law=args.controller, params=params, models=models,
                         cycles=args.cycles, hold_s=args.hold_s, jobs=jobs(args), faults=faults,
                         gains={"safe_state": args.safe_state}, out=args.out, progress=bar,

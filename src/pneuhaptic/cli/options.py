@@ -1,6 +1,7 @@
 """Flag blocks that several commands share, and the reading behind them: bench logs
 (``LOG...``, ``--columns``, ``--resample-hz``, ``--p-atm-psia``), the identified model files
-(``--force-model``, ``--flow-in``, ``--flow-out``, ``--volume-model``), the twin's
+(``--force-model``, ``--flow-in``, ``--flow-out``, ``--volume-model``) and the controller
+built from them, the evaluation profile's ``--rate-mm-s``, the twin's
 parameters (``--params``, ``--pwm-hz``; read by :func:`.common.load_params`), ``--seed``,
 ``--json`` and comma-separated names.
 
@@ -20,7 +21,9 @@ from .common import number
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ..control.design import DesignInputs
     from ..models.controller import ControllerModels
+    from ..sim.params import TwinParams
 
 #: Highest sample or resampling rate a flag accepts [Hz] (the twin's sensors: 20 kHz).
 MAX_RATE_HZ = 20000.0
@@ -209,6 +212,48 @@ def controller_models(args: argparse.Namespace, *, supply_psi: float) -> Control
 
     return from_files(args.force_model, args.flow_in, args.flow_out, args.volume_model,
                       supply_psi=supply_psi)
+
+
+def design_inputs(args: argparse.Namespace, models: ControllerModels, params: TwinParams,
+                  **kwargs: Any) -> DesignInputs:
+    """The gain design's inputs from the flow maps and volume fit given (``tune``'s procedure).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_model_args`; ``--flow-in`` and
+        ``--flow-out`` given.
+    models : pneuhaptic.models.controller.ControllerModels
+        The models built from the same files (:func:`controller_models`).
+    params : pneuhaptic.sim.params.TwinParams
+        The bench settings: PWM frequency [Hz] and the controller's sample rate [Hz].
+    **kwargs
+        ``margin`` [-] and ``valve_delay_s`` [s], as
+        :func:`pneuhaptic.experiments.controllers.inputs_from_files` takes them.
+
+    Returns
+    -------
+    pneuhaptic.control.design.DesignInputs
+    """
+    from ..experiments.controllers import inputs_from_files
+
+    return inputs_from_files(models, args.flow_in, args.flow_out, args.volume_model,
+                             pwm_hz=params.pwm_hz, sample_rate_hz=params.sensors.sample_rate_hz,
+                             **kwargs)
+
+
+def add_afs_rate_arg(p: argparse.ArgumentParser, help: str) -> None:
+    """Add ``--rate-mm-s``: the evaluation profile's compression rate, 0-200 mm/s, default 8.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    help : str
+        The flag's help (what else the rate sets in this command).
+    """
+    p.add_argument("--rate-mm-s", type=number(unit="mm/s", lo=0.0, hi=200.0, lo_open=True),
+                   default=8.0, metavar="MM_S", help=help)
 
 
 def add_params_arg(p: argparse.ArgumentParser, help: str = "twin parameters", *,

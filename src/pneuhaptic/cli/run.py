@@ -10,7 +10,7 @@ from typing import Any
 from ..errors import PneuhapticError
 from .checks import check_curves, check_log_out
 from .common import emit_json, info, load_params, number
-from .options import add_json_arg, add_params_arg, add_seed_arg
+from .options import add_afs_rate_arg, add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -34,9 +34,7 @@ def add_parser(sub: Any) -> None:
                    help="twin (in-process, under the evaluation's compression profile) or "
                         "serial:PATH (a device speaking the protocol of docs/device.md)")
     p.add_argument("--curve", default="C3", help="curve: C1-C4, a library name or a CSV file")
-    p.add_argument("--rate-mm-s", type=number(unit="mm/s", lo=0.0, hi=200.0, lo_open=True),
-                   default=8.0, metavar="MM_S",
-                   help="compression rate [mm/s] (the twin's profile; selects the paper's gains)")
+    add_afs_rate_arg(p, "compression rate [mm/s] (the twin's profile; selects the paper's gains)")
     p.add_argument("--duration", type=number(unit="s", lo=0.0, hi=3600.0, lo_open=True),
                    default=20.0, metavar="S", help="run length [s]")
     p.add_argument("--baud", type=number(lo=1200, hi=1e8, integer=True), default=921600,

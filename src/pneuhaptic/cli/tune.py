@@ -12,6 +12,7 @@ from .options import (
     add_model_args,
     add_params_arg,
     controller_models,
+    design_inputs,
     load_model_files,
     split_names,
 )
@@ -121,9 +122,7 @@ def run(args: argparse.Namespace) -> int:
     delay = None if args.valve_delay_ms is None else args.valve_delay_ms * 1e-3
     if args.valve_delay_model:
         delay = max(ValveDelay.load(p).dead_time_s for p in args.valve_delay_model)
-    inp = cc.inputs_from_files(models, args.flow_in, args.flow_out, args.volume_model,
-                               pwm_hz=params.pwm_hz, sample_rate_hz=params.sensors.sample_rate_hz,
-                               margin=args.margin, valve_delay_s=delay)
+    inp = design_inputs(args, models, params, margin=args.margin, valve_delay_s=delay)
     curves = [get_curve(c) for c in split_names(args.curve)]
     config = cc.tune(inp, curves, parse_rates(args.rates))
     if args.out:
