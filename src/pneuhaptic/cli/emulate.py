@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..errors import PneuhapticError
-from .checks import check_out
+from .checks import check_log_out
 from .common import emit_json, info, load_params, number
+from .options import add_afs_rate_arg, add_json_arg, add_params_arg, add_seed_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -28,8 +28,7 @@ def add_parser(sub: Any) -> None:
                     "serial:PATH.")
     p.add_argument("--pty", action="store_true", required=True,
                    help="serve on a new pseudo-terminal (the only transport so far)")
-    p.add_argument("--rate-mm-s", type=number(unit="mm/s", lo=0.0, hi=200.0, lo_open=True),
-                   default=8.0, metavar="MM_S", help="compression and release rate [mm/s]")
+    add_afs_rate_arg(p, "compression and release rate [mm/s]")
     p.add_argument("--duration", type=number(unit="s", lo=0.0, hi=3600.0, lo_open=True),
                    metavar="S", help="simulated time after the handshake [s] (default: the "
                                      "profile's, plus 1 s)")
@@ -40,12 +39,11 @@ def add_parser(sub: Any) -> None:
                    help="inject a link fault (repeatable): corrupt, drop, duplicate, delay or "
                         "disconnect, from T s after the handshake for DUR s (default 0.1; "
                         "disconnect: to the end)")
-    p.add_argument("--seed", type=number(lo=0, integer=True), default=0, help="sensor noise seed")
-    p.add_argument("--params", metavar="TOML", help="twin parameters")
+    add_seed_arg(p)
+    add_params_arg(p)
     p.add_argument("--out", metavar="LOG", help="write the twin's log (true channels) here "
                                                 "(.csv or .parquet)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout "
-                                                       "(after the path line)")
+    add_json_arg(p, "print the summary as JSON on stdout (after the path line)")
     p.set_defaults(func=run, check=check)
 
 
@@ -61,9 +59,7 @@ def check(args: argparse.Namespace) -> None:
 
     args.faults = [LinkFault.parse(f) for f in args.link_fault]
     load_params(args.params, None)
-    if args.out is not None and not str(args.out).endswith((".csv", ".parquet")):
-        raise PneuhapticError(f"--out {args.out}: expected a .csv or .parquet file")
-    check_out("--out", args.out)
+    check_log_out("--out", args.out)
 
 
 def _warm_up(profile: Any, params: Any) -> None:
