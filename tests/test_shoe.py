@@ -155,7 +155,8 @@ def test_lockstep_cache_is_stamped_with_the_sources_digest(tmp_path, monkeypatch
     text = (tmp_path / "pneuhaptic_shoe_lockstep.py").read_text()
     assert f"# sources digest {lockstep._digest()}" in text
     assert "@njit(cache=True)" in text and "lockstep_body(" in text
-    # the digest covers control/: it is the twin loops' digest (sim, physics, control) and shoe/
-    from pneuhaptic.sim.loops import _sources_digest
+    # the digest covers all the loop compiles in: the shoe's kernel, the controller, the twin
+    from pneuhaptic.codecache import source_closure
 
-    assert lockstep._digest() != _sources_digest(None)[:20]
+    names = {f.name for f in source_closure(lockstep.__file__)}
+    assert {"kernel.py", "force_step.py", "tick.py", "gas.py", "lee.py", "layouts.py"} <= names

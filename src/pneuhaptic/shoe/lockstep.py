@@ -36,21 +36,20 @@ The zones' elastic forces are those at the start of the tick (explicit coupling)
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba import njit
 
+from ..codecache import sources_digest, write_if_changed
 from ..layout import Layout
 from ..physics.lee import lee_flow_coef
 from ..physics.supply import relax_supply_pa, supply_pressure_pa
 from ..sim.gas import KG_S_PER_SLPM, bladder_force_n
 from ..sim.layouts import VALVE_IN, VS, P, Y
-from ..sim.loops import _sources_digest, _write_if_changed, cache_dir
+from ..sim.loops import cache_dir
 from ..sim.tick import scratch, tick
 from ..units import PA_PER_PSI
 from .kernel import shoe_step
@@ -274,10 +273,8 @@ _COMPILED: list[Any] = []
 
 
 def _digest() -> str:
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256(_sources_digest(str(here / "lockstep.py")).encode())
-    h.update((here / "kernel.py").read_bytes())
-    return h.hexdigest()[:20]
+    """The sources digest of this module and all it imports (the controller, twin, layouts)."""
+    return sources_digest(__file__)
 
 
 def run_lockstep(*args: Any) -> None:
@@ -288,7 +285,8 @@ def run_lockstep(*args: Any) -> None:
     would otherwise run stale machine code against newly packed arrays (after #13 the
     force controller read its parameters at the old offsets and every bladder went
     implausible). As :mod:`pneuhaptic.sim.loops` does for the bench loops, a tiny module
-    stamped with the digest of those sources and of ``shoe/`` is written into
+    stamped with :func:`pneuhaptic.codecache.sources_digest` of this file (it and every
+    source of the package it imports, transitively) is written into
     :func:`pneuhaptic.sim.loops.cache_dir` (rewritten only when the digest changes) and
     its cached wrapper is run.
 
@@ -305,7 +303,7 @@ def _compiled() -> Any:
     if not _COMPILED:
         name = "pneuhaptic_shoe_lockstep"
         path = cache_dir() / f"{name}.py"
-        _write_if_changed(path, _TEMPLATE.format(digest=_digest()))
+        write_if_changed(path, _TEMPLATE.format(digest=_digest()))
         spec = importlib.util.spec_from_file_location(name, path)
         assert spec is not None and spec.loader is not None
         mod = importlib.util.module_from_spec(spec)

@@ -10,13 +10,13 @@ the bladder and an optional normally-open dump valve opens) act here; sensor fau
 
 With the compression as a plant state (planned, see :mod:`pneuhaptic.sim.layouts`),
 ``z0, zd`` come from the state and its own dynamics instead of :func:`profile_at`.
+
+:func:`advance` is cached on disk and compiles in the gas law, the valves and the physics
+from other files; :mod:`pneuhaptic.codecache` keys that cache on every source this module
+imports, so an edit of any of them recompiles it.
 """
 
 from __future__ import annotations
-
-import hashlib
-import os
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -219,43 +219,6 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                 vs[i, VS.X] = 0.0
         t = tn
     return t_end
-
-
-def _flush_if_sources_changed() -> None:
-    """Drop :func:`advance`'s disk cache when a source it inlines has changed.
-
-    numba keys a cached function on the text of its own file only, and :func:`advance`
-    inlines the gas law, the valves and the physics from other files: after an edit or an
-    upgrade of those alone, the cached machine code would still run the old physics. The
-    digest of every twin source is kept beside the cache; a different digest flushes it.
-    """
-    cache = getattr(advance, "_cache", None)
-    path = getattr(cache, "_cache_path", None)
-    if cache is None or path is None:
-        return
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for sub in ("sim", "physics", "control"):
-        for f in sorted((root / sub).glob("*.py")):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-    for name in ("layout.py", "units.py"):
-        h.update((root / name).read_bytes())
-    digest = h.hexdigest()
-    stamp = Path(path) / "integrator.advance.sources"
-    try:
-        if stamp.exists() and stamp.read_text() == digest:
-            return
-        cache.flush()
-        os.makedirs(path, exist_ok=True)
-        tmp = stamp.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(digest)
-        os.replace(tmp, stamp)
-    except OSError:  # a read-only cache: numba itself will not save there either
-        return
-
-
-_flush_if_sources_changed()
 
 
 def initial_state(prm: np.ndarray, z0_m: float = 0.0, p0_pa: float | None = None) -> np.ndarray:

@@ -20,19 +20,18 @@ children inherit the imported module.
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import importlib.util
 import os
 import re
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
+from ..codecache import sources_digest, write_if_changed
 from .layouts import N_VALVES, VS, L, W
 from .tick import scratch, tick
 from .valves import reset_valves
@@ -143,7 +142,6 @@ def run_batch(prm2, setup, aprm, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds,
 """
 
 _MEMO: dict[Any, tuple[Any, Any]] = {}
-_DIGEST: list[str] = []
 
 
 @njit
@@ -179,26 +177,6 @@ def cache_dir() -> Path:
     return d
 
 
-def _sources_digest(kernel_file: str | None) -> str:
-    """Digest of the twin's sources (the loop inlines them) and the kernel's module."""
-    if not _DIGEST:
-        import numba
-
-        root = Path(__file__).resolve().parents[1]
-        h = hashlib.sha256(numba.__version__.encode())
-        for sub in ("sim", "physics", "control"):
-            for f in sorted((root / sub).glob("*.py")):
-                h.update(f.name.encode())
-                h.update(f.read_bytes())
-        for name in ("layout.py", "units.py"):
-            h.update((root / name).read_bytes())
-        _DIGEST.append(h.hexdigest())
-    h = hashlib.sha256(_DIGEST[0].encode())
-    if kernel_file and os.path.exists(kernel_file):
-        h.update(Path(kernel_file).read_bytes())
-    return h.hexdigest()[:20]
-
-
 def _importable(kernel: Any) -> tuple[str, str] | None:
     """``(module, qualname)`` if ``kernel`` is reachable by them, else None."""
     py = getattr(kernel, "py_func", None)
@@ -216,23 +194,15 @@ def _importable(kernel: Any) -> tuple[str, str] | None:
     return (module, qualname) if obj is kernel else None
 
 
-def _write_if_changed(path: Path, text: str) -> None:
-    if path.exists() and path.read_text() == text:
-        return
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def _generated(module: str, qualname: str) -> tuple[Any, Any]:
     name = "pneuhaptic_loop_" + re.sub(r"\W", "_", f"{module}__{qualname}")
     head, _, rest = qualname.partition(".")
     text = _TEMPLATE.format(module=module, qualname=qualname, head=head,
                             tail="".join(f".{p}" for p in rest.split(".") if p),
-                            digest=_sources_digest(getattr(sys.modules[module], "__file__", None)))
+                            digest=sources_digest(__file__,
+                                                  getattr(sys.modules[module], "__file__", None)))
     path = cache_dir() / f"{name}.py"
-    _write_if_changed(path, text)
+    write_if_changed(path, text)
     mod = sys.modules.get(name)
     if mod is None or getattr(mod, "__file__", None) != str(path):
         spec = importlib.util.spec_from_file_location(name, path)
