@@ -30,6 +30,16 @@ from .callee import value
 def caller():
     return value() + 10
 """
+_TOP = """\
+from numba import njit
+
+from .caller import caller
+
+
+@njit
+def top():
+    return caller() + 100
+"""
 _CALLEE = """\
 from numba import njit
 
@@ -43,11 +53,14 @@ import json, sys
 sys.path.insert(0, sys.argv[1])
 from pneuhaptic import codecache
 codecache.install(sys.argv[1] + "/keyed")
+from plain.top import top as plain_top
 from plain.caller import caller as plain
+from keyed.top import top as keyed_top
 from keyed.caller import caller as keyed
 out = {}
-for name, f in (("plain", plain), ("keyed", keyed)):
+for name, f, top in (("plain", plain, plain_top), ("keyed", keyed, keyed_top)):
     out[name] = [f(), sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values())]
+    out[name + "_top"] = top()  # compiled afresh each run, linking ``caller``
 print(json.dumps(out))
 """
 
@@ -57,6 +70,7 @@ def _package(root: Path, name: str, v: int) -> None:
     d.mkdir(exist_ok=True)
     (d / "__init__.py").write_text("")
     (d / "caller.py").write_text(_CALLER)
+    (d / "top.py").write_text(_TOP)
     (d / "callee.py").write_text(_CALLEE.format(v=v))
     (d / "unrelated.py").write_text("X = 1\n")
 
@@ -73,19 +87,24 @@ def test_a_cached_caller_recompiles_when_its_callee_in_another_file_changes(tmp_
     # two identical packages, a cached caller in one file and its callee in another; only
     # "keyed" is registered with the closure locator. The plain one shows the numba fact
     # the mechanism exists for (0.68.1): the callee is compiled into the caller's cache
-    # entry, and the caller is reloaded from it after the callee's file changed
+    # entry, and the caller is reloaded from it after the callee's file changed; an
+    # uncached function compiled afresh (``top``, as a generated loop is) links that stale
+    # cached caller too
     src, cache = tmp_path / "src", tmp_path / "cache"
     src.mkdir()
     for name in ("plain", "keyed"):
         _package(src, name, 1)
     first = _run(src, cache)
-    assert first == {"plain": [11, 0, 1], "keyed": [11, 0, 1]}  # [value, hits, misses]
+    assert first == {"plain": [11, 0, 1], "keyed": [11, 0, 1], "plain_top": 111,
+                     "keyed_top": 111}  # [value, cache hits, cache misses]
 
     for name in ("plain", "keyed"):
         (src / name / "callee.py").write_text(_CALLEE.format(v=2))
     second = _run(src, cache)
     assert second["plain"] == [11, 1, 0]  # numba alone: stale machine code from the cache
+    assert second["plain_top"] == 111
     assert second["keyed"] == [12, 0, 1]  # keyed on the callee's file too: recompiled
+    assert second["keyed_top"] == 112
 
     # a file the caller does not import changes nothing: the new entry is reused
     (src / "keyed" / "unrelated.py").write_text("X = 2\n")

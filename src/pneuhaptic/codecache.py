@@ -3,7 +3,11 @@
 A function decorated ``@njit(cache=True)`` is saved with the object code of everything it
 calls linked in: numba's cache requires a self-contained LLVM module, so a jitted callee
 from another module is compiled *into* the caller's cache entry, and a caller loaded from
-its cache does not look at, recompile or re-link its callees. numba (checked on 0.68.1,
+its cache does not look at, recompile or re-link its callees. A caller compiled afresh (a
+generated loop with a new digest) takes a cached callee that is not inlined from that
+callee's own cache entry, stale or not; a callee declared ``inline="always"`` is inlined
+from its Python code, and its cache entry serves only direct calls from Python (all three
+checked on numba 0.68.1 by ``tests/test_codecache.py`` and by hand). numba (0.68.1,
 ``numba/core/caching.py``) decides whether an entry is fresh from
 
 * the index key: the signature, the CPU and its features, a hash of the function's own
@@ -21,8 +25,11 @@ a cached controller loop reads its parameters at the old offsets (the shoe did, 
 
 The remedy here works for the whole package at once. :func:`install` (called by
 ``pneuhaptic/__init__.py`` before any module defines a kernel) puts :class:`ClosureLocator`
-first in numba's list of cache locators (``CacheImpl._locator_classes``; numba asks each
-class in turn, so functions of other packages keep numba's own locators). For a function
+first in numba's list of cache locators (``CacheImpl._locator_classes``, a private
+attribute, on ``_CacheImpl`` in older releases; numba asks each class in turn, so functions
+of other packages keep numba's own locators; the public ``NUMBA_CACHE_LOCATOR_CLASSES`` of
+0.68 is read from the environment once and replaces the list for every package, so it can
+name :class:`ClosureLocator` but is not how it is installed). For a function
 in a file under a registered root (pneuhaptic's package directory), it delegates the
 cache directory, the file names and the file's own stamp to the locator numba would have
 used, and adds to the stamp :func:`sources_digest` of that file: a digest of the file and
@@ -62,7 +69,7 @@ _ROOTS: list[Path] = []
 
 def _impl_class() -> Any:
     """numba's ``CacheImpl`` (``_CacheImpl`` in older releases)."""
-    return getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")  # noqa: B009
+    return getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
 
 
 def _root_of(path: Path) -> Path | None:
@@ -320,7 +327,12 @@ def install(root: str | os.PathLike[str] | None = None) -> None:
     r = Path(root if root is not None else Path(__file__).parent).resolve()
     if r not in _ROOTS:
         _ROOTS.append(r)
-    classes = _impl_class()._locator_classes
+    classes = getattr(_impl_class(), "_locator_classes", None)
+    if not isinstance(classes, list):  # numba's internals moved: say so, keep running
+        warnings.warn("numba has no CacheImpl._locator_classes list: pneuhaptic's cached "
+                      "kernels are keyed on their own file only (see pneuhaptic.codecache)",
+                      RuntimeWarning, stacklevel=2)
+        return
     if ClosureLocator not in classes:
         classes.insert(0, ClosureLocator)
     override = getattr(config, "CACHE_LOCATOR_CLASSES", "")
