@@ -165,7 +165,8 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
         check_protected(p)  # as the single run would refuse it, before it joins a batch
         work[i] = {"flows": flows, "plant": plant, "sweep": sweep}
 
-    def tune(i: int) -> None:
+    def fit_and_tune(i: int, sweep: Any) -> None:
+        rows[i].update(bandwidth_row(designs[i], work[i]["sweep"], sweep, protocol))
         w = work[i]
         w["models"], w["config"] = tuned_controller(designs[i], w["flows"], w["plant"],
                                                     tracking.curves, tracking.rates_mm_s)
@@ -182,8 +183,7 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
                                 designs[i], work[i]["sweep"].setup, None) for i in ok],
                               SWEEP_CHANNELS, seed)
         for i, res in zip(ok, sweeps, strict=True):
-            timed(i, lambda i=i, res=res: (rows[i].update(bandwidth_row(
-                designs[i], work[i]["sweep"], res, protocol)), tune(i)))
+            timed(i, lambda i=i, res=res: fit_and_tune(i, res))
         ok = sorted(work)
         prepared: dict[int, list[Any]] = {i: [] for i in ok}
         for i in ok:

@@ -15,9 +15,8 @@ does only the rest.
 
 A task's designs are evaluated as one group (:func:`~pneuhaptic.design.evaluate.evaluate_designs`):
 each design's identification runs on its own, its sweeps and tracking runs go through the
-parallel batch loop with the other designs of the task. Local workers run the batch loop
-on ``cores // jobs`` threads each, so the workers and the loop's threads share the cores
-instead of oversubscribing them.
+batch loop with the other designs of the task, serially in the worker (the workers are
+already one per core).
 """
 
 from __future__ import annotations
@@ -66,8 +65,7 @@ def n_changes(values: dict[str, float], start: dict[str, float]) -> int:
 
 
 def evaluate_task(items: Sequence[tuple[str, dict[str, float]]], base: TwinParams,
-                  protocol: str, tracking: Tracking, seed: int,
-                  threads: int | None = None) -> list[dict[str, Any]]:
+                  protocol: str, tracking: Tracking, seed: int) -> list[dict[str, Any]]:
     """Evaluate a task's designs as one group (a worker's job).
 
     Parameters
@@ -82,18 +80,12 @@ def evaluate_task(items: Sequence[tuple[str, dict[str, float]]], base: TwinParam
         The Table 1 subset.
     seed : int
         Sensor noise seed.
-    threads : int, optional
-        Threads of the batch loop in this process (default: numba's, one per core).
 
     Returns
     -------
     list of dict
         One result row per design; a design the twin refuses has ``status = "invalid"``.
     """
-    if threads is not None:
-        import numba
-
-        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     start = lever_values(base)
     rows: list[dict[str, Any]] = []
     valid: list[tuple[int, TwinParams]] = []
@@ -136,10 +128,8 @@ def _local(tasks: list[list[Any]], args: tuple, jobs: int) -> Iterator[list[dict
         return
     from ..experiments.pool import process_pool
 
-    workers = min(jobs, len(tasks))
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    with process_pool(workers) as pool:
-        futures = [pool.submit(evaluate_task, t, *args, threads) for t in tasks]
+    with process_pool(min(jobs, len(tasks))) as pool:
+        futures = [pool.submit(evaluate_task, t, *args) for t in tasks]
         try:
             for fut in as_completed(futures):
                 yield fut.result()

@@ -9,12 +9,20 @@ reads that log back.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
+
+from .. import __version__
+
+if TYPE_CHECKING:
+    from .backend import BenchSetup
+    from .params import TwinParams
+    from .profiles import Profile
 
 
 class ChannelStats:
@@ -164,3 +172,43 @@ class SimulationResult:
             "mean_duty_in_pct": float(st.sum[idx("duty_in_pct")] / st.n),
             "mean_duty_out_pct": float(st.sum[idx("duty_out_pct")] / st.n),
         }
+def run_metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed: int,
+                 profile: Profile, extra: dict | None) -> dict:
+    """The metadata every twin run records (software, seed, controller, setup, profile, params).
+
+    Parameters
+    ----------
+    params : TwinParams
+        The twin.
+    controller_meta : dict
+        The controller's own metadata.
+    setup : BenchSetup
+        Plumbing and faults.
+    seed : int
+        Noise seed.
+    profile : Profile
+        Compression z(t).
+    extra : dict or None
+        Further entries.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable.
+    """
+    meta = {
+        "software": f"pneuhaptic {__version__}",
+        "backend": "twin",
+        "started_unix_s": time.time(),
+        "seed": seed,
+        "controller": controller_meta,
+        "setup": {**asdict(setup), "faults": [f.to_dict() for f in setup.faults]},
+        "profile": {"n_knots": int(profile.t_s.size), "duration_s": profile.duration_s,
+                    "max_z_mm": float(profile.z_m.max() * 1e3)},
+        "params": params.to_dict(),
+    }
+    if extra:
+        meta.update(extra)
+    return meta
+
+
