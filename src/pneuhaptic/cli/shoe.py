@@ -126,9 +126,12 @@ def run(args: argparse.Namespace) -> int:
 
     ticks = (LEAD_S + 2 * cfg.gait.step_period_s * footfalls(int(args.steps))) * params.sensors.sample_rate_hz
     nb = len(cfg.zones)
-    # four variants, each: a twin log row per bladder (16 channels), zone z and F, foot log;
-    # a DataFrame copy of the logs doubles that
-    check_memory(args, "--steps", 4 * ticks * 8.0 * (2 * nb * 16 + 2 * nb + 5),
+    # four variants, each: a twin log row per bladder, zone z and F, the foot log; a
+    # DataFrame copy of the logs doubles that
+    from ..shoe.lockstep import FOOT_LOG
+    from ..sim.layouts import LOG
+
+    check_memory(args, "--steps", 4 * ticks * 8.0 * (2 * nb * LOG.size + 2 * nb + FOOT_LOG.size),
                  f"--steps {int(args.steps)} records {ticks:.3g} ticks of {nb} bladders in 4 variants",
                  "walk fewer steps")
     result = walk(args.terrain, n_steps=int(args.steps), params=params, cfg=cfg, seed=int(args.seed))
