@@ -11,6 +11,7 @@ import sys
 import time
 import warnings
 
+import numpy as np
 import pytest
 
 from pneuhaptic.design.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
@@ -89,6 +90,11 @@ SAMPLE = [  # a Latin-hypercube-like spread over the levers (docs/design.md has 
     pytest.param({"pwm_hz": 115.6, "n_outlets": 4, "outlet_lohm": 312.0, "inlet_lohm": 208.0,
                   "switching_scale": 0.7, "volume_ml": 62.7}, id="fast-valves-120hz",
                  marks=pytest.mark.slow),
+    # the dead time (12.3 ms) longer than the PWM period (7.2 ms): 8 s outlet ramps gave
+    # +3.4 % here, the 12 s ramps of the short protocol +1.7 %
+    pytest.param({"supply_psig": 19.63, "exhaust_psig": -4.21, "inlet_lohm": 152.9, "outlet_lohm": 292.0,
+                  "n_outlets": 4, "pwm_hz": 138.1, "switching_scale": 1.11, "volume_ml": 57.95,
+                  "stiffness_scale": 1.41}, id="dead-time-over-pwm-period", marks=pytest.mark.slow),
 ]
 
 
@@ -105,6 +111,28 @@ def test_short_protocol_agrees_with_the_full_one(levers):
                                       plant=identify_plant(p, PROTOCOLS[name]))["bandwidth_hz"]
               for name in ("full", "short")}
     assert bw["short"] == pytest.approx(bw["full"], rel=0.03)
+
+
+def test_a_loop_eq8_cannot_describe_keeps_its_measured_bandwidth(reference):
+    # fast valves on a small bladder at 53 Hz PWM (a design of the benchmark's hypercube):
+    # the retuned loop is overdamped, eq. 8's damping ratio ends on its bound and the fit is
+    # refused; the row keeps the -3 dB frequency of the measured gains instead of failing
+    p = apply_levers(TwinParams(), {"supply_psig": 10.38, "exhaust_psig": -0.18, "inlet_lohm": 316.8,
+                                    "outlet_lohm": 200.4, "n_outlets": 1, "pwm_hz": 52.65,
+                                    "switching_scale": 0.41, "volume_ml": 53.5, "stiffness_scale": 1.22})
+    sp = PROTOCOLS["short"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        r = measure_bandwidth(p, identify_flows(p, sp), sp, plant=identify_plant(p, sp))
+    assert r["bandwidth_source"] == "measured" and "zeta" in r["fit_note"]
+    assert np.isnan(r["bandwidth_eq8_hz"]) and np.isnan(r["zeta"])
+    # a crossing of the swept gains: above the first frequency (0.5 Hz), below the last
+    assert 0.5 < r["bandwidth_hz"] < r["sweep_max_hz"]
+    # where eq. 8 is accepted (the start) both estimates of the same -3 dB frequency are
+    # recorded and agree within eq. 8's misfit of the measured gains (measured: -4.8 %)
+    start = reference[1].iloc[0]
+    assert start["bandwidth_source"] == "eq8"
+    assert start["bandwidth_measured_hz"] == pytest.approx(start["bandwidth_eq8_hz"], rel=0.10)
 
 
 def test_interrupted_sweep_keeps_finished_designs_and_resumes(tmp_path, reference):
