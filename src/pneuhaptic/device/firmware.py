@@ -12,7 +12,7 @@ timeout old) and in range, and at each tick decides the valves on its own:
   (``DEV_PRESSURE_LIMIT | DEV_SAFE``); no valid pressure reading: inlet shut;
 * otherwise the host's last duties.
 
-All arithmetic is on integers in wire units (:mod:`.protocol`); device time is a uint32 in
+All arithmetic is on integers in wire units (:mod:`pneuhaptic.device.protocol`); device time is a uint32 in
 microseconds and differences are taken modulo 2^32, as on a microcontroller.
 """
 
