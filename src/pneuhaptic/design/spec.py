@@ -49,7 +49,7 @@ from ..experiments.controllers import CONTROLLERS
 from .evaluate import PROTOCOLS, Tracking
 from .levers import LEVERS, check_lever, lever_values
 
-RESULT_SCHEMA = 3
+RESULT_SCHEMA = 4
 """Version of what a design's row holds; part of every design id, so rows recorded by an
 older evaluation are never mixed into a newer sweep."""
 _SWEEP_KEYS = {"sampling", "samples", "seed", "protocol", "task_designs"}
