@@ -135,6 +135,30 @@ def test_a_loop_eq8_cannot_describe_keeps_its_measured_bandwidth(reference):
     assert start["bandwidth_measured_hz"] == pytest.approx(start["bandwidth_eq8_hz"], rel=0.10)
 
 
+def test_a_design_refused_inside_a_batch_fails_alone(monkeypatch):
+    # the sweeps and tracking runs of a group run together; a batch that refuses one of its
+    # designs is rerun one design at a time, so only that design fails (here a stand-in
+    # refusal of the 80 Hz design, since no lever of the space makes the batch loop refuse)
+    from pneuhaptic.design import evaluate as ev
+    from pneuhaptic.errors import ParameterError
+
+    real = ev.run_together
+
+    def refusing(runs, channels, seed, metadata=None):
+        if any(r[2].pwm_hz == 80.0 for r in runs):
+            raise ParameterError("stand-in refusal of the 80 Hz design")
+        return real(runs, channels, seed, metadata)
+
+    tr = ev.Tracking(hold_s=0.3)
+    fast = apply_levers(TwinParams(), {"pwm_hz": 80.0})
+    alone = ev.evaluate_designs([TwinParams()], PROTOCOLS["short"], tr)[0]
+    monkeypatch.setattr(ev, "run_together", refusing)
+    rows = ev.evaluate_designs([TwinParams(), fast], PROTOCOLS["short"], tr)
+    assert rows[1]["status"] == "failed" and "stand-in refusal" in rows[1]["error"]
+    keep = [k for k in alone if k not in TIMING]
+    assert {k: rows[0][k] for k in keep} == {k: alone[k] for k in keep}
+
+
 def test_interrupted_sweep_keeps_finished_designs_and_resumes(tmp_path, reference):
     _, ref, _ = reference
     spec = load_spec(_spec(tmp_path, SPEC2))

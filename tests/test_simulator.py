@@ -54,7 +54,7 @@ def test_python_controller_path_agrees_with_compiled():
     np.testing.assert_allclose(interpreted["duty_in_pct"], compiled["duty_in_pct"], atol=1e-6)
 
 
-def _batch_minus_single(ctrl, parallel: bool = True) -> float:
+def _batch_minus_single(ctrl, parallel: bool = True, decimate: int = 1) -> float:
     """Largest difference [in each channel's unit] between a batch row and the single run of
     its bladder, over every log channel (each bladder with its own actuator limit)."""
     profile = Profile.triangle(20.0, rate_mm_s=20.0)
@@ -62,13 +62,13 @@ def _batch_minus_single(ctrl, parallel: bool = True) -> float:
     acts = [bench_actuator(p, hard_limit_psig=h) for p, h in zip(params, (12.0, 3.0), strict=True)]
     channels = [c for c in CHANNELS if c != "time_s"]
     batch = simulate_batch(profile, [ctrl, ctrl], params, seed=7, channels=channels,
-                           actuators=acts, parallel=parallel)
+                           actuators=acts, parallel=parallel, decimate=decimate)
     worst = 0.0
     for i, p in enumerate(params):
         single = simulate(profile, ctrl, params=p, seed=7 + i, actuator=acts[i])
         for c in channels:
-            worst = max(worst, float(np.max(np.abs(batch[c][i] - single[c]))))
-        np.testing.assert_array_equal(batch.result(i)["time_s"], single["time_s"])
+            worst = max(worst, float(np.max(np.abs(batch[c][i] - single[c][::decimate]))))
+        np.testing.assert_array_equal(batch.result(i)["time_s"], single["time_s"][::decimate])
     return worst
 
 
@@ -77,8 +77,27 @@ def test_batch_rows_equal_single_runs():
     n = 2000  # 2 s of open-loop duties: the batch loop is the same tick for every kernel
     ctrl = OpenLoop(np.linspace(0, 80, n), np.linspace(60, 0, n)).build(1000, n)
     assert _batch_minus_single(ctrl) <= 1e-9
-    # the serial batch (worker processes) runs the same ticks through the single loop
+    # the serial batch (worker processes) runs the same ticks through the single loop, in
+    # chunks that must continue each other exactly (decimated: every third sample)
     assert _batch_minus_single(ctrl, parallel=False) == 0.0
+    assert _batch_minus_single(ctrl, parallel=False, decimate=3) == 0.0
+
+
+def test_batch_refuses_what_the_single_run_refuses():
+    # a twin without a relief valve whose 10 psig supply exceeds one bladder's 3 psig hard
+    # limit: simulate refuses it with a person on the device, and so must its batch row
+    from pneuhaptic.sim.relief import without_relief
+
+    twin = without_relief(TwinParams())
+    ctrl = OpenLoop(0.0, 0.0).build(1000, 10)
+    low = bench_actuator(twin, hard_limit_psig=3.0)
+    with pytest.raises(ParameterError, match="hard limit 3 psig"):
+        simulate(Profile.hold(0.01), ctrl, params=twin, actuator=low)
+    with pytest.raises(ParameterError, match="hard limit 3 psig"):
+        simulate_batch(Profile.hold(0.01), [ctrl, ctrl], [TwinParams(), twin],
+                       actuators=[bench_actuator(TwinParams()), low], parallel=False)
+    with pytest.raises(ParameterError, match="decimate"):
+        simulate_batch(Profile.hold(0.01), [ctrl], [TwinParams()], decimate=0)
 
 
 def test_batch_refuses_channels_it_does_not_log():

@@ -17,7 +17,12 @@ from ..bench.sweep import SweepRun, finish_sweep, prepare_sweep
 from ..errors import IdentificationError
 from ..experiments.plant import PlantFits
 from ..ident.flow import PowerFlowModel
-from ..ident.response import find_segments, measured_bandwidth_hz, stepped_sine_response
+from ..ident.response import (
+    MIN_FREQUENCIES,
+    find_segments,
+    measured_bandwidth_hz,
+    stepped_sine_response,
+)
 from ..ident.sweep import SecondOrderFit
 from ..models.flow import AllocationParams
 from ..sim.params import TwinParams
@@ -102,15 +107,19 @@ def bandwidth_row(params: TwinParams, run: SweepRun, result: SimulationResult,
     f = log.frame
     t, ref, out = (f[c].to_numpy(float) for c in ("time_s", "pressure_des_psi", "pressure_psi"))
     points = stepped_sine_response(t, ref, out, find_segments(t, ref))
-    measured = measured_bandwidth_hz([p for p in points if p.freq_hz < params.pwm_hz / 2])
+    est = SecondOrderFit(pwm_hz=params.pwm_hz, n_resamples=protocol.n_resamples)
+    # the points eq. 8 is fitted to: below half the PWM frequency, coherent
+    usable = [p for p in points if p.freq_hz < params.pwm_hz / 2 and p.coherence >= est.min_coherence]
+    measured = measured_bandwidth_hz(usable)
     row: dict[str, Any] = {"bandwidth_measured_hz": measured,
                            "crossover_rad_s": float(log.metadata["crossover_rad_s"]),
                            "sweep_max_hz": float(max(log.metadata["frequencies_hz"]))}
-    est = SecondOrderFit(pwm_hz=params.pwm_hz, n_resamples=protocol.n_resamples)
     try:
         fit = est.fit_points(points, source="design sweep")
     except IdentificationError as exc:
-        if not np.isfinite(measured):
+        # only a fit refused as degenerate (eq. 8's form, not the data, is at fault) falls
+        # back; too few usable frequencies is the sweep's failure and stays one
+        if not np.isfinite(measured) or len(usable) < MIN_FREQUENCIES:
             raise
         nan = float("nan")
         return {**row, "bandwidth_hz": measured, "bandwidth_source": "measured",
@@ -123,8 +132,9 @@ def bandwidth_row(params: TwinParams, run: SweepRun, result: SimulationResult,
 
 
 def measure_bandwidth(params: TwinParams, flows: dict[str, PowerFlowModel], protocol: Protocol,
-                      seed: int = 0, plant: PlantFits | None = None) -> dict[str, float]:
-    """The closed-loop pressure bandwidth of one design (eq. 8 fitted to its sweep).
+                      seed: int = 0, plant: PlantFits | None = None) -> dict[str, Any]:
+    """The closed-loop pressure bandwidth of one design (eq. 8 fitted to its sweep, or the
+    measured -3 dB frequency where eq. 8 is refused: :func:`bandwidth_row`).
 
     Parameters
     ----------

@@ -13,7 +13,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from ..bench.log import LOG_COLUMNS
+from ..errors import ParameterError
+from ..sim.backend import bench_actuator
 from ..sim.layouts import CHANNELS
 from ..sim.params import TwinParams
 from ..sim.result import SimulationResult
@@ -29,23 +33,39 @@ CASE_CHANNELS = tuple(c for c in CHANNELS if c != "time_s")
 
 
 def run_together(runs: Sequence[tuple[Any, Any, TwinParams, Any, Any]], channels: Sequence[str],
-                 seed: int) -> list[SimulationResult]:
+                 seed: int, metadata: dict | None = None) -> list[SimulationResult]:
     """Runs of one profile in the batch loop, grouped by kernel, at most :data:`BATCH_MAX` a call.
 
     Parameters
     ----------
     runs : sequence of (profile, controller, params, setup, actuator)
-        The runs (the profile and setup shared within a group; actuator None for the bench's).
+        The runs: one profile and one setup for all (checked), the actuator layer per run
+        (None: the bench's of its parameters).
     channels : sequence of str
         Log channels to record.
     seed : int
         Every run's noise seed (as a single run of each would use).
+    metadata : dict, optional
+        Extra entries of every run's metadata.
 
     Returns
     -------
     list of pneuhaptic.sim.result.SimulationResult
         One per run, in order.
+
+    Raises
+    ------
+    ParameterError
+        Runs that do not share their profile and setup.
     """
+    if not runs:
+        return []
+    profile, setup = runs[0][0], runs[0][3]
+    for r in runs[1:]:
+        same_profile = r[0] is profile or (np.array_equal(r[0].t_s, profile.t_s)
+                                           and np.array_equal(r[0].z_m, profile.z_m))
+        if not same_profile or r[3] != setup:
+            raise ParameterError("run_together: the runs must share one profile and one setup")
     groups: dict[tuple, list[int]] = {}
     for i, (_, ctrl, _, _, _) in enumerate(runs):
         groups.setdefault((id(ctrl.kernel), ctrl.params.size, ctrl.state0.size), []).append(i)
@@ -53,11 +73,10 @@ def run_together(runs: Sequence[tuple[Any, Any, TwinParams, Any, Any]], channels
     for idx in groups.values():
         for k in range(0, len(idx), BATCH_MAX):
             part = idx[k:k + BATCH_MAX]
-            profile, _, _, setup, act = runs[part[0]]
-            acts = None if act is None else [runs[i][4] for i in part]
+            acts = [bench_actuator(runs[i][2]) if runs[i][4] is None else runs[i][4] for i in part]
             res = simulate_batch(profile, [runs[i][1] for i in part], [runs[i][2] for i in part],
                                  setup=setup, seed=[seed] * len(part), channels=channels,
-                                 actuators=acts, parallel=False)
+                                 actuators=acts, parallel=False, metadata=metadata)
             for j, i in enumerate(part):
                 out[i] = res.result(j)
     return out

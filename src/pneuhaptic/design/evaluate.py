@@ -118,7 +118,9 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
 
     A design the procedures refuse (a :class:`~pneuhaptic.errors.PneuhapticError`: a supply
     below the sweep's reference, a fit with too few points) gets ``status = "failed"`` and
-    the message in ``error``; its metrics are NaN by that status, never silently.
+    the message in ``error``; its metrics are NaN by that status, never silently. The
+    other designs of the group go on: a batch that refuses one of its runs is rerun one
+    design at a time.
 
     Parameters
     ----------
@@ -138,12 +140,13 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
         ``track_mean_N`` and ``track_std_N`` [N] (mean over the cases of the Table 1
         statistics), ``track_n`` (samples counted), the :func:`run_metrics` values (mean
         over the cases; peak pressure and safe share: the largest), ``eval_s`` [s of wall
-        time] and ``cpu_s`` [s of this process's CPU time]: the design's own identification
-        and tuning plus an equal share of the group's batched runs.
+        time] and ``cpu_s`` [s of this process's CPU time]: the design's own identification,
+        tuning and scoring, an equal share of each batched run it took part in, and an equal
+        share of what is left.
     """
     t_start, c_start = time.perf_counter(), time.process_time()
     rows: list[dict[str, Any]] = [{"status": "ok", "error": ""} for _ in designs]
-    own = np.zeros((len(designs), 2))  # wall, cpu of each design's own (unbatched) work
+    own = np.zeros((len(designs), 2))  # wall, cpu of each design's own work and batch share
     work: dict[int, dict[str, Any]] = {}
 
     def timed(i: int, fn: Any) -> None:
@@ -155,6 +158,25 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
             work.pop(i, None)
         own[i] += (time.perf_counter() - t0, time.process_time() - c0)
 
+    def batched(runs: dict[int, tuple], channels: tuple[str, ...], run_seed: int,
+                then: Any) -> None:
+        """Run the designs' runs together and hand each its result; if the batch refuses
+        one of them, run them one by one, so only the design at fault fails."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        ids = list(runs)
+        try:
+            results = dict(zip(ids, run_together(list(runs.values()), channels, run_seed),
+                               strict=True))
+        except PneuhapticError:
+            results = {}
+        share = np.array([time.perf_counter() - t0, time.process_time() - c0]) / max(len(ids), 1)
+        for i in ids:
+            own[i] += share
+            if i in results:
+                timed(i, lambda i=i: then(i, results[i]))
+            else:
+                timed(i, lambda i=i: then(i, run_together([runs[i]], channels, run_seed)[0]))
+
     def identify(i: int, p: TwinParams) -> None:
         flows = identify_flows(p, protocol, seed)
         rows[i]["flow_degenerate"] = "; ".join(
@@ -163,13 +185,15 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
         rows[i].update(plant_row(plant))
         sweep = sweep_run(p, flows, plant, protocol, seed)
         check_protected(p)  # as the single run would refuse it, before it joins a batch
-        work[i] = {"flows": flows, "plant": plant, "sweep": sweep}
+        work[i] = {"flows": flows, "plant": plant, "sweep": sweep, "results": []}
 
     def fit_and_tune(i: int, sweep: Any) -> None:
         rows[i].update(bandwidth_row(designs[i], work[i]["sweep"], sweep, protocol))
         w = work[i]
         w["models"], w["config"] = tuned_controller(designs[i], w["flows"], w["plant"],
                                                     tracking.curves, tracking.rates_mm_s)
+        w["cases"] = [prepare_case(case, designs[i], w["models"], config=w["config"])
+                      for case in cases]
 
     cases = [EvaluationCase(as_curve(c), float(r), law=tracking.law, cycles=tracking.cycles,
                             hold_s=tracking.hold_s, seed=seed)
@@ -178,30 +202,23 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
         warnings.simplefilter("ignore", PneuhapticWarning)
         for i, p in enumerate(designs):
             timed(i, lambda i=i, p=p: identify(i, p))
-        ok = sorted(work)
-        sweeps = run_together([(work[i]["sweep"].profile, work[i]["sweep"].controller,
-                                designs[i], work[i]["sweep"].setup, None) for i in ok],
-                              SWEEP_CHANNELS, seed)
-        for i, res in zip(ok, sweeps, strict=True):
-            timed(i, lambda i=i, res=res: fit_and_tune(i, res))
-        ok = sorted(work)
-        prepared: dict[int, list[Any]] = {i: [] for i in ok}
-        for i in ok:
-            timed(i, lambda i=i: prepared[i].extend(
-                prepare_case(case, designs[i], work[i]["models"], config=work[i]["config"])
-                for case in cases))
-        ok = sorted(work)
-        results: dict[int, list[Any]] = {i: [] for i in ok}
+        sweeps = {i: (w["sweep"].profile, w["sweep"].controller, designs[i], w["sweep"].setup,
+                      None) for i, w in sorted(work.items())}
+        batched(sweeps, SWEEP_CHANNELS, seed, fit_and_tune)
         for k, case in enumerate(cases):
-            runs = [(prepared[i][k].profile, prepared[i][k].controller, designs[i],
-                     prepared[i][k].setup, prepared[i][k].actuator) for i in ok]
-            for i, res in zip(ok, run_together(runs, CASE_CHANNELS, case.seed), strict=True):
-                results[i].append(case_result(case, work[i]["models"], res))
-    for i in ok:
-        rows[i].update(_tracking_row(results[i], designs[i].pwm_hz, tracking.cycles))
-    shared = np.array([time.perf_counter() - t_start, time.process_time() - c_start]) - own.sum(0)
+            runs = {i: (w["cases"][k].profile, w["cases"][k].controller, designs[i],
+                        w["cases"][k].setup, w["cases"][k].actuator)
+                    for i, w in sorted(work.items())}
+            batched(runs, CASE_CHANNELS, case.seed,
+                    lambda i, res, case=case: work[i]["results"].append(
+                        case_result(case, work[i]["models"], res)))
+        for i in sorted(work):
+            timed(i, lambda i=i: rows[i].update(
+                _tracking_row(work[i]["results"], designs[i].pwm_hz, tracking.cycles)))
+    # what no design's own work or batch share covers (the group's bookkeeping), split evenly
+    rest = np.array([time.perf_counter() - t_start, time.process_time() - c_start]) - own.sum(0)
     for i, row in enumerate(rows):
-        row["eval_s"], row["cpu_s"] = (own[i] + shared / max(len(designs), 1)).tolist()
+        row["eval_s"], row["cpu_s"] = (own[i] + rest / max(len(designs), 1)).tolist()
     return rows
 
 

@@ -320,8 +320,9 @@ def measured_bandwidth_hz(points: Sequence[ResponsePoint], *, drop_db: float = -
     Returns
     -------
     float
-        The bandwidth [Hz]; NaN when fewer than two points or none below ``drop_db`` (the
-        bandwidth lies above the highest frequency measured).
+        The bandwidth [Hz]; NaN when fewer than two points, when none is below ``drop_db``
+        (the bandwidth lies above the highest frequency measured), or when the lowest point
+        already is (it lies below the lowest).
     """
     pts = sorted((p for p in points if np.isfinite(p.gain_db)), key=lambda p: p.freq_hz)
     if len(pts) < 2:

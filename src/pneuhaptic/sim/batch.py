@@ -16,6 +16,7 @@ import numpy as np
 from ..control.actuator import ACTUATOR
 from ..control.base import CompiledController
 from ..errors import ParameterError
+from ..units import PA_PER_PSI
 from .backend import BenchSetup, bench_actuator, prepare
 from .layouts import CHANNELS, LOG
 from .loops import batch_for, loop_for
@@ -26,6 +27,8 @@ from .result import SimulationResult, run_metadata
 from .sensors import seed_rng
 from .valves import initial_valves
 
+SERIAL_CHUNK = 4096
+"""Recorded rows per call of the single-bladder loop in the serial mode."""
 #: Channels :func:`simulate_batch` records by default (the force and the true pressure).
 BATCH_DEFAULT_CHANNELS = ("force_N", "pressure_true_psi")
 
@@ -66,9 +69,9 @@ class BatchResult:
         return self["force_N"]
 
     @property
-    def pressure_psi(self) -> np.ndarray:
-        """True gauge pressure [psi], shape (n_bladders, n_samples) (the ``pressure_true_psi``
-        channel)."""
+    def pressure_true_psi(self) -> np.ndarray:
+        """True gauge pressure [psi], shape (n_bladders, n_samples) (``self["pressure_psi"]``
+        is the sensor's reading)."""
         return self["pressure_true_psi"]
 
     def result(self, i: int) -> SimulationResult:
@@ -94,7 +97,8 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
                    duration_s: float | None = None, seed: int | Sequence[int] = 0,
                    decimate: int = 1, channels: Sequence[str] = BATCH_DEFAULT_CHANNELS,
                    actuators: Sequence[np.ndarray] | None = None,
-                   person_on_device: bool = True, parallel: bool = True) -> BatchResult:
+                   person_on_device: bool = True, parallel: bool = True,
+                   metadata: dict | None = None) -> BatchResult:
     """Run many bladders in parallel (one thread per core), one controller each.
 
     All controllers must share one kernel (their parameter arrays may differ but must
@@ -135,6 +139,9 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         worker processes that are already one per core: no thread pool, so safe in a forked
         process and from several threads, and nothing more to compile). The results are the
         same, sample for sample.
+    metadata : dict, optional
+        Extra entries of every bladder's metadata. Fault events are not extracted (use
+        :func:`simulate` for a run with faults).
 
     Returns
     -------
@@ -146,11 +153,15 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     if any(c.kernel is not kernel for c in controllers):
         raise ParameterError("simulate_batch: all controllers must use the same kernel")
     nb = len(params_list)
-    seeds_in = [seed + i for i in range(nb)] if isinstance(seed, int) else [int(s) for s in seed]
+    seeds_in = ([int(seed) + i for i in range(nb)] if isinstance(seed, (int, np.integer))
+                else [int(s) for s in seed])
     if len(seeds_in) != nb:
         raise ParameterError(f"simulate_batch: expected {nb} seeds, got {len(seeds_in)}")
     if actuators is not None and len(actuators) != nb:
         raise ParameterError(f"simulate_batch: expected {nb} actuator arrays, got {len(actuators)}")
+    if int(decimate) != decimate or decimate < 1:
+        raise ParameterError(f"simulate_batch: decimate={decimate!r}: expected an integer >= 1")
+    decimate = int(decimate)
     unknown = [c for c in channels if c not in CHANNELS]
     if unknown or not channels:
         raise ParameterError(f"simulate_batch: channels {unknown or list(channels)} are not log "
@@ -163,12 +174,13 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         if n_ticks is not None and nt != n_ticks:
             raise ParameterError("simulate_batch: all parameter sets must share one sample rate")
         n_ticks = nt
-        if person_on_device:
-            check_protected(p)
+        act = bench_actuator(p) if actuators is None else np.asarray(actuators[i], float)
+        if person_on_device:  # as simulate: against this bladder's own hard limit
+            check_protected(p, float(ACTUATOR.unpack(act)["p_hard_pa"]) / PA_PER_PSI)
         prms.append(prm)
         sts.append(st)
         y0s.append(y)
-        acts.append(bench_actuator(p) if actuators is None else np.asarray(actuators[i], float))
+        acts.append(act)
     assert n_ticks is not None
     if len({s.size for s in sts}) != 1:
         raise ParameterError("simulate_batch: the setups must have one size (one fault list)")
@@ -182,22 +194,30 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         batch_for(kernel)(np.stack(prms), np.stack(sts), np.stack(acts), profile.t_s,
                           profile.z_m, np.stack(y0s), cparams, cstates, n_ticks, seeds, decimate,
                           cols, out)
-    else:  # the compiled single-bladder loop, one bladder after the other: the same tick
-        loop, log = loop_for(kernel), np.zeros((n_ticks, LOG.size))
+    else:  # the compiled single-bladder loop, one bladder after the other: the same tick,
+        # in chunks of whole decimation periods (memory bounded as the parallel loop's)
+        chunk = min(n_ticks, SERIAL_CHUNK * decimate)
+        loop, log = loop_for(kernel), np.zeros((chunk, LOG.size))
         for b in range(nb):
             vs, pwm = initial_valves()
-            loop(prms[b], sts[b], acts[b], profile.t_s, profile.z_m, y0s[b], vs, pwm,
-                 cparams[b], cstates[b].copy(), 0, n_ticks, seeds[b:b + 1].copy(), log)
-            out[b] = log[::decimate][:, cols]
+            state, rng, j = cstates[b].copy(), seeds[b:b + 1].copy(), 0
+            for k0 in range(0, n_ticks, chunk):
+                n = min(chunk, n_ticks - k0)
+                loop(prms[b], sts[b], acts[b], profile.t_s, profile.z_m, y0s[b], vs, pwm,
+                     cparams[b], state, k0, n, rng, log[:n])
+                rec = log[:n:decimate][:, cols]
+                out[b, j:j + rec.shape[0]] = rec
+                j += rec.shape[0]
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     meta = []
     for p, c, s, a in zip(params_list, controllers, seeds_in, acts, strict=True):
-        m = run_metadata(p, c.metadata, setup, s, profile, {"batch": True})
+        m = run_metadata(p, c.metadata, setup, s, profile, {**(metadata or {}), "batch": True})
         m["relief_valve"] = relief_metadata(
             p, None if person_on_device else "bench procedure, no person on the device")
         m["actuator"] = ACTUATOR.unpack(a)
         meta.append(m)
-    return BatchResult(np.arange(n_out) * dt * decimate, tuple(channels), out, meta)
+    # tick k runs at k * dt (the tick's own product, so the times equal the single run's)
+    return BatchResult((np.arange(n_out) * decimate) * dt, tuple(channels), out, meta)
 
 
 __all__ = ["BATCH_DEFAULT_CHANNELS", "BatchResult", "simulate_batch"]

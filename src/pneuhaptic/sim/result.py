@@ -172,6 +172,8 @@ class SimulationResult:
             "mean_duty_in_pct": float(st.sum[idx("duty_in_pct")] / st.n),
             "mean_duty_out_pct": float(st.sum[idx("duty_out_pct")] / st.n),
         }
+
+
 def run_metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed: int,
                  profile: Profile, extra: dict | None) -> dict:
     """The metadata every twin run records (software, seed, controller, setup, profile, params).
@@ -212,3 +214,4 @@ def run_metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, s
     return meta
 
 
+__all__ = ["ChannelStats", "SimulationResult", "run_metadata"]
