@@ -356,8 +356,10 @@ def bench_design_agreement(n: int = 16, seed: int = 3) -> dict:
             "max_abs_rel": float(r.max()), "median_abs_rel": float(np.median(r)),
             "n_within_3pct": int((r <= 0.03).sum()),
             "max_abs_rel_eq8_only": float(np.abs(rel_eq8).max()) if rel_eq8 else float("nan"),
-            "measured_over_eq8_minus_1": {"min": float(m.min()), "median": float(np.median(m)),
-                                          "max": float(m.max())} if m.size else {},
+            "measured_over_eq8_minus_1": {"min": float(np.nanmin(m)), "median": float(np.nanmedian(m)),
+                                          "max": float(np.nanmax(m)),
+                                          "n_no_crossing": int(np.isnan(m).sum())}
+            if np.isfinite(m).any() else {},
             "cpu_s_per_design": {k: c / (n + 1) for k, c in cpu.items()}}
 
 
