@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from ..bench.settings import bench_settings
 from ..bench.sweep import SweepRun, finish_sweep, prepare_sweep
 from ..errors import IdentificationError
 from ..experiments.plant import PlantFits
@@ -24,11 +23,10 @@ from ..ident.response import (
     stepped_sine_response,
 )
 from ..ident.sweep import SecondOrderFit
-from ..models.flow import AllocationParams
 from ..sim.params import TwinParams
 from ..sim.result import SimulationResult
 from .batching import SWEEP_CHANNELS, run_together
-from .identify import identify_plant
+from .identify import identified_models, identify_plant
 from .protocol import Protocol
 
 
@@ -58,10 +56,7 @@ def sweep_run(params: TwinParams, flows: dict[str, PowerFlowModel], plant: Plant
     -------
     pneuhaptic.bench.sweep.SweepRun
     """
-    s = bench_settings(params)
-    alloc = AllocationParams(inlet=flows["in"].map_, outlet=flows["out"].map_,
-                             atmosphere_psia=s.atmosphere_psia, supply_psig=flows["in"].supply_psig,
-                             exhaust_psig=s.exhaust_psig)
+    alloc = identified_models(params, flows, plant).allocation()
     return prepare_sweep(params, allocation=alloc, volume_m3=plant.volume.v0_m3_,
                          valve_delay_s=plant.delays["in"].dead_time_s_, seed=seed,
                          quick=protocol.sweep_quick, f_start_hz=protocol.sweep_f_start_hz,

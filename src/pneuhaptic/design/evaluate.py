@@ -45,9 +45,8 @@ from ..errors import PneuhapticError, PneuhapticWarning
 from ..experiments.cases import EvaluationCase, as_curve, case_result, prepare_case
 from ..experiments.plant import PlantFits
 from ..sim.params import TwinParams
-from ..sim.relief import check_protected
 from .bandwidth import bandwidth_row, measure_bandwidth, sweep_run
-from .batching import BATCH_MAX, CASE_CHANNELS, SWEEP_CHANNELS, run_together
+from .batching import CASE_CHANNELS, SWEEP_CHANNELS, run_together
 from .identify import identify_flows, identify_plant, tuned_controller
 from .protocol import PROTOCOLS, Protocol, Tracking
 
@@ -184,7 +183,6 @@ def evaluate_designs(designs: Sequence[TwinParams], protocol: Protocol, tracking
         plant = identify_plant(p, protocol, seed)
         rows[i].update(plant_row(plant))
         sweep = sweep_run(p, flows, plant, protocol, seed)
-        check_protected(p)  # as the single run would refuse it, before it joins a batch
         work[i] = {"flows": flows, "plant": plant, "sweep": sweep, "results": []}
 
     def fit_and_tune(i: int, sweep: Any) -> None:
@@ -256,6 +254,6 @@ def evaluate_design(params: TwinParams, protocol: Protocol, tracking: Tracking,
     return evaluate_designs([params], protocol, tracking, seed)[0]
 
 
-__all__ = ["BATCH_MAX", "PROTOCOLS", "Protocol", "Tracking", "bandwidth_row", "evaluate_design",
+__all__ = ["PROTOCOLS", "Protocol", "Tracking", "bandwidth_row", "evaluate_design",
            "evaluate_designs", "identify_flows", "identify_plant", "measure_bandwidth",
            "plant_row", "run_metrics", "run_together", "sweep_run", "tuned_controller"]

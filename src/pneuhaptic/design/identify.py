@@ -102,6 +102,27 @@ def identify_plant(params: TwinParams, protocol: Any, seed: int = 0) -> PlantFit
     return PlantFits(force, volume, delays)
 
 
+def identified_models(params: TwinParams, flows: dict[str, PowerFlowModel],
+                      plant: PlantFits) -> IdentifiedModels:
+    """A design's fits gathered as ``reproduce`` gathers its own (no sweeps, no chirps).
+
+    Parameters
+    ----------
+    params : pneuhaptic.sim.params.TwinParams
+        The design; only its bench settings are read.
+    flows : dict
+        Identified flow maps (:func:`identify_flows`).
+    plant : pneuhaptic.experiments.plant.PlantFits
+        Identified plant (:func:`identify_plant`).
+
+    Returns
+    -------
+    pneuhaptic.experiments.identify.IdentifiedModels
+    """
+    return IdentifiedModels(plant.force, plant.volume, flows, {}, {}, plant.delays,
+                            bench_settings(params), flows["in"].supply_psig)
+
+
 def tuned_controller(params: TwinParams, flows: dict[str, PowerFlowModel], plant: PlantFits,
                      curves: Sequence[str], rates_mm_s: Sequence[float]
                      ) -> tuple[ControllerModels, dict[str, Any]]:
@@ -126,9 +147,7 @@ def tuned_controller(params: TwinParams, flows: dict[str, PowerFlowModel], plant
         The models and the controller config (:func:`pneuhaptic.experiments.controllers.tune`).
     """
     s = bench_settings(params)
-    ident = IdentifiedModels(plant.force, plant.volume, flows, {}, {}, plant.delays, s,
-                             flows["in"].supply_psig)
-    models = ident.controller_models()
+    models = identified_models(params, flows, plant).controller_models()
     fi, fo = flows["in"], flows["out"]
     # the larger identified dead time is the valve delay, as tune_identified takes it
     delay = max(d.dead_time_s_ for d in plant.delays.values())
@@ -139,4 +158,4 @@ def tuned_controller(params: TwinParams, flows: dict[str, PowerFlowModel], plant
     return models, tune(inp, [as_curve(c) for c in unique], tuple(float(r) for r in rates_mm_s))
 
 
-__all__ = ["identify_flows", "identify_plant", "tuned_controller"]
+__all__ = ["identified_models", "identify_flows", "identify_plant", "tuned_controller"]

@@ -78,6 +78,19 @@ class IdentifiedModels:
     settings: BenchSettings
     supply_psig: float
 
+    def allocation(self) -> AllocationParams:
+        """The identified flow maps as the controllers allocate with them (the bench settings'
+        atmosphere and exhaust, the supply from the flow log).
+
+        Returns
+        -------
+        pneuhaptic.models.flow.AllocationParams
+        """
+        return AllocationParams(inlet=self.flows["in"].map_, outlet=self.flows["out"].map_,
+                                atmosphere_psia=self.settings.atmosphere_psia,
+                                supply_psig=self.supply_psig,
+                                exhaust_psig=self.settings.exhaust_psig)
+
     def controller_models(self) -> ControllerModels:
         """The sliding-mode controller's models built from these fits (and the bench
         settings: atmosphere, exhaust; the supply from the flow log).
@@ -86,10 +99,7 @@ class IdentifiedModels:
         -------
         pneuhaptic.models.controller.ControllerModels
         """
-        alloc = AllocationParams(inlet=self.flows["in"].map_, outlet=self.flows["out"].map_,
-                                 atmosphere_psia=self.settings.atmosphere_psia,
-                                 supply_psig=self.supply_psig,
-                                 exhaust_psig=self.settings.exhaust_psig)
+        alloc = self.allocation()
         vol = self.volume.model_
         return ControllerModels.from_identified(self.force.model_, vol, alloc,
                                                 polytropic_exponent=vol.polytropic_exponent)
