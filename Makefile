@@ -1,28 +1,55 @@
 # pneuhaptic: two commands on a fresh machine, `make demo` and `make test`.
+# Both install the exact versions in requirements/lock.txt (`make lock` re-resolves it on
+# purpose; `make test-latest` runs the suite on a fresh resolution to see upstream breakage
+# early). pyproject.toml keeps the lower bounds for installing pneuhaptic elsewhere.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+LOCK := requirements/lock.txt
 STAMP := $(VENV)/.installed
+UV_VERSION := 0.13.15
 # numba's compiled kernels and pneuhaptic's generated loops, shared by demo, test and bench
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
-.PHONY: demo test bench docs lint clean
+.PHONY: demo test check test-latest lock bench bench-all docs lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
+# the lock pins pip and the build backend too: the package is built without isolation
+$(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r $(LOCK)
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/pneuhaptic reproduce --out results
 
 test: $(STAMP)
+	@$(MAKE) --no-print-directory check VENV=$(VENV)
+
+# the suite on an installed environment (VENV=...): ruff, mypy, the import contracts, pytest
+check:
 	$(BIN)/ruff check src tests benchmarks tools examples
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
+
+# a fresh resolution of pyproject.toml's ranges (newest releases), in its own environment
+test-latest:
+	rm -rf .venv-latest
+	$(PY) -m venv .venv-latest
+	.venv-latest/bin/python -m pip install --quiet --upgrade pip
+	.venv-latest/bin/python -m pip install --quiet --upgrade -e ".[test,docs]"
+	@$(MAKE) --no-print-directory check VENV=.venv-latest
+
+# re-resolve the lock on purpose (newest releases within pyproject.toml's ranges)
+lock:
+	$(PY) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet uv==$(UV_VERSION)
+	.venv-lock/bin/uv pip compile --upgrade --quiet pyproject.toml requirements/tools.in \
+	    --extra test --extra docs --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
+	    -o $(LOCK)
+	@echo "lock: $(LOCK) rewritten; run make test before committing it"
 
 docs: $(STAMP)
 	PNEUHAPTIC_QUICK=1 MPLBACKEND=Agg $(BIN)/sphinx-build -q -W --keep-going -b html docs docs/_build/html
@@ -31,5 +58,8 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
+bench-all: $(STAMP)
+	$(BIN)/python benchmarks/run.py --all
+
 clean:
-	rm -rf $(VENV) results .pytest_cache .ruff_cache docs/_build docs/generated docs/auto_examples
+	rm -rf $(VENV) .venv-latest .venv-lock results .pytest_cache .ruff_cache docs/_build docs/generated docs/auto_examples

@@ -217,13 +217,15 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
         e = model_response(f, np.exp(x[0]), x[1], np.exp(x[2]), x[3], hold_hz) / h - 1.0
         return np.concatenate([wt * e.real, wt * e.imag])
 
+    starts: list[np.ndarray]
     if start is not None:
-        starts = [np.clip([np.log(start[0]), start[1], np.log(start[2]), start[3]], lo, hi)]
+        x_given = np.array([np.log(start[0]), start[1], np.log(start[2]), start[3]])
+        starts = [np.clip(x_given, lo, hi)]
     else:
         starts = _grid_starts(f, h, wt, hold_hz, lo, hi)
     best = None
-    for x0 in starts:
-        res = optimize.least_squares(resid, x0, bounds=(lo, hi), x_scale=[0.1, 0.1, 0.1, 0.005])
+    for x_start in starts:
+        res = optimize.least_squares(resid, x_start, bounds=(lo, hi), x_scale=[0.1, 0.1, 0.1, 0.005])
         if best is None or res.cost < best.cost:
             best = res
     assert best is not None
