@@ -18,7 +18,7 @@ Prints one JSON object per line:
   volume, outlet and inlet flow, 40 Hz sweep logs of a twin with V0, Lohm ratings, switching
   times and heat-transfer time perturbed by 10-40 %), the logs made first and not timed;
   ``wall_s`` is the calibration (the issue's budget: 2 minutes on 2 cores);
-* ``design_sweep``: design-study throughput (:mod:`pneuhaptic.design`): a Latin hypercube
+* ``design_sweep``: design-study throughput (:mod:`pneuhaptic.studies`): a Latin hypercube
   of designs over every lever, each through the shortened protocol (flow tests, pressure
   sweep and eq. 8 bandwidth, force and volume tests, one C1 tracking run at 20 mm/s), on a
   Dask ``LocalCluster`` of 1 and 2 worker processes; designs per minute and seconds per
@@ -39,7 +39,7 @@ Prints one JSON object per line:
   x86 instructions per step (``valgrind --tool=callgrind``, libm included), and for the
   float32 build on Cortex-M4F (where arm-none-eabi-gcc and qemu-arm are installed) the
   code and data size and the estimated cycles per step at 168 MHz
-  (:mod:`pneuhaptic.embedded.cost`), with the core's load at 1 and 10 kHz.
+  (:mod:`pneuhaptic.export.cost`), with the core's load at 1 and 10 kHz.
 
 ``realtime_factor`` is simulated seconds (of one bladder, summed over the batch) per wall
 second, with compilation excluded (``compile_s``).
@@ -174,9 +174,9 @@ def bench_c_reference() -> dict | None:
 
 
 def bench_calibrate() -> dict:
-    from pneuhaptic.bench import procedures as pr
-    from pneuhaptic.experiments.calibrate import calibrate
-    from pneuhaptic.experiments.calibrate_space import apply, get
+    from pneuhaptic.procedures import catalog as pr
+    from pneuhaptic.workflows.calibrate import calibrate
+    from pneuhaptic.workflows.calibrate_space import apply, get
 
     base = TwinParams()
     truth = apply(base, {"bladder.volume_uncompressed_m3": base.bladder.volume_uncompressed_m3 * 1.25,
@@ -244,12 +244,12 @@ def bench_device_loops(duration_s: float = 5.0) -> list[dict]:
 def bench_export_c() -> dict | None:
     if shutil.which("cc") is None:
         return None
-    from pneuhaptic.embedded import cost
-    from pneuhaptic.embedded.codegen import export_controller
-    from pneuhaptic.embedded.inloop import case_controller
-    from pneuhaptic.embedded.verify import time_steps
-    from pneuhaptic.experiments.cases import EvaluationCase, run_case
+    from pneuhaptic.export import cost
+    from pneuhaptic.export.codegen import export_controller
+    from pneuhaptic.export.inloop import case_controller
+    from pneuhaptic.export.verify import time_steps
     from pneuhaptic.models.controller import ControllerModels
+    from pneuhaptic.workflows.cases import EvaluationCase, run_case
 
     params, models = TwinParams(), ControllerModels()
     frame = run_case(EvaluationCase(get_curve("C3"), 20.0), params, models).frame
@@ -274,8 +274,8 @@ def bench_design(n: int | None = None, workers: tuple[int, ...] = (1, 2)) -> lis
     """Designs per minute of a design sweep on a Dask LocalCluster of 1 and 2 workers."""
     from distributed import Client, LocalCluster
 
-    from pneuhaptic.design.runner import run_sweep
-    from pneuhaptic.design.spec import parse_spec
+    from pneuhaptic.studies.runner import run_sweep
+    from pneuhaptic.studies.spec import parse_spec
 
     n = int(os.environ.get("BENCH_DESIGNS", "60")) if n is None else n
     spec = parse_spec(design_levers_lhs(n, 11))
@@ -317,10 +317,10 @@ def bench_design_agreement(n: int = 16, seed: int = 3) -> dict:
     Each protocol identifies its own flow maps and plant; the bandwidth is the design row's
     (eq. 8, or the measured -3 dB frequency where eq. 8 is refused: ``bandwidth_source``).
     """
-    from pneuhaptic.design.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
-    from pneuhaptic.design.levers import apply_levers, lever_values
-    from pneuhaptic.design.spec import parse_spec
     from pneuhaptic.errors import PneuhapticError, PneuhapticWarning
+    from pneuhaptic.studies.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
+    from pneuhaptic.studies.levers import apply_levers, lever_values
+    from pneuhaptic.studies.spec import parse_spec
 
     base = TwinParams()
     start = lever_values(base)

@@ -10,8 +10,8 @@ gains. ``pneuhaptic evaluate`` and ``pneuhaptic reproduce`` run the whole table.
 # %%
 import os
 
-from pneuhaptic.experiments.evaluate import evaluate, table1
 from pneuhaptic.report.tables import format_table1
+from pneuhaptic.workflows.evaluate import evaluate, table1
 
 QUICK = os.environ.get("PNEUHAPTIC_QUICK") == "1"
 results = evaluate(("C1", "C3"), (2.0, 20.0) if not QUICK else (20.0,), cycles=1 if QUICK else 3)

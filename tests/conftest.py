@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from pneuhaptic.bench import procedures as pr
-from pneuhaptic.bench.sealed import sealed_test
 from pneuhaptic.errors import PneuhapticWarning
 from pneuhaptic.io.logs import write_log
+from pneuhaptic.procedures import catalog as pr
+from pneuhaptic.procedures.sealed import sealed_test
 
 
 @pytest.fixture(scope="session")

@@ -15,16 +15,16 @@ import json
 import numpy as np
 import pytest
 
-from pneuhaptic.bench import procedures as pr
-from pneuhaptic.bench.log import log_frame
 from pneuhaptic.cli import main
 from pneuhaptic.control.smc import ForceController
-from pneuhaptic.experiments.calibrate import calibrate
-from pneuhaptic.experiments.calibrate_space import apply, get
+from pneuhaptic.procedures import catalog as pr
+from pneuhaptic.procedures.log import log_frame
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.simulate import simulate
 from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.workflows.calibrate import calibrate
+from pneuhaptic.workflows.calibrate_space import apply, get
 
 BASE = TwinParams()
 #: The perturbed twin ("your rig"): each parameter 15-40 % off the default.
@@ -94,7 +94,7 @@ def test_recovers_perturbed_parameters(perturbed):
 def test_holdout_open_loop_log_is_predicted(perturbed):
     """A held-out run (never fitted): duty pulses while the robot compresses the bladder."""
     from pneuhaptic.control.openloop import OpenLoop
-    from pneuhaptic.experiments.calibrate import holdout_fit, replays_of
+    from pneuhaptic.workflows.calibrate import holdout_fit, replays_of
 
     truth, cal = perturbed
     fs = truth.sensors.sample_rate_hz
@@ -118,7 +118,7 @@ def test_holdout_open_loop_log_is_predicted(perturbed):
 @pytest.mark.slow
 def test_holdout_tracking_log_is_predicted(perturbed):
     """A closed-loop tracking run (never fitted) replayed on the calibrated twin."""
-    from pneuhaptic.experiments.calibrate import holdout_fit, replays_of
+    from pneuhaptic.workflows.calibrate import holdout_fit, replays_of
 
     truth, cal = perturbed
     ctrl = ForceController(get_curve("C1")).build(truth.sensors.sample_rate_hz)
@@ -146,12 +146,12 @@ def test_dead_band_fill_leaves_the_inlet_unidentified():
 
 
 def test_step_log_pins_the_pull_in_times():
-    """Inlet and outlet duty steps (bench.step) of a twin with slower inlet and faster
+    """Inlet and outlet duty steps (procedures.step) of a twin with slower inlet and faster
     outlet coils: the pull-in delays come back within 5 % (1 ms sampling of a ~4 ms delay,
     averaged over the repeats)."""
     import pandas as pd
 
-    from pneuhaptic.bench.step import step_test
+    from pneuhaptic.procedures.step import step_test
 
     truth = apply(BASE, {"inlet.coil_rise_time_s": BASE.inlet.coil_rise_time_s * 1.3,
                          "outlets.coil_rise_time_s": BASE.outlets[0].coil_rise_time_s * 0.8})
@@ -232,7 +232,7 @@ def test_default_twin_own_logs():
 
 def _rms(params: TwinParams, reps) -> float:
     """RMS of a twin's noise-free replays minus the log over the masked samples [channel unit]."""
-    from pneuhaptic.experiments.calibrate_sim import quiet, run_replay
+    from pneuhaptic.workflows.calibrate_sim import quiet, run_replay
 
     e = [(run_replay(r, [quiet(params)])[0] - r.target)[r.mask] for r in reps]
     return float(np.sqrt(np.mean(np.concatenate(e) ** 2)))
@@ -244,7 +244,7 @@ def test_line_length_is_confounded_and_the_total_volume_identified(tmp_path):
     as one gas volume and the line's 1.2 ms transport delay hides in the sweep's residual
     floor, so the line length must be reported confounded (not identified) and the total
     volume must come back."""
-    from pneuhaptic.experiments.calibrate import replays_of
+    from pneuhaptic.workflows.calibrate import replays_of
 
     truth = apply(BASE, {"line.length_m": 0.4})
     logs = {"sweep": pr.sweep_test(truth, quick=True).frame,

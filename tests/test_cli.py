@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from pneuhaptic.cli import main
-from pneuhaptic.experiments.identify import HOLDOUT_JOBS
 from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.workflows.identify import HOLDOUT_JOBS
 
 
 def run(capsys, *args, ok=True):
@@ -198,15 +198,15 @@ def test_reproduce_quick_end_to_end(reproduced):
 
 def test_bench_command_offers_every_procedure():
     # cli.bench spells the procedures out (parsing does not import the twin): keep them equal
-    from pneuhaptic.bench.procedures import PROCEDURES
     from pneuhaptic.cli.bench import PROCEDURES as CLI_PROCEDURES
+    from pneuhaptic.procedures.catalog import PROCEDURES
     assert CLI_PROCEDURES == PROCEDURES
 
 
 def test_reproduce_reuses_current_bench_logs(reproduced):
     # the bench stage alone, on the reproduction's folder: same inputs, no log rewritten
-    from pneuhaptic.experiments.identify import run_bench
     from pneuhaptic.sim.params import TwinParams
+    from pneuhaptic.workflows.identify import run_bench
 
     out = reproduced[0]
     stamps = {p: p.stat().st_mtime_ns for p in (out / "logs").glob("bench_*.csv")}

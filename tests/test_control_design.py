@@ -1,6 +1,6 @@
 """The design procedure (control/dead_time.py, control/design.py), the controller config
-and ``--gain`` (experiments/controllers.py, cli/gains.py), the chatter and cost metrics
-(experiments/metrics.py), and the predicted limit-cycle onset against the twin."""
+and ``--gain`` (workflows/controllers.py, cli/gains.py), the chatter and cost metrics
+(workflows/metrics.py), and the predicted limit-cycle onset against the twin."""
 
 import numpy as np
 import pandas as pd
@@ -11,17 +11,17 @@ from pneuhaptic.cli.gains import parse_gains
 from pneuhaptic.control.dead_time import DeadTime, onset_gain_rad_s
 from pneuhaptic.control.design import GAIN_NAMES, DesignInputs, design
 from pneuhaptic.errors import ParameterError, PneuhapticError
-from pneuhaptic.experiments.cases import EvaluationCase, run_case
-from pneuhaptic.experiments.controllers import (
+from pneuhaptic.models.controller import ControllerModels
+from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.workflows.cases import EvaluationCase, run_case
+from pneuhaptic.workflows.controllers import (
     controller_kwargs,
     read_config,
     tune,
     write_config,
 )
-from pneuhaptic.experiments.metrics import air_std_l, reversals_per_s
-from pneuhaptic.models.controller import ControllerModels
-from pneuhaptic.sim.params import TwinParams
-from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.workflows.metrics import air_std_l, reversals_per_s
 
 PAPER_INPUTS = DesignInputs(ControllerModels(), pwm_hz=40.0, duty_rmse_pct=(3.0, 3.5))
 

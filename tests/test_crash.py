@@ -147,7 +147,7 @@ def test_fault_events_of_a_streamed_run_equal_the_kept_runs(tmp_path):
 
 
 def test_evaluation_logs_are_streamed(tmp_path):
-    from pneuhaptic.experiments import evaluate as ev
+    from pneuhaptic.workflows import evaluate as ev
 
     run = ev.run(["C1"], [20.0], quick=True, out=tmp_path, log_prefix="x")
     logs = tmp_path / "logs"
@@ -159,8 +159,8 @@ def test_evaluation_logs_are_streamed(tmp_path):
 
 
 def test_bench_logs_are_streamed_segment_by_segment(tmp_path):
-    from pneuhaptic.bench.log import BenchStream
-    from pneuhaptic.bench.procedures import force_test
+    from pneuhaptic.procedures.catalog import force_test
+    from pneuhaptic.procedures.log import BenchStream
 
     seen = []
     path = tmp_path / "force.csv"
@@ -183,7 +183,7 @@ def test_bench_logs_are_streamed_segment_by_segment(tmp_path):
 
 POOL = textwrap.dedent("""
     import sys, time
-    from pneuhaptic.experiments.pool import process_pool
+    from pneuhaptic.workflows.pool import process_pool
     pool = process_pool(2)
     futures = [pool.submit(time.sleep, 600) for _ in range(2)]
     time.sleep(1.0)

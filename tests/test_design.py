@@ -10,12 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pneuhaptic.design.analysis import pareto, partial_dependence, reach_goal, summary
-from pneuhaptic.design.levers import LEVERS, apply_levers, lever_values
-from pneuhaptic.design.spec import parse_spec
-from pneuhaptic.design.store import COLUMNS, DesignStore, rows_frame
 from pneuhaptic.errors import ParameterError
 from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.studies.analysis import pareto, partial_dependence, reach_goal, summary
+from pneuhaptic.studies.levers import LEVERS, apply_levers, lever_values
+from pneuhaptic.studies.spec import parse_spec
+from pneuhaptic.studies.store import COLUMNS, DesignStore, rows_frame
 
 BASE = TwinParams()
 
@@ -103,7 +103,7 @@ def test_bad_spec_names_the_key(data, match):
 
 def test_controller_defaults_to_the_sound_smc_and_enters_the_design_id():
     # rows tracked with another law must never be reused: the law is part of every id
-    from pneuhaptic.design.spec import design_id
+    from pneuhaptic.studies.spec import design_id
 
     lev = {"levers": {"pwm_hz": [40]}}
     smc = parse_spec(lev)

@@ -14,12 +14,12 @@ import warnings
 import numpy as np
 import pytest
 
-from pneuhaptic.design.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
-from pneuhaptic.design.levers import apply_levers
-from pneuhaptic.design.runner import run_sweep
-from pneuhaptic.design.spec import load_spec
 from pneuhaptic.errors import PneuhapticWarning
 from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.studies.evaluate import PROTOCOLS, identify_flows, identify_plant, measure_bandwidth
+from pneuhaptic.studies.levers import apply_levers
+from pneuhaptic.studies.runner import run_sweep
+from pneuhaptic.studies.spec import load_spec
 
 SPEC = """
 [sweep]
@@ -65,7 +65,7 @@ def test_sweep_reproduces_the_starting_bandwidth(reference):
     start = table.iloc[0]
     assert start["n_changes"] == 0
     # the identify chain's own bandwidth of the default twin: the full flow tests and the
-    # full sweep (experiments.identify / bench.sweep defaults). The shortened identification
+    # full sweep (workflows.identify / procedures.sweep defaults). The shortened identification
     # may differ by the 3 % the protocol is held to (test below).
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
@@ -139,8 +139,8 @@ def test_a_design_refused_inside_a_batch_fails_alone(monkeypatch):
     # the sweeps and tracking runs of a group run together; a batch that refuses one of its
     # designs is rerun one design at a time, so only that design fails (here a stand-in
     # refusal of the 80 Hz design, since no lever of the space makes the batch loop refuse)
-    from pneuhaptic.design import evaluate as ev
     from pneuhaptic.errors import ParameterError
+    from pneuhaptic.studies import evaluate as ev
 
     real = ev.run_together
 
@@ -172,7 +172,7 @@ def test_interrupted_sweep_keeps_finished_designs_and_resumes(tmp_path, referenc
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, out, jobs=1, progress=stop_after_first, task_designs=1)
-    from pneuhaptic.design.store import DesignStore
+    from pneuhaptic.studies.store import DesignStore
 
     assert len(DesignStore(out / "designs").table()) == 1  # the finished design was kept
     table = run_sweep(spec, out, jobs=1)
@@ -197,7 +197,7 @@ def test_killed_sweep_resumes_to_the_same_table(tmp_path, reference):
     assert proc.poll() is None, "the sweep finished before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    from pneuhaptic.design.store import DesignStore
+    from pneuhaptic.studies.store import DesignStore
 
     partial = DesignStore(parts).table()
     assert 0 < len(partial) < len(ref)  # killed midway: some designs stored, not all

@@ -40,7 +40,7 @@ def test_serial_backend_tracks_as_the_twin_in_process():
 
 @pytest.mark.slow
 def test_serial_backend_tracks_as_the_evaluation_over_the_whole_protocol():
-    from pneuhaptic.experiments.cases import EvaluationCase, as_curve, run_case
+    from pneuhaptic.workflows.cases import EvaluationCase, as_curve, run_case
 
     case = run_case(EvaluationCase(as_curve("C3"), 8.0), TwinParams(), ControllerModels())
     emu = run_emulated("C3", 8.0, 22.0)  # the protocol at 8 mm/s lasts 22 s

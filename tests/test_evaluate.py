@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pneuhaptic.experiments.evaluate import PAPER_TABLE1, evaluate, table1
+from pneuhaptic.workflows.evaluate import PAPER_TABLE1, evaluate, table1
 
 
 @pytest.fixture(scope="module")

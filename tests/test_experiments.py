@@ -9,11 +9,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pneuhaptic.bench.settings import bench_settings
-from pneuhaptic.experiments import evaluate as ev
-from pneuhaptic.experiments.cases import CaseResult
-from pneuhaptic.experiments.identify import MODEL_FILES, SWEEP_PWM_HZ, bench_jobs, identify_logs
+from pneuhaptic.procedures.settings import bench_settings
 from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.workflows import evaluate as ev
+from pneuhaptic.workflows.cases import CaseResult
+from pneuhaptic.workflows.identify import MODEL_FILES, SWEEP_PWM_HZ, bench_jobs, identify_logs
 
 
 def _case(curve, rate):
@@ -68,9 +68,9 @@ def test_identify_logs_reproduces_the_saved_models(reproduced):
 
 
 def test_reproduce_needs_no_report_and_the_report_keeps_the_backend(tmp_path):
-    # experiments.reproduce runs without the report; importing the report and drawing a
+    # workflows.reproduce runs without the report; importing the report and drawing a
     # figure leaves the user's matplotlib backend alone (no matplotlib.use at import)
-    code = ("import sys, os; import pneuhaptic.experiments.reproduce; "
+    code = ("import sys, os; import pneuhaptic.workflows.reproduce; "
             "assert not any(m.startswith('pneuhaptic.report') for m in sys.modules); "
             "import matplotlib, pneuhaptic.report.html, pneuhaptic.report.figures as F; "
             "from matplotlib.figure import Figure; "

@@ -18,11 +18,11 @@ from pneuhaptic.control.force_step import FORCE_STATE
 from pneuhaptic.control.force_step import P as FP
 from pneuhaptic.control.signals import ST_RHO_CLIPPED
 from pneuhaptic.control.smc import ForceController
-from pneuhaptic.embedded.bounds import float32_bound
-from pneuhaptic.embedded.build import check_compiles, load
-from pneuhaptic.embedded.codegen import export_controller, layouts, load_export
-from pneuhaptic.embedded.verify import python_replay, read_replay_log, verify
 from pneuhaptic.errors import PneuhapticError
+from pneuhaptic.export.bounds import float32_bound
+from pneuhaptic.export.build import check_compiles, load
+from pneuhaptic.export.codegen import export_controller, layouts, load_export
+from pneuhaptic.export.verify import python_replay, read_replay_log, verify
 from pneuhaptic.terrain.curves import get_curve
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler")
@@ -34,10 +34,10 @@ RATE = 20.0  # mm/s: the shortest Table 1 run (13 s)
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """One evaluation log (C3 at 20 mm/s, one cycle, a stale-readings fault so the safe
     state and its recovery are replayed too) and the exports of its controller."""
-    from pneuhaptic.experiments.cases import EvaluationCase, run_case
     from pneuhaptic.models.controller import ControllerModels
     from pneuhaptic.sim.faults import Fault
     from pneuhaptic.sim.params import TwinParams
+    from pneuhaptic.workflows.cases import EvaluationCase, run_case
 
     tmp = tmp_path_factory.mktemp("export")
     params, models = TwinParams(), ControllerModels()
@@ -45,7 +45,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict:
     case = EvaluationCase(get_curve("C3"), RATE, cycles=1,
                           faults=(Fault.parse("stale@1.6:0.05"), Fault.parse("force_dropout@2.2:0.01")))
     run_case(case, params, models, log_path=log)
-    from pneuhaptic.embedded.inloop import case_controller, evaluate_kwargs
+    from pneuhaptic.export.inloop import case_controller, evaluate_kwargs
 
     built = case_controller("C3", RATE, params, models).build(params.sensors.sample_rate_hz)
     ex64 = export_controller(built, 1000.0, tmp / "f64")
@@ -184,7 +184,7 @@ def test_safe_state_in_c_on_invalid_and_stale_readings(recorded: dict) -> None:
 
 
 def test_in_loop_c_controller_matches_python_spread(tmp_path: Path) -> None:
-    from pneuhaptic.embedded.inloop import compare_cells
+    from pneuhaptic.export.inloop import compare_cells
 
     rows = compare_cells([("C3", RATE)], tmp_path, seeds=(0, 1, 2, 3, 4), cycles=1)
     row = rows[0]
@@ -200,7 +200,7 @@ def test_in_loop_c_controller_matches_python_spread(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_in_loop_full_table1(tmp_path: Path) -> None:
-    from pneuhaptic.embedded.inloop import compare_cells
+    from pneuhaptic.export.inloop import compare_cells
 
     cells = [(c, r) for c in ("C1", "C2", "C3", "C4") for r in (2.0, 4.0, 8.0, 20.0)]
     rows = compare_cells(cells, tmp_path)
@@ -251,7 +251,7 @@ def test_only_the_force_controller_exports(tmp_path: Path) -> None:
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="needs arm-none-eabi-gcc")
 def test_m4f_build_has_no_mutable_globals(recorded: dict) -> None:
-    from pneuhaptic.embedded.cost import arm_size
+    from pneuhaptic.export.cost import arm_size
 
     size = arm_size(recorded["ex32"], recorded["tmp"] / "m4")
     # all state lives in the caller's pneuhaptic_state: nothing in .data or .bss, so one

@@ -198,8 +198,8 @@ def test_a_60s_log_chirp_on_the_twin_agrees_with_the_stepped_sine():
     """The issue's case: a 60 s 0.5-20 Hz log chirp through the twin's 40 Hz PWM pressure
     loop returned zeta = 10, wn = 866 rad/s. Measured now: zeta 0.81, wn 58 rad/s,
     bandwidth 7.9 Hz (stepped sine on the twin: 0.80, 54, 7.4; the paper: 0.86, 58.5, 7.3)."""
-    from pneuhaptic.bench.sweep import identified_allocation
     from pneuhaptic.control.pressure import PressureController, tune_crossover
+    from pneuhaptic.procedures.sweep import identified_allocation
     from pneuhaptic.sim.params import TwinParams
     from pneuhaptic.sim.profiles import Profile
     from pneuhaptic.sim.simulate import BenchSetup, simulate

@@ -8,7 +8,6 @@ import pandas as pd
 import pytest
 from scipy import signal
 
-from pneuhaptic.bench import procedures as pr
 from pneuhaptic.errors import IdentificationError, PneuhapticWarning
 from pneuhaptic.ident.flow import PowerFlowModel
 from pneuhaptic.ident.force import PolynomialForceModel
@@ -19,6 +18,7 @@ from pneuhaptic.io.logs import read_log
 from pneuhaptic.models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP, FlowMap
 from pneuhaptic.models.force import PAPER_EQ4
 from pneuhaptic.physics.lee import lohm_drive
+from pneuhaptic.procedures import catalog as pr
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.units import PA_PER_PSI
 from pneuhaptic.units import STANDARD_ATMOSPHERE_PSIA as ATM

@@ -5,13 +5,13 @@ import pytest
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from pneuhaptic.experiments.cases import CaseResult
 from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.io.logs import read_log
 from pneuhaptic.models.workspace import Workspace
 from pneuhaptic.report import figures, plots
 from pneuhaptic.report.tables import format_controllers, format_summary, format_table1, summary_rows
 from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.workflows.cases import CaseResult
 
 
 @pytest.fixture(scope="module")

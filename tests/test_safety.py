@@ -187,9 +187,9 @@ def test_relief_valve_table_roundtrips(tmp_path):
 def test_rate_limited_safe_state_through_the_evaluation():
     """``safe_state="rate"`` (``evaluate --safe-state rate``): a dropout's safe state lets the
     bladder down at about the 10 psi/s ramp instead of dumping it in tens of ms."""
-    from pneuhaptic.experiments.cases import EvaluationCase, run_case
     from pneuhaptic.models.controller import ControllerModels
     from pneuhaptic.sim.faults import Fault
+    from pneuhaptic.workflows.cases import EvaluationCase, run_case
 
     times = {}
     for mode in ("vent", "rate"):

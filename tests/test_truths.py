@@ -18,14 +18,14 @@ from pathlib import Path
 
 import pytest
 
-from pneuhaptic.bench.settings import bench_settings
 from pneuhaptic.control.pressure import tune_crossover
 from pneuhaptic.errors import PneuhapticWarning
-from pneuhaptic.experiments.cases import EvaluationCase, run_case
-from pneuhaptic.experiments.identify import holdout_comparisons, identify_logs, run_bench
 from pneuhaptic.io.logs import read_metadata
+from pneuhaptic.procedures.settings import bench_settings
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.terrain.curves import get_curve
+from pneuhaptic.workflows.cases import EvaluationCase, run_case
+from pneuhaptic.workflows.identify import holdout_comparisons, identify_logs, run_bench
 
 # Bench settings: what a user knows of their rig without identification (the barometer,
 # the driver's PWM, the logging rate, the pressure sensor's range, the supply regulator's
@@ -37,8 +37,8 @@ SETTINGS = {"pwm_hz", "sensors", "sensors.sample_rate_hz", "sensors.pressure_max
 # to_dict() records the parameters for provenance (log sidecars, the input hash,
 # results.json) and is allowed only there; identification never reads a sidecar
 # (test_identification_needs_no_sidecar).
-PROVENANCE = ("pneuhaptic.bench.", "pneuhaptic.experiments.bench_stage",
-              "pneuhaptic.experiments.reproduce")
+PROVENANCE = ("pneuhaptic.procedures.", "pneuhaptic.workflows.bench_stage",
+              "pneuhaptic.workflows.reproduce")
 TWIN = ("pneuhaptic.sim.", "pneuhaptic.physics.")
 """The twin: its simulation and the compiled physics it evaluates read every parameter."""
 _SKIP = {"dataclasses", "copy", "copyreg", "typing", "functools", "abc",
@@ -113,12 +113,12 @@ def test_the_spy_sees_a_truth_read_outside_the_twin():
     assert p.bladder.volume_uncompressed_m3 == 55e-6  # type: ignore[attr-defined]
     assert ("bladder.volume_uncompressed_m3", __name__,
             "test_the_spy_sees_a_truth_read_outside_the_twin") in leaks(reads)
-    assert leaks([("pwm_hz", "pneuhaptic.experiments.identify", "f")]) == set()
-    assert leaks([("to_dict()", "pneuhaptic.experiments.plant", "f")])
+    assert leaks([("pwm_hz", "pneuhaptic.workflows.identify", "f")]) == set()
+    assert leaks([("to_dict()", "pneuhaptic.workflows.plant", "f")])
     # what the sweep did before identification from logs: read the truths in bench code
     reads.clear()
     code = "def f(p):\n    return p.bladder.volume_uncompressed_m3, p.inlet.pull_in_delay_s\n"
-    ns: dict = {"__name__": "pneuhaptic.bench.sweep"}
+    ns: dict = {"__name__": "pneuhaptic.procedures.sweep"}
     exec(code, ns)
     ns["f"](p)
     assert {w for w, *_ in leaks(reads)} >= {"bladder.volume_uncompressed_m3",

@@ -202,8 +202,8 @@ def test_maxwell_branch_relaxes_after_a_ramp() -> None:
 
 def test_gas_temperature_does_not_drift_over_a_table1_length_run() -> None:
     # C4 at 2 mm/s, the longest evaluation run (3 cycles, about 67 s), sliding-mode control
-    from pneuhaptic.experiments.cases import EvaluationCase, as_curve, run_case
     from pneuhaptic.models.controller import ControllerModels
+    from pneuhaptic.workflows.cases import EvaluationCase, as_curve, run_case
 
     params = TwinParams()
     case = EvaluationCase(as_curve("C4"), 2.0)

@@ -15,7 +15,6 @@ import pandas as pd
 import pytest
 from scipy import signal
 
-from pneuhaptic.bench.procedures import inlet_flow_test
 from pneuhaptic.errors import IdentificationError, PneuhapticWarning
 from pneuhaptic.ident.bootstrap import block_labels, bootstrap, percentile_intervals
 from pneuhaptic.ident.flow import PowerFlowModel
@@ -25,6 +24,7 @@ from pneuhaptic.io.readers import read_log
 from pneuhaptic.models.flow import PAPER_INLET_MAP
 from pneuhaptic.models.force import PAPER_EQ4, ForceModel
 from pneuhaptic.physics.lee import lohm_drive
+from pneuhaptic.procedures.catalog import inlet_flow_test
 from pneuhaptic.units import STANDARD_ATMOSPHERE_PSIA as ATM
 
 REPS = 50

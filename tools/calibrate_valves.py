@@ -21,8 +21,8 @@ import warnings
 import numpy as np
 from scipy import optimize
 
-from pneuhaptic.bench import procedures as pr
 from pneuhaptic.ident.flow import PowerFlowModel
+from pneuhaptic.procedures import catalog as pr
 from pneuhaptic.sim.params import TwinParams
 
 warnings.simplefilter("ignore")

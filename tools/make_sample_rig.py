@@ -11,8 +11,8 @@ import dataclasses
 import warnings
 from pathlib import Path
 
-from pneuhaptic.bench import procedures as pr
 from pneuhaptic.errors import PneuhapticWarning
+from pneuhaptic.procedures import catalog as pr
 from pneuhaptic.sim.params import TwinParams
 
 OUT = Path(__file__).resolve().parents[1] / "src" / "pneuhaptic" / "data" / "sample_rig"

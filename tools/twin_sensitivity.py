@@ -9,7 +9,7 @@ row switches the default heat transfer off), it runs
   sliding-mode controller built from the paper's published models (eq. 4, eqs. 6-7, the
   paper's gains): the same controller in every row, so the differences are the plant's;
 * the Fig. 8 pressure sweep at 40 Hz PWM through the bench procedure
-  (:func:`pneuhaptic.bench.sweep.sweep_test`, which identifies the flow maps, V0 and the
+  (:func:`pneuhaptic.procedures.sweep.sweep_test`, which identifies the flow maps, V0 and the
   inlet dead time on that twin first, as on a bench) and the eq. 8 fit's bandwidth;
 * the gas temperature's peak excursion from ambient over each rate's four runs.
 
@@ -30,15 +30,15 @@ from typing import Any
 
 import numpy as np
 
-from pneuhaptic.bench.sweep import sweep_test
-from pneuhaptic.experiments.cases import evaluate, table1
 from pneuhaptic.ident.sweep import SecondOrderFit
 from pneuhaptic.models.controller import ControllerModels
 from pneuhaptic.physics.supply import SupplyParams
+from pneuhaptic.procedures.sweep import sweep_test
 from pneuhaptic.sim.components import BladderParams
 from pneuhaptic.sim.mechanisms import LineParams, LoadCellParams, RobotParams, ValveSpreadParams
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.units import fahrenheit_to_kelvin
+from pneuhaptic.workflows.cases import evaluate, table1
 
 CURVES = ("C1", "C2", "C3", "C4")
 RATES = (2.0, 4.0, 8.0, 20.0)

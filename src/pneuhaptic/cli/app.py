@@ -8,7 +8,7 @@ work starts and end with a one-line error naming the flag or file and exit code 
 (``--debug``, accepted before or after the command, shows the traceback).
 
 Each command lives in its own module (``cli/<command>.py``: ``add_parser`` and ``run``),
-parsing and printing only; the work is done by :mod:`pneuhaptic.experiments` and
+parsing and printing only; the work is done by :mod:`pneuhaptic.workflows` and
 :mod:`pneuhaptic.report`. Every ``--help`` shows the defaults. Shell completion works
 when the optional ``argcomplete`` package is installed:
 ``eval "$(register-python-argcomplete pneuhaptic)"``.

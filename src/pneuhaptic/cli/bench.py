@@ -11,7 +11,7 @@ from .common import info, load_params, number
 from .options import add_params_arg, add_pwm_arg
 
 PROCEDURES = ("force", "flow", "sweep", "volume", "sealed", "step")
-"""The bench procedures (``bench.procedures.PROCEDURES``, spelled out here so that parsing the
+"""The bench procedures (``procedures.catalog.PROCEDURES``, spelled out here so that parsing the
 command line does not import the twin; a test keeps the two equal)."""
 
 
@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
         Exit code.
     """
     from .. import __version__
-    from ..bench.log import BenchStream
-    from ..bench.procedures import run_procedure
+    from ..procedures.catalog import run_procedure
+    from ..procedures.log import BenchStream
 
     params = load_params(args.params, args.pwm_hz)
     start = {"software": f"pneuhaptic {__version__}", "procedure": args.procedure}

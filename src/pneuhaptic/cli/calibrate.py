@@ -1,6 +1,6 @@
 """``pneuhaptic calibrate``: a twin of your own rig, fitted to your bench logs.
 
-Parsing and printing only; the fit is :func:`pneuhaptic.experiments.calibrate.calibrate`,
+Parsing and printing only; the fit is :func:`pneuhaptic.workflows.calibrate.calibrate`,
 the report :func:`pneuhaptic.report.calibrate.write_report`.
 """
 
@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..experiments.calibrate import calibrate
+    from ..workflows.calibrate import calibrate
 
     start = load_params(args.params)
     logs, sources = _read(args)

@@ -59,7 +59,7 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..design.spec import load_spec
+    from ..studies.spec import load_spec
 
     args.spec_obj = load_spec(args.spec)
     args.params_obj = load_params(args.params)
@@ -79,9 +79,9 @@ def run(args: argparse.Namespace) -> int:
     int
         0.
     """
-    from ..design.analysis import summary
-    from ..design.runner import run_sweep
     from ..progress import progress
+    from ..studies.analysis import summary
+    from ..studies.runner import run_sweep
 
     spec = args.spec_obj
     t0 = time.perf_counter()

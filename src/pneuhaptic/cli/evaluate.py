@@ -170,10 +170,10 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..experiments import evaluate as ev
     from ..progress import progress
     from ..report.tables import format_metrics, format_table1
     from ..sim.faults import Fault
+    from ..workflows import evaluate as ev
 
     params = load_params(args.params, args.pwm_hz)
     supply = params.environment.supply_psig if args.supply_psi is None else args.supply_psi
@@ -196,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args)
     if config is None and args.controller != "smc-paper" and args.flow_in and args.flow_out:
-        from ..experiments import controllers as cc
+        from ..workflows import controllers as cc
 
         config = cc.tune(design_inputs(args, models, params), [ev.as_curve(c) for c in curves],
                          rates)

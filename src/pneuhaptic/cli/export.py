@@ -3,7 +3,7 @@
 ``export c`` writes ``pneuhaptic_ctrl.c``/``.h`` (and a JSON sidecar) for a controller, with
 the device side of the serial protocol next to it (``export device`` writes only that);
 ``export verify DIR LOG...`` compiles it with the system C compiler and replays evaluation
-logs through it and the Python kernel (:mod:`pneuhaptic.embedded`, ``docs/embedded.md``).
+logs through it and the Python kernel (:mod:`pneuhaptic.export`, ``docs/embedded.md``).
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def _config(path: str | None) -> dict[str, Any]:
 
 def _controller(args: argparse.Namespace) -> Any:
     from ..control.smc import ForceController
-    from ..embedded.inloop import evaluate_kwargs
+    from ..export.inloop import evaluate_kwargs
     from ..terrain.curves import get_curve
 
     if args.controller == "smc-paper" and args.paper_gains_rate is None:
@@ -152,7 +152,7 @@ def run_c(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..embedded.codegen import export_controller
+    from ..export.codegen import export_controller
 
     ctrl = _controller(args)
     built = ctrl.build(args.rate_hz)
@@ -199,8 +199,8 @@ def check_verify(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..embedded.codegen import load_export
-    from ..embedded.verify import read_replay_log
+    from ..export.codegen import load_export
+    from ..export.verify import read_replay_log
 
     load_export(args.dir)
     for log in args.logs:
@@ -222,9 +222,9 @@ def run_verify(args: argparse.Namespace) -> int:
     """
     import tempfile
 
-    from ..embedded.build import check_compiles
-    from ..embedded.codegen import load_export
-    from ..embedded.verify import verify
+    from ..export.build import check_compiles
+    from ..export.codegen import load_export
+    from ..export.verify import verify
 
     ex = load_export(args.dir)
     with tempfile.TemporaryDirectory(prefix="pneuhaptic_verify_") as work:

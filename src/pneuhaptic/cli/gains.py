@@ -79,7 +79,7 @@ def load_config(args: argparse.Namespace) -> dict[str, Any] | None:
     -------
     dict or None
     """
-    from ..experiments.controllers import read_config
+    from ..workflows.controllers import read_config
 
     if not getattr(args, "controller_config", None):
         return None

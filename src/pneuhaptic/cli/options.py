@@ -208,7 +208,7 @@ def controller_models(args: argparse.Namespace, *, supply_psi: float) -> Control
     -------
     pneuhaptic.models.controller.ControllerModels
     """
-    from ..experiments.evaluate import controller_models as from_files
+    from ..workflows.evaluate import controller_models as from_files
 
     return from_files(args.force_model, args.flow_in, args.flow_out, args.volume_model,
                       supply_psi=supply_psi)
@@ -229,13 +229,13 @@ def design_inputs(args: argparse.Namespace, models: ControllerModels, params: Tw
         The bench settings: PWM frequency [Hz] and the controller's sample rate [Hz].
     **kwargs
         ``margin`` [-] and ``valve_delay_s`` [s], as
-        :func:`pneuhaptic.experiments.controllers.inputs_from_files` takes them.
+        :func:`pneuhaptic.workflows.controllers.inputs_from_files` takes them.
 
     Returns
     -------
     pneuhaptic.control.design.DesignInputs
     """
-    from ..experiments.controllers import inputs_from_files
+    from ..workflows.controllers import inputs_from_files
 
     return inputs_from_files(models, args.flow_in, args.flow_out, args.volume_model,
                              pwm_hz=params.pwm_hz, sample_rate_hz=params.sensors.sample_rate_hz,

@@ -80,10 +80,10 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..experiments import reproduce
     from ..report.html import write_report
     from ..report.tables import format_summary
     from ..sim.faults import Fault
+    from ..workflows import reproduce
 
     faults = tuple(Fault.parse(f) for f in args.fault)
     result = reproduce.run(args.out, quick=args.quick, params=load_params(args.params),

@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..experiments import simulate as sim
+    from ..workflows import simulate as sim
 
     params = load_params(args.params, args.pwm_hz)
     profile = sim.make_profile(args.profile, depth_mm=args.depth_mm, rate_mm_s=args.rate_mm_s,

@@ -111,8 +111,8 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..experiments import controllers as cc
     from ..terrain.curves import get_curve
+    from ..workflows import controllers as cc
     from .evaluate import parse_rates
 
     params = load_params(args.params)

@@ -2,7 +2,7 @@
 an in-memory link in emulator time.
 
 The controller is the compiled impedance controller (:class:`~pneuhaptic.control.smc.
-ForceController`) built as the evaluation builds it (:func:`~pneuhaptic.experiments.cases.
+ForceController`) built as the evaluation builds it (:func:`~pneuhaptic.workflows.cases.
 run_case`): the paper's gains for the curve and rate, the models it is given, the bench's
 PWM rate. The compression profile is the evaluation's (hold 1 s, 20 mm at the rate, hold,
 release, three cycles), imposed by the twin (or the emulator, from its handshake on).
@@ -19,7 +19,6 @@ import pandas as pd
 
 from ..control.base import CompiledController
 from ..control.smc import ForceController, paper_gains
-from ..experiments.cases import as_curve, tracking_stats
 from ..io.writers import StreamingLog
 from ..models.controller import ControllerModels
 from ..models.workspace import Workspace
@@ -27,6 +26,7 @@ from ..sim.backend import BenchSetup, TwinBackend
 from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..terrain.curves import TerrainCurve
+from ..workflows.cases import as_curve, tracking_stats
 from .emulator import Emulator
 from .host import SerialBackend
 from .links import LinkFault, LoopbackPair

@@ -1,6 +1,6 @@
 """V0, the heat-transfer time and the volume curve from sealed compressions (the gas ODE).
 
-The log is :func:`pneuhaptic.bench.sealed.sealed_test`'s: sealed compressions at two rates,
+The log is :func:`pneuhaptic.procedures.sealed.sealed_test`'s: sealed compressions at two rates,
 each held at depth. The gas keeps its heat-capacity ratio gamma = 1.4
 (:data:`~pneuhaptic.models.volume.AIR_HEAT_CAPACITY_RATIO`) and exchanges heat with walls
 at ambient temperature with a time constant tau (:mod:`.sealed_ode`); what the compressions

@@ -1,4 +1,4 @@
-"""A valve's dead time from duty steps (:func:`pneuhaptic.bench.step.step_test`'s log).
+"""A valve's dead time from duty steps (:func:`pneuhaptic.procedures.step.step_test`'s log).
 
 For each step (a segment whose valve duty column rises from 0):
 

@@ -7,7 +7,7 @@ approximation: the gas keeps gamma = 1.4 and exchanges heat with the walls, so b
 those limits no single n is right (a 4 s compression with a 0.6 s heat-transfer time
 overstates V0 by more than 10 % at n = 1.4). n is the user's assumption, a hyperparameter,
 never the twin's value. With a log of compressions at two rates held at depth
-(:func:`pneuhaptic.bench.sealed.sealed_test`), :class:`pneuhaptic.ident.sealed.SealedChamberModel`
+(:func:`pneuhaptic.procedures.sealed.sealed_test`), :class:`pneuhaptic.ident.sealed.SealedChamberModel`
 fits V0 and the heat-transfer time instead; ``reproduce`` uses that.
 
 The pressure ratio fixes the volume only up to the scale V0. The scale comes from the

@@ -7,7 +7,7 @@ Two kinds of numbers live here, and the import contract (``pyproject.toml``,
   curves of Fig. 11): these may feed the default twin's calibration and the defaults of
   the controller, as a user copying the paper's models would;
 * **held-out results** (:mod:`pneuhaptic.paper.heldout`: Table 1): the tracking errors
-  that the twin is checked against. Only ``experiments/`` and ``report/`` may import that
+  that the twin is checked against. Only ``workflows/`` and ``report/`` may import that
   module, so that no parameter of the twin, estimator or controller can be tuned to them.
 
 Units are the paper's: z [mm], P [psi gauge], F [N], duty [%], L [Lohm], omega [rad/s].

@@ -1,6 +1,6 @@
 """HELD OUT: the paper's closed-loop results, the check the twin is validated against.
 
-Only ``pneuhaptic.experiments`` and ``pneuhaptic.report`` may import this module (the
+Only ``pneuhaptic.workflows`` and ``pneuhaptic.report`` may import this module (the
 import contract in ``pyproject.toml`` enforces it): no twin parameter, estimator or
 controller may be tuned to these numbers.
 """

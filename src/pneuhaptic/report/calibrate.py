@@ -18,9 +18,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..experiments.calibrate import Calibration
-from ..experiments.calibrate_replay import Replay
-from ..experiments.calibrate_sim import quiet, run_replay
+from ..workflows.calibrate import Calibration
+from ..workflows.calibrate_replay import Replay
+from ..workflows.calibrate_sim import quiet, run_replay
 from .figures import save_figure
 
 UNITS = {"force_N": "force [N]", "pressure_psi": "pressure [psi gauge]", "flow_lpm": "flow [L/min]"}

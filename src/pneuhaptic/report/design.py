@@ -17,8 +17,8 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..design.analysis import GOAL_HZ, ok_rows, pareto, partial_dependence, swept_levers
-from ..design.levers import LEVERS
+from ..studies.analysis import GOAL_HZ, ok_rows, pareto, partial_dependence, swept_levers
+from ..studies.levers import LEVERS
 from .figures import WIDTH_IN, save_figure
 
 _METRICS = (("bandwidth_hz", "bandwidth [Hz]", "{:.2f}"), ("track_mean_N", "tracking mean [N]", "{:.2f}"),
@@ -39,7 +39,7 @@ def plot_partial_dependence(ax: Axes, table: pd.DataFrame, lever: str, *,
     table : pandas.DataFrame
         Sweep table.
     lever : str
-        Lever name (its unit from :data:`~pneuhaptic.design.levers.LEVERS`).
+        Lever name (its unit from :data:`~pneuhaptic.studies.levers.LEVERS`).
     goal_hz : float
         Goal line [Hz].
     start : float, optional
@@ -122,7 +122,7 @@ def write_design_report(table: pd.DataFrame, summary: dict[str, Any], out: str |
     table : pandas.DataFrame
         Sweep table.
     summary : dict
-        :func:`~pneuhaptic.design.analysis.summary` of the table.
+        :func:`~pneuhaptic.studies.analysis.summary` of the table.
     out : str or pathlib.Path
         Folder.
 

@@ -13,9 +13,9 @@ from typing import Any
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ..experiments.evaluate import CaseResult, time_response_runs
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
+from ..workflows.evaluate import CaseResult, time_response_runs
 from . import plots
 from .sections import describe_runs
 
@@ -166,7 +166,7 @@ def tracking_grid_figure(workspace: Workspace, results: Sequence[CaseResult], pa
     ----------
     workspace : pneuhaptic.models.workspace.Workspace
         Force band [N] over compression [mm] of the controller's force model.
-    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+    results : sequence of pneuhaptic.workflows.evaluate.CaseResult
         The evaluation runs.
     path : str or pathlib.Path
         PNG to write (SVG beside it).
@@ -224,7 +224,7 @@ def time_response_figure(result: CaseResult, path: str | Path, *, title: str) ->
 
     Parameters
     ----------
-    result : pneuhaptic.experiments.evaluate.CaseResult
+    result : pneuhaptic.workflows.evaluate.CaseResult
         The run to plot.
     path : str or pathlib.Path
         PNG to write (SVG beside it).
@@ -251,13 +251,13 @@ def time_response_figures(results: Sequence[CaseResult], folder: str | Path, *,
                           curves: Sequence[str] | None = None) -> dict[str, tuple[Path, str]]:
     """Time responses: the paper's Figs. 13 and 14 and the same plot for the other curves.
 
-    Figs. 13 and 14 are the runs :func:`~pneuhaptic.experiments.evaluate.time_response_runs`
+    Figs. 13 and 14 are the runs :func:`~pneuhaptic.workflows.evaluate.time_response_runs`
     picks (C3 at 2 and 20 mm/s), those present in ``results``. Every other chosen curve gets
     the same plot at its slowest and its fastest evaluated rate.
 
     Parameters
     ----------
-    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+    results : sequence of pneuhaptic.workflows.evaluate.CaseResult
         The sliding-mode evaluation runs.
     folder : str or pathlib.Path
         Folder for ``fig13_c3_2mms.png``, ``fig14_c3_20mms.png`` and
@@ -306,7 +306,7 @@ def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult], fold
     ----------
     workspace : pneuhaptic.models.workspace.Workspace
         Band of the controller's force model.
-    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+    results : sequence of pneuhaptic.workflows.evaluate.CaseResult
         Sliding-mode evaluation runs.
     folder : str or pathlib.Path
         Folder for the PNG and SVG files.

@@ -12,12 +12,12 @@ import html
 from pathlib import Path
 
 from .. import paper
-from ..experiments.cases import CURVES
-from ..experiments.reproduce import ReproduceResult
 from ..io.logs import read_log
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
+from ..workflows.cases import CURVES
+from ..workflows.reproduce import ReproduceResult
 from . import figures as F
 from .controllers import controllers_html
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
@@ -129,8 +129,8 @@ def write_report(result: ReproduceResult) -> Path:
 
     Parameters
     ----------
-    result : pneuhaptic.experiments.reproduce.ReproduceResult
-        What :func:`pneuhaptic.experiments.reproduce.run` returned.
+    result : pneuhaptic.workflows.reproduce.ReproduceResult
+        What :func:`pneuhaptic.workflows.reproduce.run` returned.
 
     Returns
     -------

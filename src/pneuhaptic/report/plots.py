@@ -233,7 +233,7 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
         Axes to draw on.
     workspace : pneuhaptic.models.workspace.Workspace
         Force band [N] over compression [mm] of the controller's force model.
-    result : pneuhaptic.experiments.evaluate.CaseResult, optional
+    result : pneuhaptic.workflows.evaluate.CaseResult, optional
         The run (its ``frame`` has ``z_mm`` [mm], ``force_N`` and ``force_des_N`` [N]);
         ``None`` draws the band only.
     curve : str, optional
@@ -283,7 +283,7 @@ def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str
         Upper axes: ``q_des_lpm`` [L/min] against time [s].
     ax_force : matplotlib.axes.Axes
         Lower axes: ``force_des_N`` and ``force_N`` [N] against time [s].
-    result : pneuhaptic.experiments.evaluate.CaseResult
+    result : pneuhaptic.workflows.evaluate.CaseResult
         The run whose ``frame`` is plotted.
     title : str
         Title of the upper axes.

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import provenance as _provenance
-from ..experiments.cases import CaseResult
+from ..workflows.cases import CaseResult
 
 #: Ratio (twin / paper mean error) inside which a Table 1 cell counts as reproduced.
 RATIO_BAND = (0.5, 2.0)
@@ -54,7 +54,7 @@ def describe_runs(results: Sequence[CaseResult]) -> str:
 
     Parameters
     ----------
-    results : sequence of pneuhaptic.experiments.evaluate.CaseResult
+    results : sequence of pneuhaptic.workflows.evaluate.CaseResult
         The evaluation runs (curves and rates in the order evaluated).
 
     Returns

@@ -13,7 +13,7 @@ def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = No
     Parameters
     ----------
     ours : dict
-        ``{curve: {rate: {"mean_N", "std_N", ...}}}`` as :func:`~pneuhaptic.experiments.evaluate.table1`.
+        ``{curve: {rate: {"mean_N", "std_N", ...}}}`` as :func:`~pneuhaptic.workflows.evaluate.table1`.
     reference : dict, optional
         The same shape for the right-hand column (default: the paper's Table 1).
 
@@ -67,7 +67,7 @@ def format_controllers(tables: dict[str, dict[str, Any]]) -> str:
     Parameters
     ----------
     tables : dict
-        Controller name -> :func:`~pneuhaptic.experiments.evaluate.table1`.
+        Controller name -> :func:`~pneuhaptic.workflows.evaluate.table1`.
 
     Returns
     -------
@@ -101,7 +101,7 @@ def summary_rows(doc: dict[str, Any]) -> list[tuple[str, float, float | None, tu
     Parameters
     ----------
     doc : dict
-        The results.json document (:class:`~pneuhaptic.experiments.reproduce.ReproduceResult`).
+        The results.json document (:class:`~pneuhaptic.workflows.reproduce.ReproduceResult`).
 
     Returns
     -------

@@ -17,11 +17,11 @@ import json
 import warnings
 
 from .. import __version__
-from ..bench import procedures as pr
 from ..errors import PneuhapticWarning
 from ..ident.force import PolynomialForceModel
 from ..models.controller import ControllerModels
 from ..models.force import ForceModel
+from ..procedures import catalog as pr
 from ..sim.loops import cache_dir
 from ..sim.params import TwinParams
 
