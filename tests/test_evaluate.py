@@ -1,14 +1,18 @@
-"""The held-out validation: Table 1 on the twin against the paper's pattern."""
+"""Table 1 on the twin: the physical pattern of the tracking errors.
+
+The paper's Table 1 is held out (never a tuning target, never a band of a test), so these
+tests check only what physics says of the errors, not their agreement with the paper.
+"""
 
 import numpy as np
 import pytest
 
-from pneuhaptic.workflows.evaluate import PAPER_TABLE1, evaluate, table1
+from pneuhaptic.workflows.evaluate import evaluate, table1
 
 
 @pytest.fixture(scope="module")
 def results():
-    # the like-for-like held-out check: the paper's law as printed with the paper's gains
+    # the paper's law as printed with the paper's gains
     return evaluate(jobs=2, law="smc-paper")
 
 
@@ -19,12 +23,7 @@ def test_table1_pattern(results):
         means = [tab[c][r]["mean_N"] for r in rates]
         assert means[0] < means[-1]  # error grows with the rate
         assert all(tab[c][r]["n_samples"] > 500 for r in rates)
-        # every cell within a factor of 3.5 of the paper (the twin's measured agreement; see
-        # docs/validation.md for where and why it departs by more than a factor of 2)
-        for r in rates:
-            ratio = tab[c][r]["mean_N"] / PAPER_TABLE1[c][r][0]
-            assert 1 / 3.5 < ratio < 3.5, (c, r, ratio)
-    for r in rates:  # C4, double stiffness, is the hardest at every rate
+    for r in rates:  # C4, double stiffness (twice the force rate to follow), is the hardest
         assert tab["C4"][r]["mean_N"] == max(tab[c][r]["mean_N"] for c in tab)
 
 
