@@ -34,3 +34,30 @@ def test_no_module_over_350_lines_without_a_reason():
             if "Long module:" not in doc:
                 long.append(f"{f.relative_to(ROOT)} ({n} lines)")
     assert not long, "modules over 350 lines without a reason: " + ", ".join(long)
+
+
+def _imported_modules(tree: ast.AST) -> list[str]:
+    """Modules a file imports (absolute names; relative ``from`` imports as ``.name``)."""
+    found = []
+    for node in ast.walk(tree):  # the code only: a generated module's template is a string
+        if isinstance(node, ast.Import):
+            found += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            found.append("." * node.level + (node.module or ""))
+    return found
+
+
+def test_kernels_take_njit_from_the_jit_module():
+    """Only ``pneuhaptic.jit`` (and ``codecache``) import numba: a kernel module takes ``njit``
+    from it, so the code cache is installed before any ``@njit(cache=True)`` is decorated,
+    whichever module is imported first."""
+    direct, users = [], 0
+    for f in sorted(PACKAGE.rglob("*.py")):
+        mods = _imported_modules(ast.parse(f.read_text()))
+        if f.name in ("jit.py", "codecache.py") and f.parent == PACKAGE:
+            continue
+        if any(m == "numba" or m.startswith("numba.") for m in mods):
+            direct.append(str(f.relative_to(ROOT)))
+        users += any(m.lstrip(".") == "jit" for m in mods)
+    assert not direct, "import njit from pneuhaptic.jit, not numba: " + ", ".join(direct)
+    assert users >= 25  # the kernel modules (30 in 2026-12) were found

@@ -2,12 +2,10 @@
 
 A digital twin of the Smart Shoe bladder bench (Baum and Minor), system identification
 from bench logs, sliding-mode impedance control, and the paper's evaluation.
+
+Importing the package imports nothing else: numba and the kernels load with the modules
+that use them (each kernel module takes ``njit`` from :mod:`pneuhaptic.jit`, which installs
+the code cache of :mod:`pneuhaptic.codecache` first).
 """
 
 __version__ = "0.1.0"
-
-from .codecache import install as _install_code_cache
-
-# before any module defines a kernel: numba's disk cache of pneuhaptic's kernels is keyed on
-# every source of the package they import, not only their own file (see codecache)
-_install_code_cache()

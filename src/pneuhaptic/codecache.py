@@ -23,8 +23,9 @@ defined in a different file" (numba#8359); a fix that would stamp the dependenci
 cached caller in ``sim/integrator.py`` would run the old law, and after a layout change
 a cached controller loop reads its parameters at the old offsets (the shoe did, after #13).
 
-The remedy here works for the whole package at once. :func:`install` (called by
-``pneuhaptic/__init__.py`` before any module defines a kernel) puts :class:`ClosureLocator`
+The remedy here works for the whole package at once. :func:`install` (run by
+:mod:`pneuhaptic.jit` on import, the module every kernel module takes ``njit`` from, so
+before any kernel is defined) puts :class:`ClosureLocator`
 first in numba's list of cache locators (``CacheImpl._locator_classes``, a private
 attribute, on ``_CacheImpl`` in older releases; numba asks each class in turn, so functions
 of other packages keep numba's own locators; the public ``NUMBA_CACHE_LOCATOR_CLASSES`` of
@@ -317,7 +318,7 @@ def install(root: str | os.PathLike[str] | None = None) -> None:
     """Key numba's disk cache of every function under ``root`` on the sources it imports.
 
     Idempotent; must run before the modules under ``root`` define their kernels
-    (``pneuhaptic/__init__.py`` calls it for the package).
+    (:mod:`pneuhaptic.jit` calls it for the package when a kernel module imports ``njit``).
 
     Parameters
     ----------

@@ -45,8 +45,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 from ..physics.lee import K_AIR, lee_coefficient, lee_flow_coef
 from ..units import PA_PER_PSI, R_AIR_J_KG_K, STD_DENSITY_KG_M3

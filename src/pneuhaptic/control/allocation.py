@@ -27,8 +27,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 from ..models.flow import AllocationParams, FlowMap
 from ..physics.lee import K_AIR, lohm_drive

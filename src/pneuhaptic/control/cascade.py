@@ -33,8 +33,8 @@ kernel and of the actuator layer.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from .force_model import K
 
 

@@ -9,8 +9,8 @@ increasing), then the desired forces ``force_n`` [N] (n values). The offsets of
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 from ..terrain.curves import TerrainCurve
 

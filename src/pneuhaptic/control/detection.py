@@ -66,8 +66,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 
 FROZEN_SAMPLES = 30

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ..jit import njit
 
 
 def lowpass_alpha(cutoff_hz: float, dt: float) -> float:

@@ -8,8 +8,8 @@ those of the one compiled eq. 4, :func:`pneuhaptic.physics.force.eq4_with_partia
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 from ..models.force import ForceModel
 from ..physics.force import eq4_with_partials

@@ -53,8 +53,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..physics.geometry import contact_area_m2, volume_m3
 from ..units import PA_PER_PSI
 from .allocation import allocate

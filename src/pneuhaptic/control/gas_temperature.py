@@ -42,8 +42,8 @@ width covers ``theta`` within 20 %).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..units import STD_PRESSURE_PA
 
 THETA_BOUNDS = (0.5, 2.0)

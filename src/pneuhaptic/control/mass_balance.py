@@ -66,8 +66,8 @@ in :mod:`.gas_temperature`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..layout import Layout
 from ..units import PA_PER_PSI, STD_PRESSURE_PA
 from .allocation import A as AL

@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..errors import ParameterError
+from ..jit import njit
 from ..layout import Layout
 from .base import CompiledController
 from .signals import C

@@ -37,9 +37,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..errors import ParameterError
+from ..jit import njit
 from ..layout import Layout
 from ..models.flow import AllocationParams
 from ..models.volume import AIR_HEAT_CAPACITY_RATIO

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..units import PA_PER_PSI
 from .signals import ST_INFLOW_LIMIT, ST_OVERPRESSURE, ST_SAFE, C
 

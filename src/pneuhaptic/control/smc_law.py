@@ -48,8 +48,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ..jit import njit
 from ..physics.lee import lohm_drive
 from ..units import PA_PER_PSI, STD_PRESSURE_PA
 from .allocation import A, map_flow_std

@@ -33,12 +33,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
 from ..control.force_step import FORCE_STATE, force_tracking_step
 from ..control.signals import CMD, MEAS, C, M
 from ..control.smc import initial_force_state
 from ..errors import LogFormatError, PneuhapticError
+from ..jit import njit
 from ..units import PA_PER_PSI
 from .bounds import float32_bound
 from .build import CController, load

@@ -12,7 +12,7 @@ damping and hysteresis (:mod:`pneuhaptic.sim.gas`).
 
 from __future__ import annotations
 
-from numba import njit
+from ..jit import njit
 
 
 @njit(cache=True, inline="always")

@@ -14,8 +14,7 @@ eq. 4 the area peaks at 13 mm (2.86e-3 m^2, a 60 mm circle) and 20 mm of compres
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import njit
 from ..units import PA_PER_PSI
 
 _MM3_PER_M3_SCALE = 1e-3 / PA_PER_PSI  # (N mm / psi) -> m^3

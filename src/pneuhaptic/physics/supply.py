@@ -26,9 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from numba import njit
-
 from ..errors import ParameterError
+from ..jit import njit
 
 _KG_S_PER_SLPM = 1.0e-3 / 60.0 * 1.2041
 """Mass flow of one standard L/min of air (20 degC, 1 atm) [kg/s]; for the docstrings'

@@ -25,12 +25,12 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from ..control.force_model import force_model
 from ..control.force_step import P as FP
 from ..control.force_step import force_tracking_step
 from ..control.signals import ST_IMMEDIATE, ST_OVERPRESSURE, ST_SAFE, C, M
+from ..jit import njit
 from ..layout import Layout
 from ..units import PA_PER_PSI
 

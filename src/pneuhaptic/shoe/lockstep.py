@@ -41,9 +41,9 @@ import sys
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from ..codecache import sources_digest, write_if_changed
+from ..jit import njit
 from ..layout import Layout
 from ..physics.lee import lee_flow_coef
 from ..physics.supply import relax_supply_pa, supply_pressure_pa

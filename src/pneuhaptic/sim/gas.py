@@ -29,8 +29,7 @@ flows into one :func:`~pneuhaptic.physics.supply.supply_pressure_pa`.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import njit
 from ..physics.force import quasi_static_force_n
 from ..physics.geometry import contact_area_m2, volume_m3
 from ..physics.lee import lee_flow_coef

@@ -19,8 +19,8 @@ imports, so an edit of any of them recompiles it.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from ..physics.geometry import volume_m3
 from ..physics.lee import lee_coefficient
 from ..units import R_AIR_J_KG_K

@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
 
 from ..codecache import sources_digest, write_if_changed
+from ..jit import njit, prange
 from .layouts import N_VALVES, VS, L, W
 from .tick import scratch, tick
 from .valves import reset_valves

@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..jit import njit
 from .gas import plate, temperature_k
 from .layouts import (
     F_FORCE_DRIFT,

@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..control.actuator import D, actuate
+from ..jit import njit
 from ..units import M3S_PER_LPM, PA_PER_PSI
 from .gas import KG_S_PER_SLPM
 from .integrator import advance

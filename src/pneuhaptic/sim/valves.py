@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..control.actuator import D
+from ..jit import njit
 from .layouts import N_VALVES, PWM, VALVE_IN, VS, VSTATE, P, V, W
 from .profiles import EPS_T
 
