@@ -294,6 +294,10 @@ def test_main_turns_on_argcomplete_when_installed(monkeypatch):
     fake = types.ModuleType("argcomplete")
     fake.autocomplete = lambda parser, **kw: calls.append(parser)  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "argcomplete", fake)
+    monkeypatch.delenv("_ARGCOMPLETE", raising=False)
+    assert main(["params", "show"]) == 0
+    assert not calls  # not a completion request: argcomplete is left alone
+    monkeypatch.setenv("_ARGCOMPLETE", "1")  # the shell's completion hook sets it
     assert main(["params", "show"]) == 0
     assert len(calls) == 1 and calls[0].prog == "pneuhaptic"
     monkeypatch.setitem(sys.modules, "argcomplete", None)  # not installed: still works

@@ -17,6 +17,7 @@ when the optional ``argcomplete`` package is installed:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Iterator
@@ -87,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _enable_completion(parser: argparse.ArgumentParser) -> None:
+    if "_ARGCOMPLETE" not in os.environ:  # not a completion request: argcomplete would return
+        return
     try:
         import argcomplete
     except ImportError:  # optional: completion only where it is installed

@@ -6,7 +6,6 @@ parameter files and JSON output. Flag blocks that several commands share (logs, 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -14,7 +13,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import PneuhapticError
-from ..io.logs import json_default
 
 if TYPE_CHECKING:
     from ..sim.params import TwinParams
@@ -233,6 +231,10 @@ def emit_json(obj: Any) -> None:
     obj : Any
         JSON-serialisable object (numpy values and paths allowed).
     """
+    import json
+
+    from ..io.writers import json_default
+
     sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
 
 

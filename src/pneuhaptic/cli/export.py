@@ -9,8 +9,6 @@ logs through it and the Python kernel (:mod:`pneuhaptic.export`, ``docs/embedded
 from __future__ import annotations
 
 import argparse
-import tomllib
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +84,9 @@ def add_parser(sub: Any) -> None:
 
 
 def _config(path: str | None) -> dict[str, Any]:
+    import tomllib
+    from dataclasses import fields
+
     from ..control.smc import ForceController
 
     if path is None:

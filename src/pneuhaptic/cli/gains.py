@@ -6,8 +6,29 @@ import argparse
 import math
 from typing import Any
 
-from ..control.design import GAIN_NAMES
 from ..errors import PneuhapticError
+
+#: Gain names ``--gain NAME=VALUE`` accepts, with unit and meaning
+#: (``control.design.GAIN_NAMES``, spelled out here so that parsing the command line does
+#: not import the controllers; a test keeps the two equal).
+GAIN_NAMES: dict[str, str] = {
+    "beta0_m3_s": "sliding-mode gain beta0 [m^3/s]",
+    "mu_n": "smallest sliding-mode boundary layer [N]",
+    "boundary_bandwidth_rad_s": "balance-condition loop gain lambda [rad/s] (0: mu fixed)",
+    "alloc_error_frac": "relative flow error bound of the allocation [-]",
+    "dfdz_bound_frac": "relative bound of dF/dz [-]",
+    "dfdp_bound_frac": "relative bound of dF/dP and the contact area [-]",
+    "volume_bound_frac": "relative bound of V(z) about the force model's [-]",
+    "kp_m3_s_per_n": "PD proportional gain [m^3/s per N]",
+    "kd_m3_per_n": "PD derivative gain [m^3 per N]",
+    "deadzone_n": "force dead zone half-width [N]",
+    "pressure_gain_rad_s": "cascade pressure-loop gain [rad/s]",
+    "force_integral_rad_s": "cascade force-integral gain [rad/s]",
+    "force_integral_max_n": "cascade force-integral clamp [N]",
+    "lead_s": "cascade curve look-ahead [s]",
+    "pressure_deadzone_n": "cascade pressure dead zone, as force [N]",
+    "flow_deadband_m3_s": "cascade: smallest flow command sent [m^3/s]",
+}
 
 GAIN_HELP = "; ".join(f"{k}: {v}" for k, v in GAIN_NAMES.items())
 

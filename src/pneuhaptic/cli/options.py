@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from ..io.columns import Experiment
 from ..units import STANDARD_ATMOSPHERE_PSIA
 from .common import number
 
@@ -22,6 +21,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from ..control.design import DesignInputs
+    from ..io.columns import Experiment
     from ..models.controller import ControllerModels
     from ..sim.params import TwinParams
 

@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from ..units import PA_PER_PSI
 from .checks import check_memory, check_out
 from .common import emit_json, info, load_params, number
 from .options import add_json_arg, add_params_arg, add_seed_arg
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def add_parser(sub: Any) -> None:
@@ -52,6 +52,9 @@ def add_parser(sub: Any) -> None:
 
 
 def _foot_frame(result: Any) -> pd.DataFrame:
+    import numpy as np
+    import pandas as pd
+
     shoe, ref = result.runs["shoe"], result.runs["reference"]
     cols: dict[str, np.ndarray] = {
         "time_s": shoe.load.t_s, "load_N": shoe.load.force_n,
