@@ -6,6 +6,7 @@ the installed module as a subprocess, end to end.
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -249,6 +250,35 @@ def test_every_help_shows_defaults_and_no_literal_percent(capsys):
     assert "(default: out)" in _help(capsys, "bench") and "outlet" in _help(capsys, "bench")
     assert "eq. 7" in _help(capsys, "identify", "flow")  # --valve has help text
     assert "(default: 20.0)" in _help(capsys, "simulate")
+
+
+def _parsers():
+    from pneuhaptic.cli import build_parser
+
+    def walk(parser, path):
+        yield path, parser
+        for action in parser._actions:
+            if action.__class__.__name__ == "_SubParsersAction":
+                for name, sub in action.choices.items():
+                    yield from walk(sub, [*path, name])
+    return list(walk(build_parser(), []))
+
+
+def test_every_help_shows_each_default_once(capsys):
+    # #29: a help that states its default got a second one appended, "(default: 4) (default: 4.0)"
+    doubled = []
+    for cmd, parser in _parsers():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            if action.help and action.help != "==SUPPRESS==":
+                text = formatter._expand_help(action)  # as --help prints it, unwrapped
+                if text.count("(default") > 1:
+                    doubled.append(f"pneuhaptic {' '.join(cmd)} {'/'.join(action.option_strings)}: {text}")
+        screen = _help(capsys, *cmd)
+        assert not re.search(r"\(default[^()]*\) \(default", screen), cmd
+    assert not doubled, "\n".join(doubled)
+    assert "start (default: 4) --" in _help(capsys)  # the top level states --max-memory-gb's
+    assert "(auto: detect) (default: auto)" in _help(capsys, "identify", "bandwidth")
 
 
 def test_faults_help_and_bandwidth_help_say_what_they_take(capsys):

@@ -28,14 +28,17 @@ class UsageError(PneuhapticError):
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """``--help`` with ``(default: X)`` after every option that has a default.
 
-    Options without a default (None), switches (False) and empty lists show none.
+    Options without a default (None), switches (False) and empty lists show none, nor does
+    a help that states its default itself (``(default: ...)`` in the text), so that each
+    default is shown once.
     """
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         default = action.default
         if (default is None or default is False or default == [] or default is argparse.SUPPRESS
-                or "%(default)" in text or not (action.option_strings or action.nargs == "?")):
+                or "%(default)" in text or "(default" in text
+                or not (action.option_strings or action.nargs == "?")):
             return text
         return text + " (default: %(default)s)"
 

@@ -77,7 +77,7 @@ def add_models(ident: Any) -> None:
     p = ident.add_parser("bandwidth", help="closed-loop bandwidth, eq. 8 fit (Fig. 8)")
     add_log_args(p, many=False)
     p.add_argument("--method", choices=["auto", "stepped", "chirp"], default="auto",
-                   help="stepped sine or chirp estimate (default: detect)")
+                   help="stepped sine or chirp estimate (auto: detect)")
     p.add_argument("--fit", choices=["auto", "complex", "magnitude"], default="auto",
                    help="complex fit with gain and delay, or the paper's fixed-DC magnitude fit "
                         "(auto: complex unless the phase leads eq. 8)")
