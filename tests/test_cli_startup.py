@@ -115,3 +115,11 @@ def test_choices_of_the_command_line_are_the_librarys():
     bandwidth = _choices("identify", "bandwidth")
     assert bandwidth["method"] == list(get_args(SweepMethod))
     assert sorted(bandwidth["fit"]) == sorted(get_args(FitKind))
+
+
+def test_flow_columns_of_the_command_line_are_the_estimators():
+    # identify flow reads (or refuses) its logs before importing the estimator
+    from pneuhaptic.cli.identify import FLOW_COLUMNS
+    from pneuhaptic.ident.flow import PowerFlowModel
+
+    assert FLOW_COLUMNS == {v: PowerFlowModel(v).required_columns() for v in ("in", "out")}

@@ -122,15 +122,14 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
-    from ..sim.faults import Fault
-
-    params = load_params(args.params, args.pwm_hz)
-    check_relief(f"--params {args.params or '(default twin)'}", params)
-    rates = parse_rates(args.rates)
+    rates = parse_rates(args.rates)  # the flags' syntax first: refused before the twin loads
     curves = split_names(args.curves)
     n_curves = len(curves)
     if n_curves == 0:
         raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
+    parse_gains(args.gain)
+    params = load_params(args.params, args.pwm_hz)
+    check_relief(f"--params {args.params or '(default twin)'}", params)
     check_curves("--curves", curves, curve_columns(args))
     durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
     fs = params.sensors.sample_rate_hz
@@ -144,10 +143,11 @@ def check(args: argparse.Namespace) -> None:
         check_pressure("--supply-psi", args.supply_psi, lo=0.0, hi=min(twin_supply, P_SENSOR_MAX),
                        why=f"above 0, at most the twin's supply of {twin_supply:g} psig, which "
                            "sets the controller's inflow limit")
+    from ..sim.faults import Fault
+
     check_faults("--fault", [Fault.parse(f) for f in args.fault], min(durations))
     check_out("--out", args.out, folder=True)
     load_model_files(args)
-    parse_gains(args.gain)
     config = load_config(args)
     if config is not None and args.controller != "smc-paper":
         missing = [c for c in curves if c not in config["curves"]]

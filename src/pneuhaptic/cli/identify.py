@@ -4,12 +4,24 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import PneuhapticError
 from .checks import check_out, load_model
 from .common import emit_json, number
 from .options import add_log_args, add_pwm_arg, read_logs, source
+
+if TYPE_CHECKING:
+    from ..ident.sealed import SealedChamberModel
+    from ..ident.volume import VolumeModel
+
+#: Columns a flow test's log needs, per valve (``PowerFlowModel.required_columns``, spelled
+#: out here so that a log is read, or refused, before the estimator's libraries load; a test
+#: keeps the two equal).
+FLOW_COLUMNS: dict[str, list[str]] = {
+    "in": ["pressure_psi", "flow_lpm", "duty_in_pct"],
+    "out": ["pressure_psi", "flow_lpm", "duty_out_pct"],
+}
 
 
 def add_parser(sub: Any) -> Any:
@@ -152,9 +164,9 @@ def run_force(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..ident.force import PolynomialForceModel
-
     frame = read_logs(args, ["z_mm", "pressure_psi", "force_N"], experiment="force")
+    from ..ident.force import PolynomialForceModel  # after the logs: a bad one is refused fast
+
     model = PolynomialForceModel(args.z_order, args.p_order, allow_degenerate=args.allow_degenerate,
                                  subtract_tare=args.subtract_tare).fit(
         frame["z_mm"], frame["pressure_psi"], frame["force_N"], source=source(args))
@@ -186,7 +198,8 @@ def run_flow(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..ident.flow import PowerFlowModel
+    frame = read_logs(args, FLOW_COLUMNS[args.valve], experiment="flow", supply_psi=args.supply_psi)
+    from ..ident.flow import PowerFlowModel  # after the logs: a bad one is refused fast
     from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 
     model = PowerFlowModel(args.valve, atmosphere_psia=args.p_atm_psia,
@@ -194,7 +207,6 @@ def run_flow(args: argparse.Namespace) -> int:
                            flow_floor_lpm=args.flow_floor_lpm,
                            flow_full_scale_lpm=args.flow_full_scale_lpm, pwm_hz=args.pwm_hz,
                            allow_degenerate=args.allow_degenerate)
-    frame = read_logs(args, model.required_columns(), experiment="flow", supply_psi=args.supply_psi)
     model.fit(frame, source=source(args))
     if args.save:
         model.save(args.save)
@@ -225,13 +237,13 @@ def run_bandwidth(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..ident.sweep import SecondOrderFit
-
     frame = read_logs(args, ["time_s", "pressure_des_psi", "pressure_psi"], experiment="sweep")
     if frame["source"].nunique() > 1:
         raise PneuhapticError("identify bandwidth: give one sweep log (each is one experiment)")
     if args.model_hold and args.pwm_hz is None:
         raise PneuhapticError("--model-hold: give the loop's PWM frequency with --pwm-hz")
+    from ..ident.sweep import SecondOrderFit  # after the logs: a bad one is refused fast
+
     fit = SecondOrderFit(fit=args.fit, pwm_hz=args.pwm_hz, model_hold=args.model_hold,
                          allow_degenerate=args.allow_degenerate).fit(
         frame["time_s"], frame["pressure_des_psi"], frame["pressure_psi"], method=args.method,
@@ -263,18 +275,20 @@ def run_volume(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..ident.sealed import SealedChamberModel
-    from ..ident.volume import VolumeModel
     from ..models.force import ForceModel
 
     fm = load_model("--force-model", args.force_model, ForceModel.load)
     model: SealedChamberModel | VolumeModel
     if args.polytropic_exponent is None:
         frame = read_logs(args, ["time_s", "z_mm", "pressure_psi"], experiment="volume")
+        from ..ident.sealed import SealedChamberModel  # after the log: a bad one is refused fast
+
         model = SealedChamberModel(atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
             frame, source=source(args))
     else:
         frame = read_logs(args, ["z_mm", "pressure_psi"], experiment="volume")
+        from ..ident.volume import VolumeModel
+
         model = VolumeModel(polytropic_exponent=args.polytropic_exponent,
                             atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
             frame["z_mm"], frame["pressure_psi"], source=source(args))
