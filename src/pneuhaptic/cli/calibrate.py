@@ -107,10 +107,10 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    logs, sources = _read(args)  # a bad log is refused before the twin's libraries load
+    start = load_params(args.params)
     from ..workflows.calibrate import calibrate
 
-    start = load_params(args.params)
-    logs, sources = _read(args)
     cal = calibrate(logs, start=start, sources=sources, progress=info)
     cal.params.save(args.out)
     doc = cal.to_json()

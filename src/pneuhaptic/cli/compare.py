@@ -27,7 +27,20 @@ def add_parser(sub: Any) -> None:
                    help="model JSON from identify force|flow|bandwidth --save")
     add_log_args(p, many=False)
     p.add_argument("--plot", metavar="FILE", help="write the measured and predicted channel (PNG/SVG)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
+
+
+def check(args: argparse.Namespace) -> None:
+    """Read the model file before the comparison's libraries load (a bad one is refused fast).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+    """
+    from ..io.models import load_json
+
+    load_json(args.model, ())  # what ident.compare.load_model reads first
 
 
 def run(args: argparse.Namespace) -> int:

@@ -128,9 +128,9 @@ def check(args: argparse.Namespace) -> None:
     if n_curves == 0:
         raise PneuhapticError(f"--curves={args.curves!r}: expected at least one curve")
     parse_gains(args.gain)
+    check_curves("--curves", curves, curve_columns(args))
     params = load_params(args.params, args.pwm_hz)
     check_relief(f"--params {args.params or '(default twin)'}", params)
-    check_curves("--curves", curves, curve_columns(args))
     durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
     fs = params.sensors.sample_rate_hz
     samples = n_curves * sum(durations) * fs
