@@ -9,7 +9,11 @@ work starts and end with a one-line error naming the flag or file and exit code 
 
 Each command lives in its own module (``cli/<command>.py``: ``add_parser`` and ``run``),
 parsing and printing only; the work is done by :mod:`pneuhaptic.workflows` and
-:mod:`pneuhaptic.report`. Every ``--help`` shows the defaults. Shell completion works
+:mod:`pneuhaptic.report`. Building the parsers imports no numba, kernel or scientific
+library (``--help`` answers at once; ``tests/test_cli_startup.py`` keeps it so): the
+library is imported inside ``check`` and ``run``, after the cheap checks, and the values
+a parser lists (procedures, gain names, ...) are literals kept equal to the library's by
+a test. Every ``--help`` shows the defaults. Shell completion works
 when the optional ``argcomplete`` package is installed:
 ``eval "$(register-python-argcomplete pneuhaptic)"``.
 """
