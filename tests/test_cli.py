@@ -6,6 +6,7 @@ the installed module as a subprocess, end to end.
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -251,6 +252,35 @@ def test_every_help_shows_defaults_and_no_literal_percent(capsys):
     assert "(default: 20.0)" in _help(capsys, "simulate")
 
 
+def _parsers():
+    from pneuhaptic.cli import build_parser
+
+    def walk(parser, path):
+        yield path, parser
+        for action in parser._actions:
+            if action.__class__.__name__ == "_SubParsersAction":
+                for name, sub in action.choices.items():
+                    yield from walk(sub, [*path, name])
+    return list(walk(build_parser(), []))
+
+
+def test_every_help_shows_each_default_once(capsys):
+    # #29: a help that states its default got a second one appended, "(default: 4) (default: 4.0)"
+    doubled = []
+    for cmd, parser in _parsers():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            if action.help and action.help != "==SUPPRESS==":
+                text = formatter._expand_help(action)  # as --help prints it, unwrapped
+                if text.count("(default") > 1:
+                    doubled.append(f"pneuhaptic {' '.join(cmd)} {'/'.join(action.option_strings)}: {text}")
+        screen = _help(capsys, *cmd)
+        assert not re.search(r"\(default[^()]*\) \(default", screen), cmd
+    assert not doubled, "\n".join(doubled)
+    assert "start (default: 4) --" in _help(capsys)  # the top level states --max-memory-gb's
+    assert "(auto: detect) (default: auto)" in _help(capsys, "identify", "bandwidth")
+
+
 def test_faults_help_and_bandwidth_help_say_what_they_take(capsys):
     text = _help(capsys, "faults")
     assert "KIND@START[:DURATION][=VALUE]" in text and "pneuhaptic evaluate --fault" in text
@@ -294,6 +324,10 @@ def test_main_turns_on_argcomplete_when_installed(monkeypatch):
     fake = types.ModuleType("argcomplete")
     fake.autocomplete = lambda parser, **kw: calls.append(parser)  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "argcomplete", fake)
+    monkeypatch.delenv("_ARGCOMPLETE", raising=False)
+    assert main(["params", "show"]) == 0
+    assert not calls  # not a completion request: argcomplete is left alone
+    monkeypatch.setenv("_ARGCOMPLETE", "1")  # the shell's completion hook sets it
     assert main(["params", "show"]) == 0
     assert len(calls) == 1 and calls[0].prog == "pneuhaptic"
     monkeypatch.setitem(sys.modules, "argcomplete", None)  # not installed: still works

@@ -6,7 +6,6 @@ parameter files and JSON output. Flag blocks that several commands share (logs, 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -14,7 +13,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import PneuhapticError
-from ..io.logs import json_default
 
 if TYPE_CHECKING:
     from ..sim.params import TwinParams
@@ -30,14 +28,17 @@ class UsageError(PneuhapticError):
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """``--help`` with ``(default: X)`` after every option that has a default.
 
-    Options without a default (None), switches (False) and empty lists show none.
+    Options without a default (None), switches (False) and empty lists show none, nor does
+    a help that states its default itself (``(default: ...)`` in the text), so that each
+    default is shown once.
     """
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         default = action.default
         if (default is None or default is False or default == [] or default is argparse.SUPPRESS
-                or "%(default)" in text or not (action.option_strings or action.nargs == "?")):
+                or "%(default)" in text or "(default" in text
+                or not (action.option_strings or action.nargs == "?")):
             return text
         return text + " (default: %(default)s)"
 
@@ -233,6 +234,10 @@ def emit_json(obj: Any) -> None:
     obj : Any
         JSON-serialisable object (numpy values and paths allowed).
     """
+    import json
+
+    from ..io.writers import json_default
+
     sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
 
 
