@@ -13,7 +13,7 @@ from typing import Any
 from ..errors import PneuhapticError
 from .checks import check_out
 from .common import emit_json, info, load_params
-from .options import add_atmosphere_arg, add_json_arg, add_params_arg
+from .options import add_atmosphere_arg, add_json_arg, add_params_arg, add_sensor_range_arg
 
 #: Experiment -> (flag, columns it needs, experiment name of the range checks).
 LOG_FLAGS: dict[str, tuple[str, list[str], Any]] = {
@@ -58,6 +58,7 @@ def add_parser(sub: Any) -> None:
                    help="a tracking log not fitted: the calibrated twin predicts its force")
     add_params_arg(p, "starting twin (default: the paper's bench); sets sample rate and meter range",
                    metavar="START.toml")
+    add_sensor_range_arg(p)
     add_atmosphere_arg(p)
     p.add_argument("--out", required=True, metavar="twin.toml",
                    help="calibrated twin (TOML that --params accepts)")
@@ -83,13 +84,15 @@ def check(args: argparse.Namespace) -> None:
 
 def _read(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, str]]:
     from ..io.logs import read_log
+    from ..io.readings import parse_sensor_ranges
 
+    ranges = parse_sensor_ranges(args.sensor_range)
     logs, sources = {}, {}
     for name, (_, required, experiment) in LOG_FLAGS.items():
         path = getattr(args, name)
         if path:
             logs[name] = read_log(path, required=required, atmosphere_psia=args.p_atm_psia,
-                                  experiment=experiment)
+                                  experiment=experiment, sensor_ranges=ranges)
             sources[name] = str(path)
     return logs, sources
 

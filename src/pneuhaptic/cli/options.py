@@ -1,7 +1,7 @@
 """Flag blocks that several commands share, and the reading behind them: bench logs
-(``LOG...``, ``--columns``, ``--resample-hz``, ``--p-atm-psia``), the identified model files
-(``--force-model``, ``--flow-in``, ``--flow-out``, ``--volume-model``) and the controller
-built from them, the evaluation profile's ``--rate-mm-s``, the twin's
+(``LOG...``, ``--columns``, ``--resample-hz``, ``--sensor-range``, ``--p-atm-psia``), the
+identified model files (``--force-model``, ``--flow-in``, ``--flow-out``,
+``--volume-model``) and the controller built from them, the evaluation profile's ``--rate-mm-s``, the twin's
 parameters (``--params``, ``--pwm-hz``; read by :func:`.common.load_params`), ``--seed``,
 ``--json`` and comma-separated names.
 
@@ -52,7 +52,8 @@ _REQUIRED_MODEL_HELP = {
 
 
 def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
-    """Add the log-reading arguments (LOG..., --columns, --resample-hz, --p-atm-psia, --json).
+    """Add the log-reading arguments (LOG..., --columns, --resample-hz, --sensor-range,
+    --p-atm-psia, --json).
 
     The logs are read by :func:`read_logs`.
 
@@ -71,8 +72,26 @@ def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
                    metavar="HZ",
                    help="align channels recorded at different rates onto one clock [Hz]")
+    add_sensor_range_arg(p)
     add_atmosphere_arg(p)
     add_json_arg(p, "print the result as JSON on stdout")
+
+
+def add_sensor_range_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--sensor-range NAME=LO:HI`` (repeatable): a sensor's range in NAME's unit.
+
+    Read by :func:`pneuhaptic.io.readings.parse_sensor_ranges`; it replaces the default
+    range of that column (:data:`pneuhaptic.io.readings.SENSOR_RANGE`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--sensor-range", action="append", metavar="NAME=LO:HI",
+                   help="a sensor's range in NAME's unit, e.g. pressure_bar=0:10 (repeat per sensor; "
+                        "default: pressure -15..60 psi gauge, supply -15..150 psi gauge, force "
+                        "-200..5000 N, z -10..100 mm, flow -1..200 L/min, duty -0.5..100.5 percent)")
 
 
 def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Experiment | None = None,
@@ -98,20 +117,22 @@ def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Expe
     pandas.DataFrame
     """
     from ..io.logs import parse_column_map, read_log
+    from ..io.readings import parse_sensor_ranges
     from .checks import check_memory
 
     columns = parse_column_map(args.columns)
+    ranges = parse_sensor_ranges(getattr(args, "sensor_range", None))
     if args.resample_hz is not None:
         raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
                        atmosphere_psia=args.p_atm_psia, experiment=experiment,
-                       supply_psi=supply_psi)
+                       supply_psi=supply_psi, sensor_ranges=ranges)
         span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
         rows = float((span * args.resample_hz + 1).sum())
         check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
                      f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
     return read_log(args.logs, required=required, columns=columns,
                     resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia,
-                    experiment=experiment, supply_psi=supply_psi)
+                    experiment=experiment, supply_psi=supply_psi, sensor_ranges=ranges)
 
 
 def source(args: argparse.Namespace) -> str:

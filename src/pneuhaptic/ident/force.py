@@ -49,7 +49,7 @@ from .force_support import (
     force_intervals,
     prediction_halfwidth,
 )
-from .guards import rank_deficient, resolve
+from .guards import rank_deficient, resolve, unresolved_levels
 from .tare import estimate_tare
 
 __all__ = ["PolynomialForceModel", "basis_terms", "check_range", "contact_cycles"]
@@ -163,11 +163,11 @@ class PolynomialForceModel(Estimator[ForceModel]):
             raise IdentificationError(
                 f"{source}: {z.size} samples in contact (z > 0); at least {3 * len(terms)} are "
                 "needed. Record compressions with z_mm > 0")
-        if any(j > 0 for _, j in terms) and np.ptp(p) < 1.0:
+        levels = unresolved_levels(p, blocks, z, order=self.z_order) if any(j > 0 for _, j in terms) else None
+        if levels:
             raise IdentificationError(
-                f"{source}: the pressures span only {np.ptp(p):.3g} psi (need >= 1 psi), so the "
-                "pressure terms cannot be identified. Record compressions at several regulated "
-                "pressures (the paper used 0-10 psi in 1 psi steps)")
+                f"{source}: {levels}, so the pressure terms cannot be identified. Record compressions "
+                "at several regulated pressures (the paper used 0-10 psi in 1 psi steps)")
         if np.ptp(z) < 1.0:
             raise IdentificationError(
                 f"{source}: the compression spans only {np.ptp(z):.3g} mm (need >= 1 mm)")

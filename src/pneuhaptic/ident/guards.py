@@ -8,6 +8,9 @@ and hands them to :func:`resolve`: by default the fit is refused with an
 :class:`~pneuhaptic.errors.IdentificationError`; with ``allow_degenerate=True`` it is kept
 with a :class:`~pneuhaptic.errors.PneuhapticWarning` and the reasons are stored as the
 estimator's ``degenerate_`` (and in its JSON as ``"degenerate"``).
+
+:func:`unresolved_levels` is a hard precondition instead: it refuses data whose second
+input (the force test's pressure) does not take levels the data can tell apart.
 """
 
 from __future__ import annotations
@@ -19,7 +22,11 @@ import numpy as np
 
 from ..errors import IdentificationError, PneuhapticWarning
 
-__all__ = ["at_bounds", "rank_deficient", "resolve"]
+__all__ = ["LEVEL_RESOLUTION", "at_bounds", "rank_deficient", "resolve", "unresolved_levels"]
+
+LEVEL_RESOLUTION = 3.0
+"""How many times its ripple within a cycle the spread of a signal's cycle medians must
+exceed for its levels to count as distinct [-]."""
 
 
 def at_bounds(names: Sequence[str], x: np.ndarray, lower: Sequence[float], upper: Sequence[float],
@@ -137,3 +144,73 @@ def resolve(reasons: Sequence[str], *, source: str, what: str, allow_degenerate:
                                   "/ --allow-degenerate to keep it marked as degenerate)")
     warnings.warn(f"{source}: degenerate {what} kept: {text}", PneuhapticWarning, stacklevel=stacklevel)
     return reasons
+
+
+def unresolved_levels(values: np.ndarray, blocks: np.ndarray, covariate: np.ndarray, *,
+                      name: str = "pressures", unit: str = "psi", order: int = 3) -> str | None:
+    """Why a signal's levels cannot identify its terms, or None when they can.
+
+    The rule (no absolute span, so a 0-0.8 psi actuator passes; not fooled by a regulator's
+    ripple, which stays within a cycle):
+
+    * with two or more cycles (``blocks``), the median of each cycle is its level and the
+      ripple is the median over the cycles of the robust scatter within one
+      (1.4826 x the median absolute deviation); the levels must span more than
+      :data:`LEVEL_RESOLUTION` times the ripple (and more than 0);
+    * with one cycle, the part of the signal that a polynomial of degree ``order`` in the
+      covariate (the compression) does not explain must span more than 1 % of the
+      signal's span (a pressure that only follows the compression identifies nothing).
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        The signal (pressure [psi]) at the samples fitted.
+    blocks : ndarray of int, shape (n,)
+        Cycle label of each sample.
+    covariate : ndarray, shape (n,)
+        The other input (compression [mm]).
+    name : str
+        The signal in the message (plural).
+    unit : str
+        Its unit, for the message.
+    order : int
+        Degree of the covariate's polynomial (the model's order in it).
+
+    Returns
+    -------
+    str or None
+        The reason, starting ``"the {name} span only ..."``.
+
+    Examples
+    --------
+    >>> z = np.tile(np.linspace(0.1, 20, 100), 3)
+    >>> cycles = np.repeat([0, 1, 2], 100)
+    >>> unresolved_levels(np.repeat([0.0, 0.4, 0.8], 100), cycles, z) is None
+    True
+    >>> ripple = 5.0 + 0.6 * np.sin(np.linspace(0, 60, 300))
+    >>> unresolved_levels(ripple, cycles, z)[:37]
+    'the pressures span only 0.0414 psi be'
+    """
+    v = np.asarray(values, float)
+    b = np.asarray(blocks)
+    x = np.asarray(covariate, float)
+    labels = [k for k in np.unique(b) if np.sum(b == k) >= 3]
+    if len(labels) >= 2:
+        medians = np.array([np.median(v[b == k]) for k in labels])
+        ripple = float(np.median([1.4826 * np.median(np.abs(v[b == k] - m))
+                                  for k, m in zip(labels, medians, strict=True)]))
+        spread = float(np.ptp(medians))
+        if spread > LEVEL_RESOLUTION * ripple and spread > 0:
+            return None
+        return (f"the {name} span only {spread:.3g} {unit} between cycles (the spread of their medians), "
+                f"not more than {LEVEL_RESOLUTION:g} x their ripple within a cycle ({ripple:.3g} {unit})")
+    span = float(np.ptp(v)) if v.size else 0.0
+    if v.size > order + 1 and span > 0:
+        design = np.vander(x, order + 1)
+        coef, *_ = np.linalg.lstsq(design, v, rcond=None)
+        free = float(np.ptp(v - design @ coef))
+        if free > 0.01 * span:
+            return None
+        return (f"the {name} span only {span:.3g} {unit} in one cycle, and follow the compression "
+                f"(only {free:.3g} {unit} of it is independent of it)")
+    return f"the {name} span only {span:.3g} {unit}"

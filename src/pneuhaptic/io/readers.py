@@ -3,23 +3,35 @@
 Long module: three formats (with ControlDesk's MAT layouts) and the curve table share one
 path of renaming, unit conversion, range checks and cleaning.
 
-Files: CSV with one header row, Parquet, and MATLAB ``.mat`` (v5 and v7.3, both through
-``pymatreader``) holding flat variables named like the columns (1xN or Nx1) or a
-ControlDesk export at any nesting: a struct with ``X`` (the time base, ``Data``) and ``Y``
-an array of signals with ``Name`` (the block path; its last part is the column) and
-``Data``; in v7.3 files the struct array is one of references, which the reader follows.
-Columns are converted to canonical units (:mod:`pneuhaptic.io.columns`); ``columns=`` is
-checked against the columns found; impossible readings are refused naming the unit
-mistake; NaN rows and backwards timestamps are dropped with a count; channels recorded
-at different rates can be aligned. :func:`read_curve_table` reads a terrain curve.
+Files: delimited text (``.csv``, ``.txt``, ``.tsv``) with one header row, Parquet, and
+MATLAB ``.mat`` (v5 and v7.3, both through ``pymatreader``). Text files are read as labs
+save them: the delimiter (comma, tab, semicolon or whitespace) is the one that splits the
+header and the first rows into the same number of fields (:func:`sniff_text`), a decimal
+comma (``1,5``) is recognised when the delimiter is not a comma, and a file whose first
+row is all numbers is refused (no header row) unless ``columns`` names its columns by
+position (``{"1": "time_s", ...}``). MAT files hold flat variables named like the columns
+(1xN or Nx1), a numeric matrix beside a cell array with one name per column (``data`` and
+``names``), or a ControlDesk export at any nesting: a struct with ``X`` (the time base,
+``Data``) and ``Y`` an array of signals with ``Name`` (the block path; its last part is the
+column) and ``Data``; in v7.3 files the struct array is one of references, which the
+reader follows. Columns are converted to canonical units (:mod:`pneuhaptic.io.columns`,
+``Name (unit)`` headers included); ``columns=`` is checked against the columns found;
+impossible readings are refused naming the unit mistake (the sensor ranges can be set);
+a bladder pressure whose reading at rest contradicts its gauge or absolute name is
+refused; NaN rows and backwards timestamps are dropped with a count; channels recorded
+at different rates can be aligned. :func:`read_curve_table` reads a terrain curve. Error
+messages name the columns as they are in the file.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
+import re
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
@@ -28,9 +40,17 @@ import numpy as np
 import pandas as pd
 
 from ..errors import LogFormatError, PneuhapticWarning
-from .columns import DEFAULT_ATMOSPHERE_PSIA, UNIT_HINT, Experiment, canonical_name, check_ranges
+from .columns import DEFAULT_ATMOSPHERE_PSIA, UNIT_HINT, ColumnOrigin, Experiment, column_origin
+from .gauge import check_gauge_at_rest
+from .readings import check_ranges, sensor_ranges_canonical
 
-__all__ = ["Experiment", "check_ranges", "read_curve_table", "read_log", "read_metadata"]
+__all__ = ["Experiment", "check_ranges", "read_curve_table", "read_log", "read_metadata", "sniff_text"]
+
+_TEXT_SUFFIXES = (".csv", ".txt", ".tsv")
+_SNIFF_LINES = 20
+_DECIMAL_COMMA = re.compile(r"^\s*[+-]?\d*,\d+(?:[eE][+-]?\d+)?\s*$")
+_HEADER_FIX = ("add a header row with unit suffixes (time_s, z_mm, pressure_psi, force_N, ...) or name "
+               "the columns by position with --columns 1=time_s,2=...")
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """The JSON sidecar of a log, or an empty dict if there is none.
@@ -54,29 +74,155 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
         raise LogFormatError(f"{side}: metadata sidecar is not valid JSON ({exc})") from None
 
 
-def _read_raw(path: Path, comment: str | None = None) -> pd.DataFrame:
+def _is_number(text: str, decimal: str) -> bool:
+    text = text.strip()
+    if decimal == ",":
+        text = text.replace(",", ".")
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _lines(path: Path, comment: str | None) -> list[tuple[int, str]]:
+    """The first non-blank, non-comment lines of a text file, with their line index."""
+    out = []
+    with open(path, newline="", errors="replace") as fh:
+        for i, line in enumerate(fh):
+            text = line.rstrip("\r\n")
+            if not text.strip() or (comment and text.lstrip().startswith(comment)):
+                continue
+            out.append((i, text))
+            if len(out) > _SNIFF_LINES:
+                break
+    return out
+
+
+def _whitespace_header(header: str) -> list[str]:
+    """Header fields split at whitespace, a bracketed unit kept with its name
+    (``Time (s) Pressure (bar)`` -> ``['Time (s)', 'Pressure (bar)']``)."""
+    names: list[str] = []
+    for word in header.split():
+        if names and word[:1] in "([":
+            names[-1] += " " + word
+        else:
+            names.append(word)
+    return names
+
+
+def sniff_text(path: str | Path, *, comment: str | None = None) -> tuple[str, str, list[str] | None]:
+    r"""The delimiter, the decimal mark and the header of a delimited text log.
+
+    The delimiter is the one of comma, semicolon and tab that splits the header and at
+    least 80 % of the first 20 rows into the same number (> 1) of fields (the most fields
+    wins; a comma on a tie); failing all three, whitespace when the rows split into a
+    constant number of fields and the header (a bracketed unit kept with its name, as in
+    ``Time (s)``) into as many; else one column. The decimal mark is a comma when the
+    delimiter is not one and a sampled field reads like ``1,5``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    comment : str, optional
+        Lines starting with it are skipped.
+
+    Returns
+    -------
+    sep : str
+        The delimiter (``r"\s+"`` for whitespace).
+    decimal : str
+        ``"."`` or ``","``.
+    header : list of str or None
+        The header's fields for a whitespace-delimited file (which pandas cannot split
+        when a name holds a space), else None.
+
+    Raises
+    ------
+    LogFormatError
+        A whitespace-delimited header that does not split into as many names as the rows
+        have fields.
+    """
+    path = Path(path)
+    lines = [text for _, text in _lines(path, comment)]
+    if not lines:
+        return ",", ".", None
+    best: tuple[int, str] | None = None
+    for sep in (",", ";", "\t"):
+        counts = [len(row) for row in csv.reader(lines, delimiter=sep)]
+        rows = counts[1:]
+        same = sum(c == counts[0] for c in rows)
+        if counts[0] > 1 and (not rows or same >= 0.8 * len(rows)) and (best is None or counts[0] > best[0]):
+            best = (counts[0], sep)
+    header: list[str] | None = None
+    if best is not None:
+        sep = best[1]
+        fields = [f for line in lines[1:] for f in next(csv.reader([line], delimiter=sep))]
+    else:
+        widths = [len(line.split()) for line in lines[1:]]
+        if widths and widths[0] > 1 and sum(w == widths[0] for w in widths) >= 0.8 * len(widths):
+            sep, header = r"\s+", _whitespace_header(lines[0])
+            if len(header) != widths[0] and not all(_is_number(f, ".") or _is_number(f, ",")
+                                                      for f in lines[0].split()):
+                raise LogFormatError(
+                    f"{path}: the header splits into {len(header)} names at whitespace but the rows into "
+                    f"{widths[0]} fields; separate the columns with a tab, ';' or ','")
+            fields = [f for line in lines[1:] for f in line.split()]
+        else:
+            sep, fields = ",", []
+    decimal = "," if sep != "," and any(_DECIMAL_COMMA.match(f) for f in fields) else "."
+    return sep, decimal, header
+
+
+def _read_text(path: Path, comment: str | None, positional: bool) -> pd.DataFrame:
+    sep, decimal, header = sniff_text(path, comment=comment)
+    lines = _lines(path, comment)
+    first_fields = (lines[0][1].split() if sep == r"\s+" else
+                    next(csv.reader([lines[0][1]], delimiter=sep))) if lines else []
+    values = [f for f in first_fields if f.strip()]
+    if values and all(_is_number(f, decimal) for f in values):
+        if not positional:
+            shown = lines[0][1] if len(lines[0][1]) <= 60 else lines[0][1][:57] + "..."
+            raise LogFormatError(f"{path}: the first row ({shown!r}) is all numbers (no header row?); "
+                                 f"{_HEADER_FIX}")
+        names = [str(k + 1) for k in range(len(first_fields))]
+        return pd.read_csv(path, sep=sep, decimal=decimal, comment=comment, header=None, names=names,
+                           engine="c" if sep != r"\s+" else "python")
+    if header is not None:  # whitespace: the header is split here, the rows by pandas
+        body = io.StringIO("\n".join(text for _, text in _all_lines(path, comment)[1:]))
+        return pd.read_csv(body, sep=sep, decimal=decimal, header=None, names=header)
+    return pd.read_csv(path, sep=sep, decimal=decimal, comment=comment, engine="c")
+
+
+def _all_lines(path: Path, comment: str | None) -> list[tuple[int, str]]:
+    with open(path, newline="", errors="replace") as fh:
+        return [(i, line.rstrip("\r\n")) for i, line in enumerate(fh)
+                if line.strip() and not (comment and line.lstrip().startswith(comment))]
+
+
+def _read_raw(path: Path, comment: str | None = None, *, positional: bool = False) -> pd.DataFrame:
     if not path.exists():
         raise LogFormatError(f"{path}: no such file")
     if path.stat().st_size == 0:
         raise LogFormatError(f"{path}: the file is empty; record a log with a header row and samples")
     suffix = path.suffix.lower()
-    partial_line = _warn_if_truncated(path) if suffix == ".csv" else False
+    partial_line = _warn_if_truncated(path) if suffix in _TEXT_SUFFIXES else False
     try:
-        if suffix in (".csv", ".txt", ".tsv"):
-            frame = pd.read_csv(path, sep=None if suffix != ".csv" else ",", engine="python"
-                                if suffix != ".csv" else "c", comment=comment)
+        if suffix in _TEXT_SUFFIXES:
+            frame = _read_text(path, comment, positional)
         elif suffix in (".parquet", ".pq"):
             frame = pd.read_parquet(path)
         elif suffix == ".mat":
             frame = _read_mat(path)
         else:
             raise LogFormatError(
-                f"{path}: unknown log format {suffix!r}; expected .csv, .parquet or .mat")
+                f"{path}: unknown log format {suffix!r}; expected .csv, .txt, .tsv, .parquet or .mat")
     except LogFormatError:
         raise
     except pd.errors.EmptyDataError:
         raise LogFormatError(f"{path}: the file is empty; record a log with a header row") from None
-    except Exception as exc:  # parser errors of pandas/pyarrow/scipy/h5py
+    except Exception as exc:  # parser errors of pandas/pyarrow/scipy/h5py/csv
         raise LogFormatError(f"{path}: cannot read as {suffix[1:]} ({exc})") from None
     if partial_line:
         frame = frame.iloc[:-1]
@@ -132,17 +278,52 @@ def _controldesk(node: dict[str, Any]) -> dict[str, np.ndarray]:
     return cols
 
 
-def _mat_signals(tree: dict[str, Any]) -> dict[str, np.ndarray]:
-    """Numeric leaves and ControlDesk structs of a ``pymatreader`` tree, at any nesting."""
+def _names_list(value: Any) -> list[str] | None:
+    """A MAT cell array of strings (as ``pymatreader`` gives it) as a list, else None."""
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OUS":
+        value = value.ravel().tolist()
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return [v.strip() for v in value]
+    return None
+
+
+def _named_matrices(node: dict[str, Any], cols: dict[str, np.ndarray], unnamed: list[str]) -> set[str]:
+    """Columns of the 2-D numeric matrices of a struct (or the file) that have a cell array
+    of as many names beside them; returns the keys used. Matrices without names are listed
+    in ``unnamed``."""
+    used: set[str] = set()
+    names = {k: v for k, v in ((k, _names_list(v)) for k, v in node.items()) if v is not None}
+    for key, value in node.items():
+        if not (isinstance(value, np.ndarray) and value.ndim == 2 and min(value.shape) > 1
+                and value.dtype.kind in "fiub"):
+            continue
+        matches = [(k, n) for k, n in names.items() if len(n) in value.shape]
+        if not matches:
+            unnamed.append(f"{key!r} ({value.shape[0]}x{value.shape[1]})")
+            used.add(str(key))
+            continue
+        name_key, labels = matches[0]
+        data = value if value.shape[1] == len(labels) else value.T
+        for label, column in zip(labels, data.T, strict=True):
+            cols[label] = column.astype(float)
+        used.update({str(key), str(name_key)})
+    return used
+
+
+def _mat_signals(tree: dict[str, Any], path: Path) -> dict[str, np.ndarray]:
+    """Numeric leaves, named matrices and ControlDesk structs of a ``pymatreader`` tree, at
+    any nesting."""
     cols: dict[str, np.ndarray] = {}
+    unnamed: list[str] = []
 
     def visit(node: Any, name: str) -> None:
         if isinstance(node, dict):
             if "X" in node and "Y" in node:
                 cols.update(_controldesk(node))
                 return
+            used = _named_matrices(node, cols, unnamed)
             for key, value in node.items():
-                if not str(key).startswith("__"):
+                if not str(key).startswith("__") and str(key) not in used:
                     visit(value, str(key))
         elif isinstance(node, np.ndarray) and node.dtype.kind in "fiub" and node.size:
             cols[name] = node.astype(float).ravel()
@@ -150,6 +331,12 @@ def _mat_signals(tree: dict[str, Any]) -> dict[str, np.ndarray]:
             cols[name] = np.atleast_1d(np.asarray(node, dtype=float))
 
     visit(tree, "")
+    if unnamed:
+        what = (f"{path}: matrix variable(s) {', '.join(unnamed)} without column names; save a cell "
+                "array with one name per column beside each (names = {'time_s', 'force_N', ...})")
+        if not cols:
+            raise LogFormatError(what)
+        warnings.warn(what + "; ignored", PneuhapticWarning, stacklevel=4)
     return cols
 
 
@@ -176,7 +363,7 @@ def _read_mat(path: Path) -> pd.DataFrame:
     if head == b"\x89HDF\r\n\x1a\n":  # HDF5 without MATLAB's header: plain datasets
         cols = _hdf5_datasets(path)
     else:
-        cols = _mat_signals(read_mat(str(path)))
+        cols = _mat_signals(read_mat(str(path)), path)
     if not cols:
         raise LogFormatError(f"{path}: no numeric variables found in the MAT file")
     n = len(cols["time_s"]) if "time_s" in cols else max(len(v) for v in cols.values())
@@ -194,7 +381,8 @@ def _read_mat(path: Path) -> pd.DataFrame:
 
 
 def _canonicalise(frame: pd.DataFrame, path: Path, atmosphere_psia: float,
-                  rename: dict[str, str]) -> pd.DataFrame:
+                  rename: dict[str, str]) -> tuple[pd.DataFrame, dict[str, ColumnOrigin]]:
+    """The frame in canonical columns and units, and where each column came from."""
     found = [str(c).strip() for c in frame.columns]
     frame = frame.rename(columns={c: str(c).strip() for c in frame.columns})
     unknown = [k for k in rename if k not in found]
@@ -203,43 +391,51 @@ def _canonicalise(frame: pd.DataFrame, path: Path, atmosphere_psia: float,
         hint = "; ".join(f"{k!r} is not a column" + (f" (did you mean {m[0]!r}?)" if m else "")
                          for k, m in near.items())
         raise LogFormatError(f"{path}: --columns: {hint}. Found columns {found}")
-    frame = frame.rename(columns=rename)
     out: dict[str, pd.Series] = {}
+    origins: dict[str, ColumnOrigin] = {}
     for col in frame.columns:
-        name = str(col).strip()
-        canon, scale, absolute = canonical_name(name)
+        found_name = str(col)
+        named = str(rename.get(found_name, found_name)).strip()
+        canon, origin = column_origin(found_name, named)
         series = pd.to_numeric(frame[col], errors="coerce")
         bad = int(series.isna().sum() - frame[col].isna().sum())
         if bad:
-            warnings.warn(f"{path}: column {name!r} has {bad} non-numeric value(s); treated as "
+            warnings.warn(f"{path}: column {found_name!r} has {bad} non-numeric value(s); treated as "
                           "missing", PneuhapticWarning, stacklevel=4)
-        values = series.to_numpy(dtype=float) * scale
-        if absolute:
+        values = series.to_numpy(dtype=float) * origin.scale
+        if origin.absolute:
             values = values - atmosphere_psia
-        if canon in out and canon != name:
-            raise LogFormatError(f"{path}: columns {name!r} and another both map to {canon!r}; "
-                                 "keep one or rename with --columns")
+        if canon in out and canon != named:
+            raise LogFormatError(f"{path}: columns {origins[canon].found!r} and {found_name!r} both map to "
+                                 f"{canon!r}; keep one or rename with --columns")
         out[canon] = pd.Series(values)
-    return pd.DataFrame(out)
+        origins[canon] = origin
+    return pd.DataFrame(out), origins
+
+
+def _found(origins: Mapping[str, ColumnOrigin]) -> list[str]:
+    return [o.found for o in origins.values()]
 
 
 def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str] = (),
              columns: dict[str, str] | None = None, resample_hz: float | None = None,
              atmosphere_psia: float = DEFAULT_ATMOSPHERE_PSIA, experiment: Experiment | None = None,
-             supply_psi: float | None = None) -> pd.DataFrame:
+             supply_psi: float | None = None,
+             sensor_ranges: Mapping[str, tuple[float, float]] | None = None) -> pd.DataFrame:
     """Read one or more logs into one frame in canonical units (samples pooled).
 
     Parameters
     ----------
     paths : path or sequence of paths
-        CSV, Parquet or MAT files.
+        Delimited text (``.csv``, ``.txt``, ``.tsv``), Parquet or MAT files.
     required : iterable of str
         Canonical columns the caller needs; a missing one raises LogFormatError naming it
         and the unit expected.
     columns : dict of str to str, optional
         Renames applied before unit conversion (``{"old": "new"}``,
         :func:`~pneuhaptic.io.columns.parse_column_map`); a source name that matches no
-        column is refused, listing the columns found.
+        column is refused, listing the columns found. A text file without a header row is
+        read only when every key is a column position from 1 (``{"1": "time_s"}``).
     resample_hz : float, optional
         Align every channel onto a uniform clock at this rate [Hz] by linear interpolation
         over its own valid samples (for channels recorded at different rates).
@@ -249,6 +445,11 @@ def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str
         The experiment, for the range check against the supply (:func:`check_ranges`).
     supply_psi : float, optional
         Supply gauge pressure [psi] when the log has no ``supply_psi`` column.
+    sensor_ranges : mapping of str to (float, float), optional
+        The user's sensors: column name with its unit (``pressure_bar``, ``force_kN``) ->
+        (lowest, highest) reading in that unit, replacing the defaults of
+        :data:`~pneuhaptic.io.readings.SENSOR_RANGE` for that column
+        (:func:`~pneuhaptic.io.readings.parse_sensor_ranges` reads ``NAME=LO:HI``).
 
     Returns
     -------
@@ -262,18 +463,23 @@ def read_log(paths: str | Path | Sequence[str | Path], *, required: Iterable[str
     if not paths:
         raise LogFormatError("no log file given")
     required = list(required)
+    ranges = sensor_ranges_canonical(sensor_ranges, atmosphere_psia=atmosphere_psia)
+    rename = columns or {}
+    positional = bool(rename) and all(k.strip().isdigit() for k in rename)
     frames = []
     for i, p in enumerate(paths):
         path = Path(p)
-        frame = _canonicalise(_read_raw(path), path, atmosphere_psia, columns or {})
+        frame, origins = _canonicalise(_read_raw(path, positional=positional), path, atmosphere_psia,
+                                       rename)
         missing = [c for c in required if c not in frame.columns]
         if missing:
             hints = "; ".join(f"{c}: {UNIT_HINT.get(c, c)}" for c in missing)
             raise LogFormatError(
                 f"{path}: missing column(s) {missing}. Record {hints}. Found columns "
-                f"{list(frame.columns)}; map other names with --columns old=new")
-        check_ranges(frame, path, experiment=experiment, supply_psi=supply_psi,
-                     sources={v: k for k, v in (columns or {}).items()})
+                f"{_found(origins)}; map other names with --columns old=new")
+        check_gauge_at_rest(frame, path, origins=origins, atmosphere_psia=atmosphere_psia)
+        check_ranges(frame, path, experiment=experiment, supply_psi=supply_psi, ranges=ranges,
+                     origins=origins, atmosphere_psia=atmosphere_psia)
         if resample_hz is not None:
             frame = _resample(frame, path, resample_hz)
         frame = _clean(frame, path, required)
@@ -349,14 +555,15 @@ def read_curve_table(path: str | Path, columns: dict[str, str] | None = None
         Force [N].
     """
     p = Path(path)
-    raw = _read_raw(p, comment="#")
+    rename = columns or {}
+    raw = _read_raw(p, comment="#", positional=bool(rename) and all(k.strip().isdigit() for k in rename))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)  # non-numeric values: refused below
-        frame = _canonicalise(raw, p, DEFAULT_ATMOSPHERE_PSIA, columns or {})
+        frame, origins = _canonicalise(raw, p, DEFAULT_ATMOSPHERE_PSIA, rename)
     missing = [c for c in ("z_mm", "force_N") if c not in frame.columns]
     if missing:
         raise LogFormatError(f"{p}: missing column(s) {missing}; a curve needs z_mm (compression, mm) and "
-                             f"force_N (force, N). Found columns {list(frame.columns)}")
+                             f"force_N (force, N). Found columns {_found(origins)}")
     z, f = frame["z_mm"].to_numpy(dtype=float), frame["force_N"].to_numpy(dtype=float)
     bad = ~(np.isfinite(z) & np.isfinite(f))
     if bad.any():
