@@ -122,8 +122,8 @@ def test_an_absolute_sensor_under_a_gauge_name_is_refused_at_rest(tmp_path, caps
     f["pressure_psi"] += 14.7  # an absolute sensor's reading
     f.to_csv(tmp_path / "abs.csv", index=False)
     err = refused(capsys, "identify", "force", tmp_path / "abs.csv")
-    assert ("abs.csv: column 'pressure_psi' reads 14.7 psi gauge at rest (median of the 20 samples before "
-            "the first valve command), one atmosphere") in err
+    assert ("abs.csv: column 'pressure_psi' reads 14.7 psi gauge at rest (median of the first 20 samples; "
+            "the log has no duty column), one atmosphere") in err
     assert "name the column pressure_psia" in err
     f.assign(pressure_psi=f.pressure_psi / KPA_PSI).rename(columns={"pressure_psi": "Pressure (kPa)"}).to_csv(
         tmp_path / "abs_kpa.csv", index=False)
@@ -154,6 +154,12 @@ def test_a_working_reading_of_one_atmosphere_gauge_is_not_judged(tmp_path):
     pd.DataFrame({"time_s": t, "pressure_psi": p, "flow_lpm": 1.0, "duty_in_pct": duty,
                   "supply_psi": 25.0}).to_csv(tmp_path / "fill.csv", index=False)
     assert read_log(tmp_path / "fill.csv", experiment="flow")["pressure_psi"].max() > 14
+    # the same fill read by an absolute sensor under a gauge name: its rest is the 40 shut samples
+    pd.DataFrame({"time_s": t, "pressure_psi": p + 14.7, "flow_lpm": 1.0, "duty_in_pct": duty,
+                  "supply_psi": 25.0}).to_csv(tmp_path / "fill_abs.csv", index=False)
+    with pytest.raises(LogFormatError, match=r"fill_abs.csv: column 'pressure_psi' reads 14.7 psi gauge at "
+                       r"rest \(median of the 40 samples before the first command in duty_in_pct\)"):
+        read_log(tmp_path / "fill_abs.csv", experiment="flow")
     # outlet test held at 14.7 psig by a regulator: its zero outlet duty is not rest
     pd.DataFrame({"time_s": t, "pressure_psi": 14.7, "flow_lpm": 1.0, "duty_out_pct": duty,
                   "supply_psi": 25.0}).to_csv(tmp_path / "vent.csv", index=False)
@@ -180,6 +186,7 @@ def test_a_bar_column_beyond_the_default_range_names_itself_and_the_setting(tmp_
     err = refused(capsys, "identify", "force", tmp_path / "bar.csv")
     assert "bar.csv: column 'pressure_bar' reads 5 bar gauge (72.52 psi gauge), beyond the sensor's range " \
            "-1.034..4.137 bar gauge (default: -15..60 psi gauge)" in err
+    assert "check the column's unit (expected bar); or, if the sensor reads that far" in err
     assert "--sensor-range pressure_bar=LO:HI" in err and "/6.895" not in err
     assert "pressure_psi" not in err
     out = read_log(tmp_path / "bar.csv", sensor_ranges={"pressure_bar": (-1.0, 10.0)})

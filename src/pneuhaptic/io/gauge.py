@@ -114,7 +114,10 @@ def check_gauge_at_rest(frame: pd.DataFrame, path: str | Path, *,
         return
     at_rest = float(np.median(p[rest]))
     rest_file = o.to_file_unit(at_rest, atmosphere_psia)
-    where = f"at rest (median of the {int(rest.sum())} samples before the first valve command)"
+    commands = [c for c in (*_PRESSURISING, "duty_out_pct") if c in frame.columns]
+    where = (f"at rest (median of the {int(rest.sum())} samples before the first command in "
+             f"{', '.join(commands)})" if commands else
+             f"at rest (median of the first {int(rest.sum())} samples; the log has no duty column)")
     base = suffix_form(o.named)[: -len(o.suffix)] if o.suffix else "pressure"
     lo, hi = ATMOSPHERE_AT_REST_PSIA
     if not o.absolute:

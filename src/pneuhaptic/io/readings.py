@@ -33,7 +33,7 @@ from .columns import (
     unit_words,
 )
 
-__all__ = ["SENSOR_RANGE", "SUPPLY_MARGIN_PSI", "check_ranges", "parse_sensor_ranges",
+__all__ = ["MISTAKE_MIN_FRACTION", "SENSOR_RANGE", "SUPPLY_MARGIN_PSI", "check_ranges", "parse_sensor_ranges",
            "sensor_ranges_canonical", "unit_mistake"]
 
 SUPPLY_MARGIN_PSI = 1.0
@@ -75,6 +75,11 @@ _MISTAKES: dict[str, tuple[tuple[float, str, str], ...]] = {
     "_frac": ((100.0, "%", "_pct"),),
 }
 
+MISTAKE_MIN_FRACTION = 0.05
+"""Smallest fraction of the range limit a reading corrected for a unit mistake must reach
+for the mistake to be named [-]."""
+
+
 def unit_mistake(column: str, value: float, limit: float, *, suffix: str | None = None) -> str:
     """The unit mistake that would explain ``value`` beyond ``limit`` in a column.
 
@@ -93,8 +98,11 @@ def unit_mistake(column: str, value: float, limit: float, *, suffix: str | None 
     -------
     str
         A phrase such as ``"it looks like kPa read as psi (/6.895 brings it within range;
-        name the column pressure_kPa)"``, or a generic one. A percent column reading up to
-        255 is named as an 8-bit PWM command (``_u8``).
+        name the column pressure_kPa)"``, or a generic one. A mistake is named only when
+        the corrected reading lands within the range and uses at least
+        :data:`MISTAKE_MIN_FRACTION` of it (5 bar is not "kPa read as bar": 0.05 bar would
+        sit at 1 % of the range, and a wider sensor is likelier). A percent column reading
+        up to 255 is named as an 8-bit PWM command (``_u8``).
     """
     suf = unit_suffix(column) if suffix is None else suffix
     base = suffix_form(column)[: -len(suf)] if suf else column.rsplit("_", 1)[0]
@@ -103,7 +111,7 @@ def unit_mistake(column: str, value: float, limit: float, *, suffix: str | None 
         return (f"it looks like an 8-bit PWM command (0-255) read as %; name the column {base}_u8 "
                 "(scaled to percent)")
     for factor, wrong, fix_suffix in _MISTAKES.get(suf, ()):
-        if abs(value) / factor <= limit:
+        if MISTAKE_MIN_FRACTION * limit <= abs(value) / factor <= limit:
             fix = f"; name the column {base}{fix_suffix}" if fix_suffix else ""
             return f"it looks like {wrong} read as {unit} (/{factor:.4g} brings it within range{fix})"
     return f"check the column's unit (expected {unit})"
