@@ -25,12 +25,13 @@ KPA_PSI = 1e3 / PA_PER_PSI
 
 
 def refused(capsys, *args):
-    """``pneuhaptic ARGS``: assert exit code 2 and one error line; return that line."""
+    """``pneuhaptic ARGS``: assert exit code 2 and one error line (warnings aside); return it."""
     code = main([str(a) for a in args])
     _, err = capsys.readouterr()
     assert code == 2, err
-    assert "Traceback" not in err and err.strip().count("\n") == 0, err
-    return err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert "Traceback" not in err and len(errors) == 1, err
+    return errors[0]
 
 
 def force_frame(p_psi=(0.0, 2.0, 4.0), n=60):
@@ -247,3 +248,42 @@ def test_log_errors_are_log_format_errors(tmp_path):
     (tmp_path / "a.csv").write_text("1;2\n3;4\n")
     with pytest.raises(LogFormatError, match="no header row"):
         read_log(tmp_path / "a.csv")
+
+
+# ------------------------------------------------------------------ fit-quality gates of the force fit
+def test_a_fit_explaining_little_of_its_data_is_refused_with_its_r2_and_tare(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    f = force_frame((0.0, 4.0, 8.0))
+    f["force_N"] += 2.5 + rng.normal(0, 80.0, len(f))  # a loose fixture: noise swamps the force
+    f.to_csv(tmp_path / "loose.csv", index=False)
+    err = refused(capsys, "identify", "force", tmp_path / "loose.csv")
+    assert "loose.csv: poor eq. 4 force model: R^2 = 0." in err and "at least 80 % expected" in err
+    assert "Likely cause: the force does not follow z and P alone" in err
+    assert "the load cell reads" in err and "N at rest" in err and "--allow-poor-fit" in err
+    # kept, it still cannot give the controller's bounds (residuals beyond the forces)
+    err = refused(capsys, "identify", "force", tmp_path / "loose.csv", "--allow-poor-fit")
+    assert "loose.csv: the fitted model is not usable" in err
+
+
+def test_a_fit_leaving_the_data_range_within_its_domain_is_refused(tmp_path, capsys):
+    # 0 psi over the full compression, 10 psi only up to 3 mm: the fit's corner (15 mm, 10 psi)
+    # predicts far beyond any force recorded
+    low = force_frame((0.0,))
+    high = force_frame((10.0,))
+    high["z_mm"] = high["z_mm"].clip(upper=3.0)
+    f = pd.concat([low, high], ignore_index=True)
+    f["time_s"] = np.arange(len(f)) * 0.01
+    f["force_N"] = PAPER_EQ4.predict(f.z_mm.to_numpy(), f.pressure_psi.to_numpy())
+    f.to_csv(tmp_path / "corner.csv", index=False)
+    err = refused(capsys, "identify", "force", tmp_path / "corner.csv")
+    assert "corner.csv: poor eq. 4 force model: it predicts F = " in err
+    assert "within the fitted domain, beyond the data's range" in err and "by more than 20 % of it" in err
+    assert "the data do not cover the fitted domain" in err
+    code = main(["identify", "force", str(tmp_path / "corner.csv"), "--allow-poor-fit"])
+    out = capsys.readouterr().out
+    assert code == 0 and "poor fit (kept with --allow-poor-fit): it predicts F = " in out
+    assert "tare: the load cell reads 0 N at rest" in out
+    m = PolynomialForceModel(n_resamples=0, allow_poor_fit=True)
+    with pytest.warns(UserWarning, match="poor eq. 4 force model kept"):
+        m.fit(f.z_mm.to_numpy(), f.pressure_psi.to_numpy(), f.force_N.to_numpy())
+    assert m.poor_fit_ and m.to_json_dict()["poor_fit"] == list(m.poor_fit_)

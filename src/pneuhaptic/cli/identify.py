@@ -49,6 +49,10 @@ def add_models(ident: Any) -> None:
     p.add_argument("--subtract-tare", action="store_true",
                    help="estimate the load cell's offset from a rest segment and remove it")
     _degenerate_flag(p)
+    p.add_argument("--allow-poor-fit", action="store_true",
+                   help="keep a fit explaining under 80 percent of the data's variance, or predicting "
+                        "beyond the data's force range by over 20 percent of it within the fitted "
+                        "domain (marked poor, with a warning) instead of refusing it")
     p.add_argument("--plot", metavar="PNG", help="write Fig. 5")
     p.add_argument("--save", metavar="MODEL.json", help="save the fitted model")
     p.set_defaults(func=run_force, check=check_outputs)
@@ -152,11 +156,14 @@ def run_force(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    import math
+
     from ..ident.force import PolynomialForceModel
 
     frame = read_logs(args, ["z_mm", "pressure_psi", "force_N"], experiment="force")
     model = PolynomialForceModel(args.z_order, args.p_order, allow_degenerate=args.allow_degenerate,
-                                 subtract_tare=args.subtract_tare).fit(
+                                 subtract_tare=args.subtract_tare,
+                                 allow_poor_fit=args.allow_poor_fit).fit(
         frame["z_mm"], frame["pressure_psi"], frame["force_N"], source=source(args))
     if args.save:
         model.save(args.save)
@@ -170,6 +177,13 @@ def run_force(args: argparse.Namespace) -> int:
         print("F = " + " + ".join(f"{v:.5g}*{k}" for k, v in model.coef_.items()))
         print(f"R^2 = {model.r2_:.4f}, RMSE = {model.rmse_n_:.3g} N, n = {model.n_samples_}, "
               f"bounds f_u/f_l = fit x (1 +- {model.bound_fraction_:.3f})")
+        tare = model.tare_
+        print(f"tare: the load cell reads {tare.offset:.3g} N at rest (noise {tare.noise:.2g} N, "
+              f"{tare.n_samples} samples; {'subtracted' if args.subtract_tare else 'not subtracted'})"
+              if math.isfinite(tare.offset) else
+              f"tare: not estimated ({tare.n_samples} samples at rest, z <= 0; 20 needed)")
+        if model.poor_fit_:
+            print("poor fit (kept with --allow-poor-fit): " + "; ".join(model.poor_fit_))
     return 0
 
 

@@ -49,7 +49,7 @@ from .force_support import (
     force_intervals,
     prediction_halfwidth,
 )
-from .guards import rank_deficient, resolve, unresolved_levels
+from .guards import poor_fit, rank_deficient, resolve, resolve_poor_fit, unresolved_levels
 from .tare import estimate_tare
 
 __all__ = ["PolynomialForceModel", "basis_terms", "check_range", "contact_cycles"]
@@ -89,6 +89,10 @@ class PolynomialForceModel(Estimator[ForceModel]):
         Bootstrap resamples for ``ci95_`` (0: OLS intervals).
     allow_degenerate : bool
         Keep a degenerate fit with a warning instead of refusing it.
+    allow_poor_fit : bool
+        Keep a poor fit (R^2 < 0.8, or a prediction within the fitted domain beyond the data's
+        force range by more than 20 % of it; :func:`~pneuhaptic.ident.guards.poor_fit`) with a
+        warning instead of refusing it.
     seed : int
         Seed of the bootstrap.
     ci95_method_ : str
@@ -102,6 +106,8 @@ class PolynomialForceModel(Estimator[ForceModel]):
         the fitting data: ``bound_fraction_`` widened by the parameters' uncertainty [-].
     degenerate_ : tuple of str
         Why the fit is degenerate (empty when it is not).
+    poor_fit_ : tuple of str
+        Why the fit is poor (empty when it is not; kept only with ``allow_poor_fit``).
     subtract_tare : bool
         Subtract the load cell's offset at rest (``tare_``) from the force before fitting.
     tare_ : Tare
@@ -112,13 +118,15 @@ class PolynomialForceModel(Estimator[ForceModel]):
     model_: ForceModel  # set by fit (an attribute here, not a property)
 
     def __init__(self, z_order: int = 3, p_order: int = 1, *, n_resamples: int = DEFAULT_RESAMPLES,
-                 allow_degenerate: bool = False, seed: int = 0, subtract_tare: bool = False) -> None:
+                 allow_degenerate: bool = False, seed: int = 0, subtract_tare: bool = False,
+                 allow_poor_fit: bool = False) -> None:
         self.z_order = z_order
         self.p_order = p_order
         self.n_resamples = n_resamples
         self.allow_degenerate = allow_degenerate
         self.seed = seed
         self.subtract_tare = subtract_tare
+        self.allow_poor_fit = allow_poor_fit
 
     def __repr__(self) -> str:
         state = repr(self.model_) if hasattr(self, "model_") else "not fitted"
@@ -189,6 +197,8 @@ class PolynomialForceModel(Estimator[ForceModel]):
                            f"(below {floor:.3g} N) within the measured range; {TERM_HINT}")
         self.degenerate_ = resolve(reasons, source=source, what="eq. 4 force model",
                                    allow_degenerate=self.allow_degenerate)
+        self.poor_fit_ = self._gate(z, p, f, coef, terms, 1.0 - float(resid @ resid) / ss_tot
+                                    if ss_tot > 0 else 0.0, source)
         ci, method, samples, n_blocks = force_intervals(x, f, coef, resid, blocks, p, names,
                                                         n_resamples=self.n_resamples, seed=self.seed)
         r95 = float(np.percentile(np.abs(resid), 95))
@@ -216,6 +226,25 @@ class PolynomialForceModel(Estimator[ForceModel]):
         self.terms_ = terms
         self.model_ = model
         return self
+
+    def _gate(self, z: np.ndarray, p: np.ndarray, f: np.ndarray, coef: np.ndarray,
+              terms: list[tuple[int, int]], r2: float, source: str) -> tuple[str, ...]:
+        """The fit-quality gates over the fitted domain (the data's z and P ranges, a 41 x 11
+        grid), with the likely cause and the load cell's tare in the message."""
+        zg, pg = np.meshgrid(np.linspace(z.min(), z.max(), 41), np.linspace(p.min(), p.max(), 11))
+        grid = design_matrix(zg.ravel(), pg.ravel(), terms) @ coef
+        reasons = poor_fit(r2, grid, f)
+        tare = self.tare_
+        tare_text = (f"the load cell reads {tare.offset:.3g} N at rest ({tare.noise:.2g} N noise, "
+                     f"{tare.n_samples} samples{', subtracted' if self.subtract_tare else ''})"
+                     if np.isfinite(tare.offset) else "no tare: fewer than 20 samples at rest (z <= 0)")
+        cause = ("the force does not follow z and P alone: hysteresis, a drifting load cell, pressure "
+                 "and force from different runs or clocks, or a column in the wrong unit; " + tare_text
+                 if r2 < 0.8 else
+                 "the data do not cover the fitted domain: record compressions at the lowest and "
+                 "highest pressures over the full compression, or lower --z-order/--p-order; " + tare_text)
+        return resolve_poor_fit(reasons, source=source, what="eq. 4 force model", cause=cause,
+                                allow_poor_fit=self.allow_poor_fit, stacklevel=4)
 
     def prediction_band(self, z_mm: Any, p_psi: Any) -> tuple[np.ndarray, np.ndarray]:
         """95 % prediction band of a force measurement [N] at (z, P).
@@ -295,5 +324,6 @@ class PolynomialForceModel(Estimator[ForceModel]):
         d = self._fitted().to_json_dict()
         d.update({"ci95_method": self.ci95_method_, "n_blocks": self.n_blocks_,
                   "degenerate": list(self.degenerate_),
+                  "poor_fit": list(getattr(self, "poor_fit_", ())),
                   "tare": {"force_N": {**self.tare_.to_json_dict(), "subtracted": self.subtract_tare}}})
         return d

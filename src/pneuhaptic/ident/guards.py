@@ -9,6 +9,11 @@ and hands them to :func:`resolve`: by default the fit is refused with an
 with a :class:`~pneuhaptic.errors.PneuhapticWarning` and the reasons are stored as the
 estimator's ``degenerate_`` (and in its JSON as ``"degenerate"``).
 
+A *poor* fit (:func:`poor_fit`) explains less than :data:`POOR_FIT_R2` of its data's
+variance or predicts, within its fitted domain, beyond the data's range by more than
+:data:`POOR_FIT_OVERSHOOT` of it; :func:`resolve_poor_fit` refuses it with its R^2 and the
+likely cause unless ``allow_poor_fit=True`` (``--allow-poor-fit``) keeps it, marked.
+
 :func:`unresolved_levels` is a hard precondition instead: it refuses data whose second
 input (the force test's pressure) does not take levels the data can tell apart.
 """
@@ -22,7 +27,15 @@ import numpy as np
 
 from ..errors import IdentificationError, PneuhapticWarning
 
-__all__ = ["LEVEL_RESOLUTION", "at_bounds", "rank_deficient", "resolve", "unresolved_levels"]
+__all__ = ["LEVEL_RESOLUTION", "POOR_FIT_OVERSHOOT", "POOR_FIT_R2", "at_bounds", "poor_fit",
+           "rank_deficient", "resolve", "resolve_poor_fit", "unresolved_levels"]
+
+POOR_FIT_R2 = 0.8
+"""Smallest fraction of its data's variance a fit must explain (R^2) [-]."""
+
+POOR_FIT_OVERSHOOT = 0.2
+"""How far, as a fraction of the data's range, a fit's prediction within its fitted domain
+may leave that range [-]."""
 
 LEVEL_RESOLUTION = 3.0
 """How many times its ripple within a cycle the spread of a signal's cycle medians must
@@ -214,3 +227,91 @@ def unresolved_levels(values: np.ndarray, blocks: np.ndarray, covariate: np.ndar
         return (f"the {name} span only {span:.3g} {unit} in one cycle, and follow the compression "
                 f"(only {free:.3g} {unit} of it is independent of it)")
     return f"the {name} span only {span:.3g} {unit}"
+
+
+def poor_fit(r2: float, predicted: np.ndarray, observed: np.ndarray, *, quantity: str = "F",
+             unit: str = "N") -> list[str]:
+    """Why a fit is poor: R^2 below :data:`POOR_FIT_R2`, or a prediction within the fitted
+    domain beyond the data's range by more than :data:`POOR_FIT_OVERSHOOT` of that range.
+
+    Parameters
+    ----------
+    r2 : float
+        Coefficient of determination on the fitting data [-].
+    predicted : ndarray, shape (m,)
+        The fit's predictions over its fitted domain (a grid over the data's input ranges).
+    observed : ndarray, shape (n,)
+        The data fitted, in ``unit``.
+    quantity : str
+        The predicted quantity's symbol, for the message.
+    unit : str
+        Its unit.
+
+    Returns
+    -------
+    list of str
+        One reason per failed gate (empty for a good fit).
+
+    Examples
+    --------
+    >>> poor_fit(0.95, np.array([0.0, 100.0]), np.array([0.0, 100.0]))
+    []
+    >>> print(poor_fit(0.5, np.array([0.0, 130.0]), np.array([0.0, 100.0]))[1])
+    it predicts F = 130 N within the fitted domain, beyond the data's range 0..100 N by more than 20 % of it
+    """
+    out = []
+    if not r2 >= POOR_FIT_R2:
+        out.append(f"R^2 = {r2:.3f}: it explains {100 * max(r2, 0.0):.0f} % of the data's variance "
+                   f"(at least {100 * POOR_FIT_R2:.0f} % expected)")
+    obs = np.asarray(observed, float)
+    pred = np.asarray(predicted, float)
+    obs, pred = obs[np.isfinite(obs)], pred[np.isfinite(pred)]
+    if obs.size and pred.size:
+        lo, hi = float(obs.min()), float(obs.max())
+        margin = POOR_FIT_OVERSHOOT * (hi - lo)
+        worst = float(pred.max()) if pred.max() - hi >= lo - pred.min() else float(pred.min())
+        if worst > hi + margin or worst < lo - margin:
+            pct = 100 * POOR_FIT_OVERSHOOT
+            out.append(f"it predicts {quantity} = {worst:.4g} {unit} within the fitted domain, beyond the "
+                       f"data's range {lo:.4g}..{hi:.4g} {unit} by more than {pct:.0f} % of it")
+    return out
+
+
+def resolve_poor_fit(reasons: Sequence[str], *, source: str, what: str, cause: str,
+                     allow_poor_fit: bool, stacklevel: int = 3) -> tuple[str, ...]:
+    """Refuse a poor fit with its likely cause, or warn and return its reasons.
+
+    Parameters
+    ----------
+    reasons : sequence of str
+        From :func:`poor_fit` (empty: the fit is good).
+    source : str
+        File or data name for the message.
+    what : str
+        The model, for the message.
+    cause : str
+        The likely cause and what to record instead.
+    allow_poor_fit : bool
+        Keep the fit with a warning instead of refusing it.
+    stacklevel : int
+        Passed to :func:`warnings.warn`.
+
+    Returns
+    -------
+    tuple of str
+        The reasons (the estimator's ``poor_fit_``).
+
+    Raises
+    ------
+    IdentificationError
+        When there are reasons and ``allow_poor_fit`` is False.
+    """
+    reasons = tuple(reasons)
+    if not reasons:
+        return ()
+    text = "; ".join(reasons)
+    if not allow_poor_fit:
+        raise IdentificationError(f"{source}: poor {what}: {text}. Likely cause: {cause} (pass "
+                                  "allow_poor_fit=True / --allow-poor-fit to keep it, marked as poor)")
+    warnings.warn(f"{source}: poor {what} kept: {text}", PneuhapticWarning, stacklevel=stacklevel)
+    return reasons
