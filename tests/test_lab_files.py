@@ -244,10 +244,13 @@ def test_small_actuators_fit_and_regulator_ripple_alone_is_refused(tmp_path, cap
                                                 g.force_N.to_numpy())
 
 
-def test_log_errors_are_log_format_errors(tmp_path):
-    (tmp_path / "a.csv").write_text("1;2\n3;4\n")
-    with pytest.raises(LogFormatError, match="no header row"):
+def test_headerless_semicolon_file_with_decimal_commas_and_a_bom(tmp_path):
+    (tmp_path / "a.csv").write_bytes(b"\xef\xbb\xbf0;1,5\n1;2,5\n")
+    assert sniff_text(tmp_path / "a.csv") == (";", ",", None)
+    with pytest.raises(LogFormatError, match=r"a.csv: the first row \('0;1,5'\) is all numbers \(no header"):
         read_log(tmp_path / "a.csv")
+    out = read_log(tmp_path / "a.csv", columns={"1": "time_s", "2": "force_N"})
+    np.testing.assert_allclose(out["force_N"], [1.5, 2.5])
 
 
 # ------------------------------------------------------------------ fit-quality gates of the force fit

@@ -88,7 +88,7 @@ def _is_number(text: str, decimal: str) -> bool:
 def _lines(path: Path, comment: str | None) -> list[tuple[int, str]]:
     """The first non-blank, non-comment lines of a text file, with their line index."""
     out = []
-    with open(path, newline="", errors="replace") as fh:
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
         for i, line in enumerate(fh):
             text = line.rstrip("\r\n")
             if not text.strip() or (comment and text.lstrip().startswith(comment)):
@@ -116,8 +116,9 @@ def sniff_text(path: str | Path, *, comment: str | None = None) -> tuple[str, st
 
     The delimiter is the one of comma, semicolon and tab that splits the header and at
     least 80 % of the first 20 rows into the same number (> 1) of fields (the most fields
-    wins; a comma on a tie); failing all three, whitespace when the rows split into a
-    constant number of fields and the header (a bracketed unit kept with its name, as in
+    wins; on a tie a semicolon, then a tab: a comma may be a decimal mark); failing all
+    three, whitespace when the rows split into a constant number of fields and the header
+    (a bracketed unit kept with its name, as in
     ``Time (s)``) into as many; else one column. The decimal mark is a comma when the
     delimiter is not one and a sampled field reads like ``1,5``.
 
@@ -149,7 +150,7 @@ def sniff_text(path: str | Path, *, comment: str | None = None) -> tuple[str, st
     if not lines:
         return ",", ".", None
     best: tuple[int, str] | None = None
-    for sep in (",", ";", "\t"):
+    for sep in (";", "\t", ","):  # on a tie, a comma is likelier a decimal mark
         counts = [len(row) for row in csv.reader(lines, delimiter=sep)]
         rows = counts[1:]
         same = sum(c == counts[0] for c in rows)
@@ -188,15 +189,16 @@ def _read_text(path: Path, comment: str | None, positional: bool) -> pd.DataFram
                                  f"{_HEADER_FIX}")
         names = [str(k + 1) for k in range(len(first_fields))]
         return pd.read_csv(path, sep=sep, decimal=decimal, comment=comment, header=None, names=names,
-                           engine="c" if sep != r"\s+" else "python")
+                           encoding_errors="replace")
     if header is not None:  # whitespace: the header is split here, the rows by pandas
         body = io.StringIO("\n".join(text for _, text in _all_lines(path, comment)[1:]))
         return pd.read_csv(body, sep=sep, decimal=decimal, header=None, names=header)
-    return pd.read_csv(path, sep=sep, decimal=decimal, comment=comment, engine="c")
+    return pd.read_csv(path, sep=sep, decimal=decimal, comment=comment, engine="c",
+                       encoding_errors="replace")
 
 
 def _all_lines(path: Path, comment: str | None) -> list[tuple[int, str]]:
-    with open(path, newline="", errors="replace") as fh:
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
         return [(i, line.rstrip("\r\n")) for i, line in enumerate(fh)
                 if line.strip() and not (comment and line.lstrip().startswith(comment))]
 
