@@ -238,7 +238,8 @@ def test_small_actuators_fit_and_regulator_ripple_alone_is_refused(tmp_path, cap
     g.to_csv(tmp_path / "ripple.csv", index=False)
     err = refused(capsys, "identify", "force", tmp_path / "ripple.csv")
     assert "ripple.csv: the pressures span only" in err and "between cycles" in err
-    assert "their ripple within a cycle (0.6" in err and "Record compressions at several regulated" in err
+    assert "not more than 3 x their ripple within a cycle (0.343 psi)" in err
+    assert "Record compressions at several regulated" in err
     with pytest.raises(IdentificationError, match="span only"):
         PolynomialForceModel(n_resamples=0).fit(g.z_mm.to_numpy(), g.pressure_psi.to_numpy(),
                                                 g.force_N.to_numpy())

@@ -164,15 +164,17 @@ def unresolved_levels(values: np.ndarray, blocks: np.ndarray, covariate: np.ndar
     """Why a signal's levels cannot identify its terms, or None when they can.
 
     The rule (no absolute span, so a 0-0.8 psi actuator passes; not fooled by a regulator's
-    ripple, which stays within a cycle):
+    ripple, which stays within a cycle). The signal's free part is what a polynomial of
+    degree ``order`` in the covariate (the compression) does not explain:
 
-    * with two or more cycles (``blocks``), the median of each cycle is its level and the
-      ripple is the median over the cycles of the robust scatter within one
-      (1.4826 x the median absolute deviation); the levels must span more than
-      :data:`LEVEL_RESOLUTION` times the ripple (and more than 0);
-    * with one cycle, the part of the signal that a polynomial of degree ``order`` in the
-      covariate (the compression) does not explain must span more than 1 % of the
-      signal's span (a pressure that only follows the compression identifies nothing).
+    * a signal that does not vary, or whose free part spans at most 1 % of the signal's
+      span (a pressure that only follows the compression), is refused;
+    * with two or more cycles (``blocks``, more than ``order + 1`` samples each), the median
+      of each cycle is its level and the ripple is the median over the cycles of the robust
+      scatter (1.4826 x the median absolute deviation) of a cycle about its own polynomial
+      in the covariate (so a pressure that rises with the compression within a cycle is
+      not ripple); the levels must span more than :data:`LEVEL_RESOLUTION` times the
+      ripple. One cycle cannot tell levels from ripple and passes.
 
     Parameters
     ----------
@@ -207,26 +209,33 @@ def unresolved_levels(values: np.ndarray, blocks: np.ndarray, covariate: np.ndar
     v = np.asarray(values, float)
     b = np.asarray(blocks)
     x = np.asarray(covariate, float)
-    labels = [k for k in np.unique(b) if np.sum(b == k) >= 3]
-    if len(labels) >= 2:
-        medians = np.array([np.median(v[b == k]) for k in labels])
-        ripple = float(np.median([1.4826 * np.median(np.abs(v[b == k] - m))
-                                  for k, m in zip(labels, medians, strict=True)]))
-        spread = float(np.ptp(medians))
-        if spread > LEVEL_RESOLUTION * ripple and spread > 0:
-            return None
-        return (f"the {name} span only {spread:.3g} {unit} between cycles (the spread of their medians), "
-                f"not more than {LEVEL_RESOLUTION:g} x their ripple within a cycle ({ripple:.3g} {unit})")
     span = float(np.ptp(v)) if v.size else 0.0
-    if v.size > order + 1 and span > 0:
-        design = np.vander(x, order + 1)
-        coef, *_ = np.linalg.lstsq(design, v, rcond=None)
-        free = float(np.ptp(v - design @ coef))
-        if free > 0.01 * span:
-            return None
-        return (f"the {name} span only {span:.3g} {unit} in one cycle, and follow the compression "
-                f"(only {free:.3g} {unit} of it is independent of it)")
-    return f"the {name} span only {span:.3g} {unit}"
+    if not span > 0 or v.size <= order + 1:
+        return f"the {name} span only {span:.3g} {unit}"
+    design = np.vander(x, order + 1)
+    coef, *_ = np.linalg.lstsq(design, v, rcond=None)
+    free = v - design @ coef
+    if not float(np.ptp(free)) > 0.01 * span:
+        return (f"the {name} span only {span:.3g} {unit}, all but {float(np.ptp(free)):.2g} {unit} of it "
+                "following the compression (not identifiable apart from it)")
+    labels = [k for k in np.unique(b) if np.sum(b == k) > order + 1]
+    if len(labels) < 2:
+        return None
+    levels = np.array([np.median(v[b == k]) for k in labels])
+    ripple = float(np.median([_scatter_about_z(v[b == k], x[b == k], order) for k in labels]))
+    spread = float(np.ptp(levels))
+    if spread > LEVEL_RESOLUTION * ripple:
+        return None
+    return (f"the {name} span only {spread:.3g} {unit} between cycles (the spread of their medians), "
+            f"not more than {LEVEL_RESOLUTION:g} x their ripple within a cycle ({ripple:.3g} {unit})")
+
+
+def _scatter_about_z(v: np.ndarray, x: np.ndarray, order: int) -> float:
+    """Robust scatter (1.4826 x MAD) of one cycle's signal about its own polynomial in x."""
+    design = np.vander(x, order + 1)
+    coef, *_ = np.linalg.lstsq(design, v, rcond=None)
+    r = v - design @ coef
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
 
 
 def poor_fit(r2: float, predicted: np.ndarray, observed: np.ndarray, *, quantity: str = "F",
