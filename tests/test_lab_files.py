@@ -16,7 +16,7 @@ from pneuhaptic.errors import IdentificationError, LogFormatError
 from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.io.columns import canonical_name
 from pneuhaptic.io.readers import read_log, sniff_text
-from pneuhaptic.io.readings import parse_sensor_ranges
+from pneuhaptic.io.readings import SENSOR_RANGE, parse_sensor_ranges
 from pneuhaptic.models.force import PAPER_EQ4
 from pneuhaptic.units import PA_PER_PSI
 
@@ -207,7 +207,11 @@ def test_sensor_range_flag_is_checked_and_shared_by_the_log_commands(tmp_path, c
     for cmd in (["identify", "force"], ["compare"], ["calibrate"]):
         with pytest.raises(SystemExit):
             main([*cmd, "--help"])
-        assert "--sensor-range NAME=LO:HI" in capsys.readouterr().out, cmd
+        text = " ".join(capsys.readouterr().out.split())
+        assert "--sensor-range NAME=LO:HI" in text, cmd
+        # the help's defaults are SENSOR_RANGE's (written out to keep --help free of numpy)
+        for lo, hi, _ in SENSOR_RANGE.values():
+            assert f"{lo:g}..{hi:g}" in text, (cmd, lo, hi)
 
 
 def test_an_8_bit_duty_column(tmp_path, capsys):
