@@ -88,3 +88,13 @@ def test_compile_step_that_fails_says_so(capsys):
     with pytest.raises(ValueError), pg.compiling():
         raise ValueError("bad kernel")
     assert "failed after" in capsys.readouterr().err
+
+
+def test_a_stage_on_a_terminal_ends_on_one_line(monkeypatch):
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    with pg.stage("report: the page") as step:
+        pass
+    text = tty.getvalue()
+    assert text.endswith("\n") and f"report: the page: done in {step.seconds:.1f} s" in text
+    assert not any(t.name == "pneuhaptic-compiling" for t in threading.enumerate())
