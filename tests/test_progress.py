@@ -88,3 +88,29 @@ def test_compile_step_that_fails_says_so(capsys):
     with pytest.raises(ValueError), pg.compiling():
         raise ValueError("bad kernel")
     assert "failed after" in capsys.readouterr().err
+
+
+def test_without_a_terminal_a_long_bar_writes_lines_in_between(capsys, monkeypatch):
+    monkeypatch.setattr(pg, "LOG_EVERY_S", 0.0)  # a line after every finished item
+    list(pg.progress(range(4), label="evaluate", total=4))
+    lines = capsys.readouterr().err.splitlines()
+    assert [ln.split("| ")[-1].split()[0] for ln in lines] == ["0/4", "1/4", "2/4", "3/4", "4/4"]
+    assert all(ln.startswith("evaluate:") for ln in lines)
+    monkeypatch.setattr(pg, "LOG_EVERY_S", 1e9)  # none in between when items come quickly
+    list(pg.progress(range(4), label="evaluate", total=4))
+    assert len(capsys.readouterr().err.splitlines()) == 2
+
+
+def test_a_stage_is_named_and_timed(capsys):
+    with pg.stage("identify eqs. 4, 6, 7, 8 from 12 logs") as step:
+        time.sleep(0.01)
+    first, last = capsys.readouterr().err.splitlines()
+    assert first == "identify eqs. 4, 6, 7, 8 from 12 logs ..."
+    assert last == f"identify eqs. 4, 6, 7, 8 from 12 logs: done in {step.seconds:.1f} s"
+    assert step.seconds >= 0.01 and not step.cached
+    with pytest.raises(KeyError), pg.stage("report"):
+        raise KeyError("x")
+    assert "report: failed after" in capsys.readouterr().err
+    with pg.stage("quiet", enabled=False):
+        pass
+    assert capsys.readouterr().err == ""

@@ -1,15 +1,17 @@
 """Progress on standard error (standard output stays clean for JSON), drawn by tqdm.
 
-Two helpers:
+Three helpers:
 
 * :func:`progress` wraps the items of a stage in a bar (``label  43%|####  | 3/7 [00:12<00:16]``);
   its clock can start before the first item (``since=``), so a stage's time includes the
   kernel compilation that precedes its first item;
 * :func:`compiling` shows the first-run numba compilation as a step of its own
-  (``compiling kernels (first run only)``, its elapsed time counting while it runs).
+  (``compiling kernels (first run only)``, its elapsed time counting while it runs);
+* :func:`stage` shows a step that has no items to count (``identify: done in 1.9 s``).
 
-On a terminal both redraw in place; elsewhere (CI logs, files) each writes one line when it
-starts and one when it ends, with no carriage returns.
+On a terminal all three redraw in place; elsewhere (CI logs, files) each writes one line when
+it starts and one when it ends, with no carriage returns, and a bar writes a line in between
+whenever an item finished and :data:`LOG_EVERY_S` passed since its last line.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import shutil
 import sys
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import IO, TypeVar
@@ -30,6 +32,9 @@ T = TypeVar("T")
 #: Below this many seconds the compile step is reported as loaded from numba's disk cache.
 CACHED_BELOW_S = 1.5
 _REFRESH_S = 0.5
+#: Without a terminal, a bar writes a line when an item finished this long after its last
+#: line [s] (besides its first and last line).
+LOG_EVERY_S = 5.0
 _BAR = "{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}]"
 
 
@@ -100,11 +105,16 @@ def progress(items: Iterable[T], *, label: str, total: int | None = None, enable
         stream.write(_line(0, n, time.perf_counter() - start, label) + "\n")
         stream.flush()
     done = 0
+    last_line = time.perf_counter()
     try:
         for item in seq:
             yield item
             done += 1
             bar.update(1)
+            if not tty and done < n and time.perf_counter() - last_line >= LOG_EVERY_S:
+                last_line = time.perf_counter()
+                stream.write(_line(done, n, last_line - start, label) + "\n")
+                stream.flush()
     finally:
         bar.close()
         if not tty:
@@ -162,6 +172,51 @@ def compiling(what: str = "kernels", *, enabled: bool = True) -> Iterator[Compil
     True
     """
     step = CompileStep(f"compiling {what} (first run only)")
+
+    def outcome(seconds: float) -> str:
+        step.cached = seconds < CACHED_BELOW_S
+        return "loaded from cache in" if step.cached else "done in"
+
+    with _timed_step(step, enabled, outcome):
+        yield step
+
+
+@contextmanager
+def stage(label: str, *, enabled: bool = True) -> Iterator[CompileStep]:
+    """Show the block as a named step on stderr: ``label ...``, then ``label: done in 1.9 s``.
+
+    For a stage with no items to count (identification, writing a report); on a terminal
+    its elapsed time counts while it runs, as for :func:`compiling`.
+
+    Parameters
+    ----------
+    label : str
+        The stage's name (and what it does, e.g. ``"identify eqs. 4, 6, 7, 8 from 12 logs"``).
+    enabled : bool
+        Show the step; ``False`` only times the block.
+
+    Yields
+    ------
+    CompileStep
+        Its ``seconds`` [s] are set when the block ends (``cached`` stays False).
+
+    Examples
+    --------
+    >>> with stage("demo", enabled=False) as step:
+    ...     pass
+    >>> step.seconds >= 0
+    True
+    """
+    step = CompileStep(label)
+    with _timed_step(step, enabled, lambda seconds: "done in"):
+        yield step
+
+
+@contextmanager
+def _timed_step(step: CompileStep, enabled: bool, outcome: Callable[[float], str]
+                ) -> Iterator[None]:
+    """The block as the line ``step.label``: a ticking line on a terminal, else a start and
+    an end line; ``outcome(seconds)`` gives the end line's verb."""
     stream = _stream()
     tty = enabled and _is_tty(stream)
     bar = tqdm(total=None, desc=step.label, file=stream, disable=not tty, leave=True,
@@ -181,17 +236,15 @@ def compiling(what: str = "kernels", *, enabled: bool = True) -> Iterator[Compil
     t0 = time.perf_counter()
     ok = False
     try:
-        yield step
+        yield
         ok = True
     finally:
         step.seconds = time.perf_counter() - t0
-        step.cached = step.seconds < CACHED_BELOW_S
+        verb = outcome(step.seconds)
         stop.set()
         if ticker is not None:
             ticker.join()
-        outcome = ("failed after" if not ok else
-                   "loaded from cache in" if step.cached else "done in")
-        note = f"{outcome} {step.seconds:.1f} s"
+        note = f"{verb if ok else 'failed after'} {step.seconds:.1f} s"
         if tty:
             bar.bar_format = "{desc}"
             bar.set_description_str(f"{step.label}: {note}", refresh=False)
@@ -201,4 +254,4 @@ def compiling(what: str = "kernels", *, enabled: bool = True) -> Iterator[Compil
             stream.flush()
 
 
-__all__ = ["CACHED_BELOW_S", "CompileStep", "compiling", "progress"]
+__all__ = ["CACHED_BELOW_S", "LOG_EVERY_S", "CompileStep", "compiling", "progress", "stage"]
