@@ -79,3 +79,26 @@ def test_reproduce_needs_no_report_and_the_report_keeps_the_backend(tmp_path):
     proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
                           text=True, timeout=60, env={**os.environ, "MPLBACKEND": "svg"})
     assert proc.returncode == 0, proc.stderr
+
+
+def test_reproduce_names_every_stage_and_what_it_ran(reproduced):
+    # stderr is not a terminal here: every stage writes a start and an end line, and the
+    # counts it gives are what ran (issue #29)
+    out, doc, err = reproduced
+    lines = err.splitlines()
+    for start in ("bench:", "identify eq. 4, V0 and the dead times", "sweeps:",
+                  "identify eqs. 4, 6, 7, 8, V0 and the dead times from 12 logs",
+                  "tune the controllers for C1-C4", "evaluate: smc-paper, smc, pd, cascade",
+                  "evaluate 4 controllers x 16 cells:", "compare the models with the held-out logs",
+                  "report: 15 figures:", "report: the page"):
+        assert any(ln.startswith(start) for ln in lines), (start, err)
+    assert any("64/64" in ln for ln in lines if ln.startswith("evaluate 4 controllers"))
+    assert any("15/15" in ln for ln in lines if ln.startswith("report: 15 figures"))
+    assert "1 compression cycle of 20 mm per run (23 s at 2 mm/s" in err
+    ev_proto = doc["protocol"]["evaluation"]
+    assert ev_proto["cycles"] == 1 and ev_proto["runs"] == 64
+    assert ev_proto["duration_s"] == {"2": 23.0, "4": 13.0, "8": 8.0, "20": 5.0}
+    for law in ("smc-paper", "smc", "pd", "cascade"):  # every law on every cell, logs written
+        assert len(list((out / "logs").glob(f"evaluate_{law}_*.parquet"))) == 16
+        assert all(doc["controllers"][law][c][r]["n_samples"] > 0
+                   for c in ("C1", "C2", "C3", "C4") for r in ("2", "4", "8", "20"))

@@ -9,7 +9,13 @@ from pneuhaptic.ident.force import PolynomialForceModel
 from pneuhaptic.io.logs import read_log
 from pneuhaptic.models.workspace import Workspace
 from pneuhaptic.report import figures, plots
-from pneuhaptic.report.tables import format_controllers, format_summary, format_table1, summary_rows
+from pneuhaptic.report.tables import (
+    describe_protocol,
+    format_controllers,
+    format_summary,
+    format_table1,
+    summary_rows,
+)
 from pneuhaptic.terrain.curves import get_curve
 from pneuhaptic.workflows.cases import CaseResult
 
@@ -141,10 +147,16 @@ def test_tables_of_the_reproduction(reproduced):
     assert text.splitlines()[0].split()[:4] == ["quantity", "twin", "paper", "diff"]
     assert "95 % interval" in text.splitlines()[0]
     assert format_table1(doc["table1"]) in text
-    # the summary rows, Table 1 and, for a reproduction, Table 1 by controller (issue #13)
+    # the summary rows, what ran, Table 1 and, for a reproduction, Table 1 by controller
+    # (issue #13)
     by_controller = format_controllers(doc["controllers"]).count("\n") + 3
     assert "Table 1 by controller" in text
-    assert text.count("\n") == (len(rows) + 2 + format_table1(doc["table1"]).count("\n") + 1
+    ran = describe_protocol(doc)
+    assert ran in text.splitlines()
+    assert ran.startswith("Ran: the quick bench protocols; 64 evaluation runs (4 controllers x 4 "
+                          "curves x 4 rates), each 1 compression cycle of 20 mm with 1 s holds "
+                          "(23 s at 2, 13 s at 4, 8 s at 8, 5 s at 20 mm/s)")
+    assert text.count("\n") == (len(rows) + 2 + 2 + format_table1(doc["table1"]).count("\n") + 1
                                  + by_controller)
 
 

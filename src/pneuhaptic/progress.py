@@ -122,6 +122,26 @@ def progress(items: Iterable[T], *, label: str, total: int | None = None, enable
             stream.flush()
 
 
+def note(text: str, *, enabled: bool = True) -> None:
+    """Write one line of progress (a stage that was skipped, what a stage will run).
+
+    Parameters
+    ----------
+    text : str
+        The line (no newline).
+    enabled : bool
+        Write it; ``False`` does nothing.
+
+    Examples
+    --------
+    >>> note("bench: 12 of 12 logs reused", enabled=False)
+    """
+    if enabled:
+        stream = _stream()
+        stream.write(text + "\n")
+        stream.flush()
+
+
 @dataclass
 class CompileStep:
     """What :func:`compiling` yields: filled in when the block ends.
@@ -254,4 +274,4 @@ def _timed_step(step: CompileStep, enabled: bool, outcome: Callable[[float], str
             stream.flush()
 
 
-__all__ = ["CACHED_BELOW_S", "LOG_EVERY_S", "CompileStep", "compiling", "progress", "stage"]
+__all__ = ["CACHED_BELOW_S", "LOG_EVERY_S", "CompileStep", "compiling", "note", "progress", "stage"]

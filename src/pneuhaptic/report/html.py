@@ -9,48 +9,86 @@ are used, and the run's provenance is shown at the top and in full at the end.
 from __future__ import annotations
 
 import html
+import time
+from concurrent.futures import as_completed
+from functools import partial
 from pathlib import Path
 
 from .. import paper
 from ..io.logs import read_log
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
+from ..progress import progress, stage
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from ..workflows.cases import CURVES
+from ..workflows.pool import process_pool
 from ..workflows.reproduce import ReproduceResult
 from . import figures as F
 from .controllers import controllers_html
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
-from .tables import format_interval, summary_rows
+from .tables import describe_protocol, format_interval, summary_rows
 
 
-def _make_figures(result: ReproduceResult) -> dict[str, tuple[Path, str]]:
+def _figure_jobs(result: ReproduceResult) -> list[F.FigureJob]:
     out, ident, ws = result.out, result.ident, result.workspace
     figs = out / "figures"
-    made: dict[str, tuple[Path, str]] = {}
-    force_frame = read_log(ident.paths["force"], required=["z_mm", "pressure_psi", "force_N"])
-    made["5"] = (F.force_figure(force_frame, ident.force, figs / "fig05_force.png"),
-                 "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi "
-                 "(dots: measured, one colour per pressure level; dashed: the fitted eq. 4).")
-    made["6"] = (F.flow_figure(ident.flows["out"], figs / "fig06_outlet_flow.png",
-                               paper_map=PAPER_OUTLET_MAP),
-                 "Fig. 6: outlet flow model, duty against effective Lohm (dots: bench data; red: "
-                 "the fit; dashed: the paper's eq. 6).")
-    made["7"] = (F.flow_figure(ident.flows["in"], figs / "fig07_inlet_flow.png",
-                               paper_map=PAPER_INLET_MAP),
-                 "Fig. 7: inlet flow model (dots: bench data; red: the fit; dashed: the paper's eq. 7).")
-    made["8"] = (F.bandwidth_figure({f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
-                                    figs / "fig08_bandwidth.png", paper_fit=paper.FIG8_40HZ),
-                 "Fig. 8: closed-loop pressure response at "
-                 + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM (dots: measured gain) with "
-                 "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth; "
-                 "black dashed: the paper's own 40 Hz fit.")
+
+    def fig5() -> Path:
+        frame = read_log(ident.paths["force"], required=["z_mm", "pressure_psi", "force_N"])
+        return F.force_figure(frame, ident.force, figs / "fig05_force.png")
+
     curves = {c: get_curve(c) for c in CURVES}
-    made["11"] = (F.workspace_figure(ws, curves, figs / "fig11_workspace.png"),
-                  "Fig. 11: haptic workspace of the identified force model (green band: the forces "
-                  "reachable between 0 psi and the supply) and the curves C1-C4.")
-    made.update(F.evaluation_figures(ws, result.results["smc"], figs))
-    return made
+    return [
+        ("5", fig5,
+         "Fig. 5: force model F(z, P) fitted to the quasi-static compressions at 0-10 psi "
+         "(dots: measured, one colour per pressure level; dashed: the fitted eq. 4)."),
+        ("6", partial(F.flow_figure, ident.flows["out"], figs / "fig06_outlet_flow.png",
+                      paper_map=PAPER_OUTLET_MAP),
+         "Fig. 6: outlet flow model, duty against effective Lohm (dots: bench data; red: "
+         "the fit; dashed: the paper's eq. 6)."),
+        ("7", partial(F.flow_figure, ident.flows["in"], figs / "fig07_inlet_flow.png",
+                      paper_map=PAPER_INLET_MAP),
+         "Fig. 7: inlet flow model (dots: bench data; red: the fit; dashed: the paper's eq. 7)."),
+        ("8", partial(F.bandwidth_figure, {f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
+                      figs / "fig08_bandwidth.png", paper_fit=paper.FIG8_40HZ),
+         "Fig. 8: closed-loop pressure response at "
+         + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM (dots: measured gain) with "
+         "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth; "
+         "black dashed: the paper's own 40 Hz fit."),
+        ("11", partial(F.workspace_figure, ws, curves, figs / "fig11_workspace.png"),
+         "Fig. 11: haptic workspace of the identified force model (green band: the forces "
+         "reachable between 0 psi and the supply) and the curves C1-C4."),
+        *F.evaluation_jobs(ws, result.results["smc"], figs),
+    ]
+
+
+_FORKED_JOBS: list[F.FigureJob] = []
+"""The figure jobs a forked worker draws by index (set only while the pool runs, so that the
+runs' logs reach the workers through the fork instead of a pickle)."""
+
+
+def _draw_forked(index: int) -> Path:
+    return _FORKED_JOBS[index][1]()
+
+
+def _make_figures(result: ReproduceResult, *, jobs: int, show: bool
+                  ) -> dict[str, tuple[Path, str]]:
+    """Draw the report's figures, ``jobs`` processes in parallel, with a progress bar."""
+    global _FORKED_JOBS
+    todo = _figure_jobs(result)
+    label = f"report: {len(todo)} figures"
+    if jobs <= 1:
+        return F.draw_jobs(progress(todo, label=label, total=len(todo), enabled=show))
+    since = time.perf_counter()
+    _FORKED_JOBS = todo
+    try:
+        with process_pool(min(jobs, len(todo))) as pool:
+            futures = {pool.submit(_draw_forked, i): i for i in range(len(todo))}
+            paths = {futures[f]: f.result() for f in progress(
+                as_completed(futures), label=label, total=len(todo), enabled=show, since=since)}
+    finally:
+        _FORKED_JOBS = []
+    return {key: (paths[i], caption) for i, (key, _, caption) in enumerate(todo)}
 
 
 def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
@@ -121,7 +159,8 @@ def holdout_html(doc: dict) -> str:
     return "".join(parts)
 
 
-def write_report(result: ReproduceResult) -> Path:
+def write_report(result: ReproduceResult, *, jobs: int | None = None,
+                 show: bool | None = None) -> Path:
     """Write the figures (``figures/``, PNG and SVG) and ``report.html`` into the run's folder.
 
     The provenance shown is ``result.doc["provenance"]`` when the results carry it, else
@@ -131,14 +170,24 @@ def write_report(result: ReproduceResult) -> Path:
     ----------
     result : pneuhaptic.workflows.reproduce.ReproduceResult
         What :func:`pneuhaptic.workflows.reproduce.run` returned.
+    jobs : int, optional
+        Processes drawing the figures (default: the run's ``result.jobs``).
+    show : bool, optional
+        Progress on stderr (default: as the run, ``result.show``).
 
     Returns
     -------
     pathlib.Path
         The report (``result.out / "report.html"``).
     """
+    show = result.show if show is None else show
+    made = _make_figures(result, jobs=result.jobs if jobs is None else jobs, show=show)
+    with stage("report: the page", enabled=show):
+        return _write_page(result, made)
+
+
+def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> Path:
     out, doc = result.out, result.doc
-    made = _make_figures(result)
     prov, recorded = provenance_of(doc)
     parts = ["<!doctype html><html lang='en'><head><meta charset='utf-8'>"
              "<meta name='viewport' content='width=device-width, initial-scale=1'>"
@@ -147,7 +196,8 @@ def write_report(result: ReproduceResult) -> Path:
              provenance_line(prov),
              "<p>Bench procedures run on the twin, models identified from the logs they wrote, and "
              "the closed-loop evaluation run with controllers built from those identified models."
-             + (" <b>Quick mode</b>: shortened protocols." if doc.get("quick") else "") + "</p>",
+             + (" <b>Quick mode</b>: shortened protocols." if doc.get("quick") else "")
+             + (f" {html.escape(describe_protocol(doc))}" if doc.get("protocol") else "") + "</p>",
              "<h2>Identified models against the paper</h2><div class='wide'><table><tr>"
              "<th class='l'>quantity</th><th>twin</th><th>paper</th><th>difference</th>"
              "<th>twin 95 % interval</th></tr>"]

@@ -24,6 +24,9 @@ WORKSPACE_COLOR = "#b7e4b0"
 MEASURED_COLOR = "#ff8c1a"
 DESIRED_COLOR = "k"
 FIT_COLOR = "#222222"
+#: Time buckets of a Fig. 12 panel's measured trace (:func:`envelope_index`): at most twice
+#: as many points are drawn, a few per pixel of the panel.
+ENVELOPE_PANEL = 1500
 
 
 def tracking_legend_handles() -> list[Line2D]:
@@ -39,22 +42,46 @@ def tracking_legend_handles() -> list[Line2D]:
             Line2D([], [], color=MEASURED_COLOR, lw=1.2, label="measured F")]
 
 
-def _envelope(t: Any, y: Any, buckets: int = 1500) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``2 * buckets`` points that draw like ``(t, y)``: each bucket's minimum and
-    maximum, in time order (chatter and spikes stay visible, drawing gets fast)."""
-    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    k = t.size // buckets
+def envelope_index(y: Any, buckets: int = 1500) -> np.ndarray:
+    """Indices of at most ``2 * buckets`` samples that draw like all of ``y``: each bucket's
+    minimum and maximum, in sample order (chatter and spikes stay visible, drawing gets
+    fast). A series shorter than ``3 * buckets`` keeps every sample.
+
+    Parameters
+    ----------
+    y : array_like, shape (n_samples,)
+        The series (NaNs are skipped within a bucket).
+    buckets : int
+        Consecutive blocks of samples, each reduced to its extremes.
+
+    Returns
+    -------
+    ndarray of int
+        Increasing indices into ``y``.
+
+    Examples
+    --------
+    >>> envelope_index(np.arange(5.0)).tolist()
+    [0, 1, 2, 3, 4]
+    """
+    y = np.asarray(y, dtype=float)
+    k = y.size // buckets
     if k < 3:
-        return t, y
+        return np.arange(y.size)
     n = k * buckets
-    tb, yb = t[:n].reshape(buckets, k), y[:n].reshape(buckets, k)
-    lo, hi = np.nanargmin(np.where(np.isnan(yb), np.inf, yb), 1), np.nanargmax(
-        np.where(np.isnan(yb), -np.inf, yb), 1)
-    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
-    rows = np.arange(buckets)
-    tt = np.column_stack([tb[rows, first], tb[rows, second]]).ravel()
-    yy = np.column_stack([yb[rows, first], yb[rows, second]]).ravel()
-    return np.concatenate([tt, t[n:]]), np.concatenate([yy, y[n:]])
+    yb = y[:n].reshape(buckets, k)
+    lo = np.argmin(np.where(np.isnan(yb), np.inf, yb), 1)
+    hi = np.argmax(np.where(np.isnan(yb), -np.inf, yb), 1)
+    base = np.arange(buckets) * k
+    idx = np.column_stack([base + np.minimum(lo, hi), base + np.maximum(lo, hi)]).ravel()
+    return np.concatenate([idx, np.arange(n, y.size)])
+
+
+def _envelope(t: Any, y: Any, buckets: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` at :func:`envelope_index` of ``y``."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    idx = envelope_index(y, buckets)
+    return t[idx], y[idx]
 
 
 def plot_force(ax: Axes, frame: pd.DataFrame, model: Any, *,
@@ -255,7 +282,10 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
     if result is not None:
         f = result.frame
         zz = np.linspace(0, 20, 200)
-        ax.plot(f["z_mm"], f["force_N"], color=MEASURED_COLOR, lw=0.6, rasterized=True)
+        force = f["force_N"].to_numpy()
+        idx = envelope_index(force, ENVELOPE_PANEL)  # a panel is ~290 px wide
+        ax.plot(f["z_mm"].to_numpy()[idx], force[idx], color=MEASURED_COLOR, lw=0.6,
+                rasterized=True)
         try:
             ax.plot(zz, get_curve(curve).force_at(zz), "-", color=DESIRED_COLOR, lw=1.0)
         except PneuhapticError:  # a user's curve known only by its log
@@ -309,5 +339,5 @@ def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str
     return ax_flow, ax_force
 
 
-__all__ = ["plot_bandwidth", "plot_flow", "plot_force", "plot_time_response", "plot_tracking",
-           "plot_workspace", "tracking_legend_handles"]
+__all__ = ["ENVELOPE_PANEL", "envelope_index", "plot_bandwidth", "plot_flow", "plot_force",
+           "plot_time_response", "plot_tracking", "plot_workspace", "tracking_legend_handles"]

@@ -149,6 +149,31 @@ def format_interval(ci: tuple[float, float] | None) -> str:
     return "-" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
 
 
+def describe_protocol(doc: dict[str, Any]) -> str:
+    """What the reproduction ran, in one sentence (``doc["protocol"]``).
+
+    Parameters
+    ----------
+    doc : dict
+        The results.json document.
+
+    Returns
+    -------
+    str
+        Empty when the document does not record its protocol.
+    """
+    proto = doc.get("protocol") or {}
+    ev = proto.get("evaluation")
+    if not ev:
+        return ""
+    cycles = ev["cycles"]
+    lengths = ", ".join(f"{v:g} s at {k}" for k, v in ev["duration_s"].items())
+    return (f"Ran: the {proto.get('bench', 'full')} bench protocols; {ev['runs']} evaluation runs "
+            f"({len(ev['controllers'])} controllers x {len(ev['curves'])} curves x "
+            f"{len(ev['rates_mm_s'])} rates), each {cycles} compression cycle{'s' if cycles != 1 else ''}"
+            f" of {ev['depth_mm']:g} mm with {ev['hold_s']:g} s holds ({lengths} mm/s).")
+
+
 def format_summary(doc: dict[str, Any]) -> str:
     """The side-by-side summary and Table 1 as terminal text.
 
@@ -167,6 +192,10 @@ def format_summary(doc: dict[str, Any]) -> str:
         ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
         lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}  {format_interval(ci)}")
     lines.append("")
+    ran = describe_protocol(doc)
+    if ran:
+        lines.append(ran)
+        lines.append("")
     lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
     lines.append(format_table1(doc["table1"]))
     if doc.get("controllers"):
@@ -176,5 +205,5 @@ def format_summary(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["format_controllers", "format_interval", "format_metrics", "format_summary", "format_table1",
-           "summary_rows"]
+__all__ = ["describe_protocol", "format_controllers", "format_interval", "format_metrics",
+           "format_summary", "format_table1", "summary_rows"]

@@ -25,9 +25,9 @@ from ..io.logs import read_metadata
 from ..procedures import catalog as pr
 from ..procedures.log import BenchStream
 from ..procedures.settings import bench_settings
-from ..progress import progress
+from ..progress import note, progress, stage
 from ..sim.params import TwinParams
-from .plant import fit_plant
+from .plant import PlantFits, fit_plant
 from .pool import process_pool
 
 SWEEP_PWM_HZ = paper.SWEEP_PWM_HZ
@@ -118,7 +118,8 @@ def _run_bench_job(item: tuple) -> str:
 def _run_jobs(jobs: dict[str, _Job], logs: Path, *, quick: bool, n_jobs: int, force: bool,
               show: bool, label: str) -> dict[str, Path]:
     """Run the jobs whose log is missing or stale (another input hash); return all paths."""
-    todo, paths = [], {}
+    todo: list[tuple] = []
+    paths = {}
     for name, job in jobs.items():
         path = logs / f"bench_{name}.csv"
         paths[name] = path
@@ -126,6 +127,9 @@ def _run_jobs(jobs: dict[str, _Job], logs: Path, *, quick: bool, n_jobs: int, fo
         if not force and path.exists() and read_metadata(path).get("input_hash") == h:
             continue
         todo.append((name, job, path, h))
+    if len(todo) < len(jobs):
+        note(f"{label}: {len(jobs) - len(todo)} of {len(jobs)} logs reused (inputs unchanged; "
+             "--force reruns them)", enabled=show)
     if todo:
         from ..control.openloop import OpenLoop
         from ..control.pressure import PressureController
@@ -173,16 +177,36 @@ def run_bench(out: str | Path, params: TwinParams, *, quick: bool, jobs: int = 1
     dict
         Procedure name -> log path.
     """
+    return bench_and_plant(out, params, quick=quick, jobs=jobs, force=force, show=show)[0]
+
+
+def bench_and_plant(out: str | Path, params: TwinParams, *, quick: bool, jobs: int = 1,
+                    force: bool = False, show: bool = True) -> tuple[dict[str, Path], PlantFits]:
+    """:func:`run_bench`, also returning the plant fits the sweeps were given (so that
+    identification need not fit them again from the same logs).
+
+    Parameters
+    ----------
+    out, params, quick, jobs, force, show
+        As for :func:`run_bench`.
+
+    Returns
+    -------
+    (dict, pneuhaptic.workflows.plant.PlantFits)
+        Procedure name -> log path, and the force, sealed-chamber and dead-time fits of
+        the force, sealed and step logs.
+    """
     logs = Path(out) / "logs"
     paths = _run_jobs(bench_jobs(params, quick), logs, quick=quick, n_jobs=jobs, force=force,
                       show=show, label="bench")
-    plant = fit_plant(paths, bench_settings(params))
+    with stage("identify eq. 4, V0 and the dead times (the sweeps' controller)", enabled=show):
+        plant = fit_plant(paths, bench_settings(params))
     sweeps = sweep_jobs(params, quick, volume_m3=plant.volume.v0_m3_,
                         valve_delay_s=plant.delays["in"].dead_time_s_)
     paths.update(_run_jobs(sweeps, logs, quick=quick, n_jobs=jobs, force=force, show=show,
                            label="sweeps"))
-    return paths
+    return paths, plant
 
 
-__all__ = ["HOLDOUT_JOBS", "HOLDOUT_SEED", "SWEEP_PWM_HZ", "bench_jobs", "run_bench",
+__all__ = ["HOLDOUT_JOBS", "HOLDOUT_SEED", "SWEEP_PWM_HZ", "bench_and_plant", "bench_jobs", "run_bench",
            "sweep_jobs"]

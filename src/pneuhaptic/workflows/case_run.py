@@ -25,6 +25,11 @@ from .case_types import CaseResult, EvaluationCase
 from .controllers import controller_kwargs, default_config
 from .metrics import counted_samples, run_metrics, tracking_stats
 
+LOG_CHUNK_S = 10.0
+"""Simulated time between two flushes of a case's streamed log [s]. The twin runs this in
+about 10 ms, while every flush costs a few (an fsync), so a killed case loses little more
+than with 1 s chunks and a case is not mostly flushing."""
+
 
 @dataclass(frozen=True)
 class CaseRun:
@@ -154,8 +159,8 @@ def run_case(case: EvaluationCase, params: TwinParams, models: ControllerModels,
     run = prepare_case(case, params, models, gains, config, overrides)
     result = simulate(run.profile, run.controller, params=params, seed=case.seed,
                       setup=run.setup, metadata=run.metadata, stream_to=log_path,
-                      keep_log=True, actuator=run.actuator)
+                      chunk_s=LOG_CHUNK_S, keep_log=True, actuator=run.actuator)
     return case_result(case, models, result)
 
 
-__all__ = ["CaseRun", "case_result", "prepare_case", "run_case"]
+__all__ = ["LOG_CHUNK_S", "CaseRun", "case_result", "prepare_case", "run_case"]

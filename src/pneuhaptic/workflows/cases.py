@@ -10,7 +10,8 @@ is reported with them.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
@@ -140,6 +141,99 @@ def evaluate(curves: Sequence[str | TerrainCurve] = CURVES, rates_mm_s: Sequence
     return results
 
 
+def duration_s(case: EvaluationCase) -> float:
+    """Simulated length of a case's protocol [s]: ``cycles`` times (hold, compress, hold,
+    release), then a hold.
+
+    Parameters
+    ----------
+    case : EvaluationCase
+        The case.
+
+    Returns
+    -------
+    float
+    """
+    return case.cycles * (2.0 * case.depth_mm / case.rate_mm_s + 2.0 * case.hold_s) + case.hold_s
+
+
+def evaluate_laws(laws: Sequence[Law], curves: Sequence[str | TerrainCurve] = CURVES,
+                  rates_mm_s: Sequence[float] = (2, 4, 8, 20), *,
+                  params: TwinParams | None = None, models: ControllerModels | None = None,
+                  cycles: int = 3, hold_s: float = 1.0, jobs: int = 1, seed: int = 0,
+                  progress: Progress | None = None,
+                  faults: Mapping[str, Sequence[Any]] | None = None,
+                  log_dir: str | Path | None = None, log_prefix: str = "evaluate",
+                  config: dict | None = None,
+                  overrides: dict | None = None) -> dict[str, list[CaseResult]]:
+    """:func:`evaluate` for several controllers at once, their cases in one worker pool.
+
+    Each case is the run :func:`evaluate` makes of it (same seed, gains and log), so the
+    results are the same; the pool starts once, and the cases go to it longest first, so
+    no worker waits at the end of one controller for the other's slow 2 mm/s run.
+
+    Parameters
+    ----------
+    laws : sequence of str
+        Controller names (:data:`Law`).
+    curves, rates_mm_s, params, models, cycles, hold_s, jobs, seed, config, overrides
+        As for :func:`evaluate` (one config for every tuned controller).
+    progress : callable, optional
+        ``progress(iterable, total)`` wrapping the finished cases of every controller, in
+        the order they finish.
+    faults : mapping of str to sequence of pneuhaptic.sim.faults.Fault, optional
+        Controller name -> faults injected into its runs (default none).
+    log_dir : str or pathlib.Path, optional
+        Stream each run's log to ``log_dir/<log_prefix>_<law>_<curve>_<rate>mms.parquet``.
+    log_prefix : str
+        Start of the log names.
+
+    Returns
+    -------
+    dict
+        Controller name -> its results, curve-major, rate-minor.
+    """
+    params = TwinParams() if params is None else params
+    check_protected(params)
+    models = ControllerModels() if models is None else models
+    faults = {} if faults is None else faults
+    curve_objs = [as_curve(c) for c in curves]
+    if config is None and any(law != "smc-paper" for law in laws):
+        config = default_config(models, params, curve_objs)
+    slots: list[tuple[str, int]] = []
+    work = []
+    for law in laws:
+        for k, case in enumerate(EvaluationCase(c, float(r), law, cycles, hold_s, seed=seed,
+                                                faults=tuple(faults.get(law, ())))
+                                 for c in curve_objs for r in rates_mm_s):
+            slots.append((law, k))
+            work.append((case, params, models, None, _path(log_dir, f"{log_prefix}_{law}", case),
+                         config, overrides))
+    out: dict[str, list[Any]] = {law: [None] * (len(curve_objs) * len(rates_mm_s)) for law in laws}
+    if not work:
+        return out
+    from ..progress import compiling
+    from ..sim.simulate import warm_up
+
+    with compiling("controller kernels", enabled=progress is not None):
+        warm_up(ForceController(curve_objs[0], models=models,
+                                pwm_hz=params.pwm_hz).build(params.sensors.sample_rate_hz))
+    order = sorted(range(len(work)), key=lambda i: -duration_s(work[i][0]))
+    if jobs > 1 and len(work) > 1:
+        with process_pool(min(jobs, len(work))) as pool:
+            futures = {pool.submit(_run_star, work[i]): i for i in order}
+            done = ((futures[f], f.result()) for f in as_completed(futures))
+            for i, r in (progress(done, total=len(work)) if progress else done):
+                law, k = slots[i]
+                out[law][k] = r
+    else:
+        done = ((i, _run_star(work[i])) for i in order)
+        for i, r in (progress(done, total=len(work)) if progress else done):
+            law, k = slots[i]
+            out[law][k] = r
+    return out
+
+
 def _collect(it: Iterable[CaseResult],
              on_result: Callable[[CaseResult], object] | None) -> list[CaseResult]:
     out = []
@@ -174,5 +268,5 @@ def _rate_key(rate: float) -> str:
 
 
 __all__ = ["CURVES", "CaseResult", "CaseRun", "EvaluationCase", "Law", "Progress", "as_curve",
-           "case_result", "counted_samples", "evaluate", "prepare_case", "run_case", "table1",
-           "tracking_stats"]
+           "case_result", "counted_samples", "duration_s", "evaluate", "evaluate_laws",
+           "prepare_case", "run_case", "table1", "tracking_stats"]

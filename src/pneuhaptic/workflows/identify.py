@@ -35,7 +35,15 @@ from ..models.controller import ControllerModels
 from ..models.flow import AllocationParams
 from ..procedures.settings import BenchSettings, bench_settings
 from ..sim.params import TwinParams
-from .bench_stage import HOLDOUT_JOBS, HOLDOUT_SEED, SWEEP_PWM_HZ, bench_jobs, run_bench, sweep_jobs
+from .bench_stage import (
+    HOLDOUT_JOBS,
+    HOLDOUT_SEED,
+    SWEEP_PWM_HZ,
+    bench_and_plant,
+    bench_jobs,
+    run_bench,
+    sweep_jobs,
+)
 from .plant import PlantFits, fit_plant, supply_from_log
 
 #: Saved model files: (file stem in the output folder, attribute path in IdentifiedModels).
@@ -130,7 +138,8 @@ class IdentifiedModels:
         return written
 
 
-def identify_logs(paths: dict[str, Path], settings: BenchSettings) -> IdentifiedModels:
+def identify_logs(paths: dict[str, Path], settings: BenchSettings, *,
+                  plant: PlantFits | None = None) -> IdentifiedModels:
     """Stage 2: identification on the written logs.
 
     Parameters
@@ -146,7 +155,7 @@ def identify_logs(paths: dict[str, Path], settings: BenchSettings) -> Identified
     IdentifiedModels
     """
     atm = settings.atmosphere_psia
-    plant = fit_plant(paths, settings)
+    plant = fit_plant(paths, settings) if plant is None else plant
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
         flows, supply = {}, float("nan")
@@ -194,8 +203,8 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     """
     params = TwinParams() if params is None else params
     Path(out).mkdir(parents=True, exist_ok=True)
-    paths = run_bench(out, params, quick=quick, jobs=jobs, force=force, show=show)
-    ident = identify_logs(paths, bench_settings(params))
+    paths, plant = bench_and_plant(out, params, quick=quick, jobs=jobs, force=force, show=show)
+    ident = identify_logs(paths, bench_settings(params), plant=plant)
     ident.save(out)
     return ident
 
@@ -246,5 +255,5 @@ def holdout_comparisons(ident: IdentifiedModels) -> dict[str, dict[str, Any]]:
 
 
 __all__ = ["HOLDOUT_JOBS", "HOLDOUT_SEED", "IdentifiedModels", "MODEL_FILES", "PlantFits",
-           "SWEEP_PWM_HZ", "bench_jobs", "fit_plant", "holdout_comparisons", "identify_logs",
-           "run", "run_bench", "supply_from_log", "sweep_jobs"]
+           "SWEEP_PWM_HZ", "bench_and_plant", "bench_jobs", "fit_plant", "holdout_comparisons",
+           "identify_logs", "run", "run_bench", "supply_from_log", "sweep_jobs"]

@@ -37,13 +37,14 @@ from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..models.workspace import Workspace
 from ..paper import heldout
 from ..procedures.settings import bench_settings
-from ..progress import progress
+from ..progress import note, progress, stage
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from . import evaluate as ev
-from .cases import CaseResult, Law
+from .bench_stage import bench_and_plant
+from .cases import CaseResult, EvaluationCase, Law, duration_s, evaluate_laws
 from .controllers import tune_identified, write_config
-from .identify import SWEEP_PWM_HZ, IdentifiedModels, holdout_comparisons, identify_logs, run_bench
+from .identify import SWEEP_PWM_HZ, IdentifiedModels, holdout_comparisons, identify_logs
 
 PAPER_VALUES = {
     "force_model": {"coefficients": dict(paper.EQ4_COEFFICIENTS), "r2": paper.EQ4_R2},
@@ -72,6 +73,10 @@ class ReproduceResult:
         Band of the identified force model at 0 psi .. supply.
     results : dict
         Control law (``"smc"``, ``"pd"``) -> list of CaseResult.
+    jobs : int
+        Processes the run used (the report draws its figures with as many).
+    show : bool
+        Whether the run drew progress on stderr (the report does likewise).
     """
 
     out: Path
@@ -80,6 +85,8 @@ class ReproduceResult:
     models: ControllerModels
     workspace: Workspace
     results: dict[str, list[CaseResult]]
+    jobs: int = 1
+    show: bool = False
 
     def write_json(self, path: str | Path | None = None) -> Path:
         """Write :attr:`doc` as JSON.
@@ -111,6 +118,35 @@ class ReproduceResult:
         timing[stage] = seconds
         timing["total"] += seconds
         self.write_json()
+
+
+def protocol(quick: bool) -> dict[str, Any]:
+    """What a reproduction runs: the evaluation's protocol per rate and the bench's protocols.
+
+    Parameters
+    ----------
+    quick : bool
+        The quick protocols (``reproduce --quick``).
+
+    Returns
+    -------
+    dict
+        ``{"evaluation": {"controllers", "curves", "rates_mm_s", "cycles", "depth_mm",
+        "hold_s", "duration_s": {rate key: [s]}, "runs"}, "bench": "full" | "quick"}``.
+    """
+    cycles = 1 if quick else 3
+    cases = {r: EvaluationCase(get_curve("C1"), r, "smc", cycles, 1.0) for r in ev.RATES_MM_S}
+    return {"evaluation": {"controllers": list(LAWS), "curves": list(ev.CURVES),
+                           "rates_mm_s": list(ev.RATES_MM_S), "cycles": cycles,
+                           "depth_mm": 20.0, "hold_s": 1.0,
+                           "duration_s": {f"{r:g}": duration_s(c) for r, c in cases.items()},
+                           "runs": len(LAWS) * len(ev.CURVES) * len(ev.RATES_MM_S)},
+            "bench": "quick" if quick else "full"}
+
+
+def _protocol_text(cycles: int) -> str:
+    lengths = protocol(cycles == 1)["evaluation"]["duration_s"]
+    return ", ".join(f"{v:g} s at {k} mm/s" for k, v in lengths.items())
 
 
 def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams | None = None,
@@ -152,29 +188,40 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     params = TwinParams() if params is None else params
     timing = {}
     t0 = time.perf_counter()
-    paths = run_bench(out, params, quick=quick, jobs=jobs, force=force, show=show)
+    paths, plant = bench_and_plant(out, params, quick=quick, jobs=jobs, force=force, show=show)
     timing["bench"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    ident = identify_logs(paths, bench_settings(params))
-    ident.save(out)
+    with stage(f"identify eqs. 4, 6, 7, 8, V0 and the dead times from {len(paths)} logs",
+               enabled=show):
+        ident = identify_logs(paths, bench_settings(params), plant=plant)
+        ident.save(out)
     timing["identify"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     models = ident.controller_models()
     if config is None:
-        config = tune_identified(ident, models, params)
+        with stage("tune the controllers for C1-C4 from the identified models", enabled=show):
+            config = tune_identified(ident, models, params)
     write_config(out / "ctrl.toml", config)
     ws = Workspace.from_model(ident.force.model_, supply_psi=ident.supply_psig)
-    results: dict[str, list[CaseResult]] = {}
-    for law in LAWS:
-        def bar(it: Iterable[Any], total: int, law: str = law,
-                since: float = time.perf_counter()) -> Iterable[Any]:
-            return progress(it, label=f"evaluate {law}", total=total, enabled=show, since=since)
+    cycles = 1 if quick else 3
+    cells = len(ev.CURVES) * len(ev.RATES_MM_S)
+    since = time.perf_counter()
 
-        results[law] = ev.run(quick=quick, law=law, params=params, models=models, jobs=jobs,
-                              faults=faults if law == "smc" else (), out=out,
-                              log_prefix=f"evaluate_{law}", progress=bar if show else None,
-                              config=config, overrides=overrides).results
+    def bar(it: Iterable[Any], total: int) -> Iterable[Any]:
+        return progress(it, label=f"evaluate {len(LAWS)} controllers x {cells} cells", total=total,
+                        enabled=show, since=since)
+
+    note(f"evaluate: {', '.join(LAWS)} on {', '.join(ev.CURVES)} at "
+         f"{', '.join(f'{r:g}' for r in ev.RATES_MM_S)} mm/s, {cycles} compression "
+         f"cycle{'s' if cycles > 1 else ''} of 20 mm per run ({_protocol_text(cycles)})",
+         enabled=show)
+    results = evaluate_laws(LAWS, ev.CURVES, ev.RATES_MM_S, params=params, models=models,
+                            cycles=cycles, jobs=jobs, progress=bar if show else None,
+                            faults={"smc": faults}, log_dir=out / "logs", log_prefix="evaluate",
+                            config=config, overrides=overrides)
     timing["evaluate"] = time.perf_counter() - t2
+    with stage("compare the models with the held-out logs", enabled=show):
+        holdout = holdout_comparisons(ident)
     doc = {
         "force_model": ident.force.to_json_dict(),
         "volume_model": {k: v for k, v in ident.volume.to_json_dict().items()
@@ -194,11 +241,12 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "provenance": provenance(),
         "quick": quick,
         "faults": [f.to_dict() for f in faults],
-        "holdout": holdout_comparisons(ident),
+        "holdout": holdout,
+        "protocol": protocol(quick),
     }
     timing["total"] = time.perf_counter() - t0
     doc["timing_s"] = timing
-    result = ReproduceResult(out, doc, ident, models, ws, results)
+    result = ReproduceResult(out, doc, ident, models, ws, results, jobs=jobs, show=show)
     result.write_json()
     return result
 
