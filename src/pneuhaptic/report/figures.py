@@ -6,7 +6,7 @@ as PNG and, beside it, SVG.
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -255,12 +255,12 @@ FigureJob = tuple[str, Callable[[], Path], str]
 """A figure not drawn yet: (key, a call that draws and saves it and returns its path, caption)."""
 
 
-def draw_jobs(jobs: Sequence[FigureJob]) -> dict[str, tuple[Path, str]]:
+def draw_jobs(jobs: Iterable[FigureJob]) -> dict[str, tuple[Path, str]]:
     """Draw figure jobs here, one after the other.
 
     Parameters
     ----------
-    jobs : sequence of FigureJob
+    jobs : iterable of FigureJob
         ``(key, draw, caption)``.
 
     Returns

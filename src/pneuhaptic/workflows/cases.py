@@ -224,13 +224,11 @@ def evaluate_laws(laws: Sequence[Law], curves: Sequence[str | TerrainCurve] = CU
             futures = {pool.submit(_run_star, work[i]): i for i in order}
             done = ((futures[f], f.result()) for f in as_completed(futures))
             for i, r in (progress(done, total=len(work)) if progress else done):
-                law, k = slots[i]
-                out[law][k] = r
+                out[slots[i][0]][slots[i][1]] = r
     else:
         done = ((i, _run_star(work[i])) for i in order)
         for i, r in (progress(done, total=len(work)) if progress else done):
-            law, k = slots[i]
-            out[law][k] = r
+            out[slots[i][0]][slots[i][1]] = r
     return out
 
 

@@ -149,6 +149,9 @@ def identify_logs(paths: dict[str, Path], settings: BenchSettings, *,
     settings : pneuhaptic.procedures.settings.BenchSettings
         The bench's settings (atmosphere [psia], exhaust [psi gauge]); the supply comes
         from the flow logs, the sweeps' PWM frequencies from their names.
+    plant : pneuhaptic.workflows.plant.PlantFits, optional
+        :func:`fit_plant` of these ``paths`` and ``settings`` when already made (the bench
+        stage fits it for the sweeps, :func:`bench_and_plant`); default: fitted here.
 
     Returns
     -------
