@@ -6,8 +6,7 @@ as PNG and, beside it, SVG.
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from functools import partial
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +15,7 @@ from matplotlib.figure import Figure
 
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
-from ..workflows.evaluate import CaseResult, time_response_runs
+from ..workflows.evaluate import CaseResult
 from . import plots
 from .sections import describe_runs
 
@@ -246,69 +245,6 @@ def time_response_figure(result: CaseResult, path: str | Path, *, title: str,
     return save_figure(fig, path, svg=svg)
 
 
-def _time_caption(r: CaseResult) -> str:
-    return (f"desired flow, desired and measured force against time for {r.curve} at "
-            f"{r.rate_mm_s:g} mm/s (mean |F - F_des| inside the workspace {r.mean_n:.1f} N).")
-
-
-FigureJob = tuple[str, Callable[[], Path], str]
-"""A figure not drawn yet: (key, a call that draws and saves it and returns its path, caption)."""
-
-
-def draw_jobs(jobs: Iterable[FigureJob]) -> dict[str, tuple[Path, str]]:
-    """Draw figure jobs here, one after the other.
-
-    Parameters
-    ----------
-    jobs : iterable of FigureJob
-        ``(key, draw, caption)``.
-
-    Returns
-    -------
-    dict
-        Key -> (path, caption), in the jobs' order.
-    """
-    return {key: (draw(), caption) for key, draw, caption in jobs}
-
-
-def time_response_jobs(results: Sequence[CaseResult], folder: str | Path, *,
-                       curves: Sequence[str] | None = None) -> list[FigureJob]:
-    """:func:`time_response_figures` as figure jobs, not drawn yet.
-
-    Parameters
-    ----------
-    results, folder, curves
-        As for :func:`time_response_figures`.
-
-    Returns
-    -------
-    list of FigureJob
-    """
-    folder = Path(folder)
-    paper = {id(r): no for no, r in time_response_runs(results)}
-    chosen = list(dict.fromkeys(r.curve for r in results)) if curves is None else list(curves)
-    picked = {id(r): r for r in results if id(r) in paper}
-    for c in chosen:
-        runs = sorted((r for r in results if r.curve == c), key=lambda r: r.rate_mm_s)
-        picked.update((id(r), r) for r in runs[:1] + runs[-1:])
-    order = {c: k for k, c in enumerate(dict.fromkeys(r.curve for r in results))}
-    jobs: list[FigureJob] = []
-    for r in sorted(picked.values(), key=lambda r: (order[r.curve], r.rate_mm_s)):
-        slug = f"{r.curve.lower()}_{r.rate_mm_s:g}mms"
-        if id(r) in paper:
-            no = paper[id(r)]
-            jobs.append((str(no), partial(time_response_figure, r, folder / f"fig{no}_{slug}.png",
-                                          title=f"Fig. {no}: {r.curve} at {r.rate_mm_s:g} mm/s"),
-                         f"Fig. {no}: " + _time_caption(r)))
-        else:
-            safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in slug)
-            jobs.append((f"{r.curve} at {r.rate_mm_s:g} mm/s",
-                         partial(time_response_figure, r, folder / f"time_{safe}.png",
-                                 title=f"{r.curve} at {r.rate_mm_s:g} mm/s", svg=False),
-                         "Time response: " + _time_caption(r)))
-    return jobs
-
-
 def time_response_figures(results: Sequence[CaseResult], folder: str | Path, *,
                           curves: Sequence[str] | None = None) -> dict[str, tuple[Path, str]]:
     """Time responses: the paper's Figs. 13 and 14 and the same plot for the other curves.
@@ -334,34 +270,9 @@ def time_response_figures(results: Sequence[CaseResult], folder: str | Path, *,
         ``"13"`` and ``"14"`` for the paper's figures, ``"<curve> at <rate> mm/s"`` for the
         others, each ``(path, caption)``, in the order curve by curve, slow before fast.
     """
+    from .figure_jobs import draw_jobs, time_response_jobs  # it draws with this module
+
     return draw_jobs(time_response_jobs(results, folder, curves=curves))
-
-
-def evaluation_jobs(workspace: Workspace, results: Sequence[CaseResult], folder: str | Path, *,
-                    time_curves: Sequence[str] | None = None) -> list[FigureJob]:
-    """:func:`evaluation_figures` as figure jobs, not drawn yet.
-
-    Parameters
-    ----------
-    workspace, results, folder, time_curves
-        As for :func:`evaluation_figures`.
-
-    Returns
-    -------
-    list of FigureJob
-    """
-    folder = Path(folder)
-    what = describe_runs(results)
-    caption = (f"Fig. 12: {what}; each panel gives the mean |F - F_des| inside the workspace. "
-               "Green: workspace of the identified force model; black: desired force; "
-               "orange: measured force.")
-    jobs: list[FigureJob] = [("12", partial(tracking_grid_figure, workspace, results,
-                                            folder / "fig12_tracking.png"), caption)]
-    if len({r.rate_mm_s for r in results}) > 2:  # wider than two columns: a phone layout too
-        jobs.append(("12-narrow", partial(tracking_grid_figure, workspace, results,
-                                          folder / "fig12_tracking_narrow.png", columns=2),
-                     caption))
-    return jobs + time_response_jobs(results, folder, curves=time_curves)
 
 
 def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult], folder: str | Path, *,
@@ -386,9 +297,11 @@ def evaluation_figures(workspace: Workspace, results: Sequence[CaseResult], fold
     dict
         Figure key -> (path, caption).
     """
+    from .figure_jobs import draw_jobs, evaluation_jobs  # it draws with this module
+
     return draw_jobs(evaluation_jobs(workspace, results, folder, time_curves=time_curves))
 
 
-__all__ = ["FigureJob", "bandwidth_figure", "describe_runs", "draw_jobs", "evaluation_figures",
-           "evaluation_jobs", "flow_figure", "force_figure", "save_figure", "time_response_figure",
-           "time_response_figures", "time_response_jobs", "tracking_grid_figure", "workspace_figure"]
+__all__ = ["bandwidth_figure", "describe_runs", "evaluation_figures", "flow_figure", "force_figure",
+           "save_figure", "time_response_figure", "time_response_figures", "tracking_grid_figure",
+           "workspace_figure"]

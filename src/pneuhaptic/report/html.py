@@ -25,11 +25,12 @@ from ..workflows.pool import process_pool
 from ..workflows.reproduce import ReproduceResult
 from . import figures as F
 from .controllers import controllers_html
+from .figure_jobs import FigureJob, draw_jobs, evaluation_jobs
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
 from .tables import describe_protocol, format_interval, summary_rows
 
 
-def _figure_jobs(result: ReproduceResult) -> list[F.FigureJob]:
+def _figure_jobs(result: ReproduceResult) -> list[FigureJob]:
     out, ident, ws = result.out, result.ident, result.workspace
     figs = out / "figures"
 
@@ -58,11 +59,11 @@ def _figure_jobs(result: ReproduceResult) -> list[F.FigureJob]:
         ("11", partial(F.workspace_figure, ws, curves, figs / "fig11_workspace.png"),
          "Fig. 11: haptic workspace of the identified force model (green band: the forces "
          "reachable between 0 psi and the supply) and the curves C1-C4."),
-        *F.evaluation_jobs(ws, result.results["smc"], figs),
+        *evaluation_jobs(ws, result.results["smc"], figs),
     ]
 
 
-_FORKED_JOBS: list[F.FigureJob] = []
+_FORKED_JOBS: list[FigureJob] = []
 """The figure jobs a forked worker draws by index (set only while the pool runs, so that the
 runs' logs reach the workers through the fork instead of a pickle)."""
 
@@ -78,7 +79,7 @@ def _make_figures(result: ReproduceResult, *, jobs: int, show: bool
     todo = _figure_jobs(result)
     label = f"report: {len(todo)} figures"
     if jobs <= 1:
-        return F.draw_jobs(progress(todo, label=label, total=len(todo), enabled=show))
+        return draw_jobs(progress(todo, label=label, total=len(todo), enabled=show))
     since = time.perf_counter()
     _FORKED_JOBS = todo
     try:
