@@ -114,3 +114,13 @@ def test_a_stage_is_named_and_timed(capsys):
     with pg.stage("quiet", enabled=False):
         pass
     assert capsys.readouterr().err == ""
+
+
+def test_a_stage_on_a_terminal_ends_on_one_line(monkeypatch):
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    with pg.stage("report: the page") as step:
+        pass
+    text = tty.getvalue()
+    assert text.endswith("\n") and f"report: the page: done in {step.seconds:.1f} s" in text
+    assert not any(t.name == "pneuhaptic-compiling" for t in threading.enumerate())
