@@ -246,9 +246,9 @@ def check_faults(flag: str, faults: Sequence[Any], run_s: float) -> None:
                                   f"({run_s:g} s); expected a start time below {run_s:g} s")
 
 
-def check_relief(source: str, params: Any) -> None:
-    """Refuse a controller run on a twin without a relief valve whose supply exceeds the
-    hard limit (:func:`pneuhaptic.sim.relief.check_protected`).
+def check_relief(source: str, params: Any, *, rate_mm_s: float = 20.0) -> None:
+    """Refuse a controller run the twin cannot protect at its fastest compression rate (the
+    protection gate, :func:`pneuhaptic.sim.protection.check_protection`, at 12 psig).
 
     Parameters
     ----------
@@ -256,11 +256,13 @@ def check_relief(source: str, params: Any) -> None:
         Where the parameters come from (``--params FILE``).
     params : pneuhaptic.sim.params.TwinParams
         The twin.
+    rate_mm_s : float
+        The run's fastest compression rate [mm/s] (the paper's 20 mm/s unless given).
     """
-    from ..sim.relief import check_protected
+    from ..sim.protection import check_protection
 
     try:
-        check_protected(params)
+        check_protection(params, hard_limit_psig=12.0, rate_mm_s=rate_mm_s)
     except PneuhapticError as exc:
         raise PneuhapticError(f"{source}: {exc}") from None
 

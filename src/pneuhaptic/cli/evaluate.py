@@ -125,8 +125,8 @@ def check(args: argparse.Namespace) -> None:
     from ..sim.faults import Fault
 
     params = load_params(args.params, args.pwm_hz)
-    check_relief(f"--params {args.params or '(default twin)'}", params)
     rates = parse_rates(args.rates)
+    check_relief(f"--params {args.params or '(default twin)'}", params, rate_mm_s=max(rates))
     curves = split_names(args.curves)
     n_curves = len(curves)
     if n_curves == 0:

@@ -166,6 +166,30 @@ class Pulse:
 
 
 @dataclass(frozen=True)
+class Protection:
+    """What holds each bladder of the shoe at the hard limit under the walker (the
+    ``[protection]`` table; :mod:`pneuhaptic.sim.protection`).
+
+    Every bladder of the shoe has its own relief valve, sized for the walker's fastest
+    zone compression with its outlets stuck closed: the bench bladder's (180 Lohm, 40 SLPM
+    at 12 psig, 128 mm/s) cannot hold the heel strikes of normal walking (up to 616 mm/s at
+    contact on the default walker, ``docs/safety.md``).
+
+    Attributes
+    ----------
+    compression_rate_mm_s : float
+        Fastest zone compression the gate must hold [mm/s] (the walker's heel strike with a
+        margin); a walk that compresses faster warns after the run.
+    relief_lohm : float
+        Each bladder's relief valve fully open [Lohm] (cracking and accumulation: the
+        twin's); a twin whose relief valve passes more keeps its own.
+    """
+
+    compression_rate_mm_s: float = 750.0
+    relief_lohm: float = 25.0
+
+
+@dataclass(frozen=True)
 class ShoeConfig:
     """Zones, foot, gait and pulse.
 
@@ -177,6 +201,8 @@ class ShoeConfig:
     pulse : Pulse
     supply : pneuhaptic.physics.supply.SupplyParams
         The shoe's shared supply (regulator droop and line drop).
+    protection : Protection
+        Each bladder's relief valve and the compression rate it must hold.
     """
 
     zones: tuple[Zone, ...]
@@ -184,6 +210,7 @@ class ShoeConfig:
     gait: Gait
     pulse: Pulse
     supply: SupplyParams
+    protection: Protection = Protection()
 
     @property
     def names(self) -> list[str]:
@@ -264,6 +291,11 @@ def _check(cfg: ShoeConfig, where: str) -> None:
     bad = sorted(set(p.zones) - set(names))
     if bad:
         raise ParameterError(f"{where}: [pulse] zones {bad} are not zones of the shoe {names}")
+    pr = cfg.protection
+    if not (pr.compression_rate_mm_s > 0 and pr.relief_lohm > 0):
+        raise ParameterError(f"{where}: [protection] compression_rate_mm_s = "
+                             f"{pr.compression_rate_mm_s} and relief_lohm = {pr.relief_lohm}: "
+                             "expected > 0")
     if not 0.0 <= p.duty <= 1.0 or not p.duration_s > 0:
         raise ParameterError(f"{where}: [pulse] duty {p.duty} must be 0-1 and duration_s > 0")
 
@@ -329,9 +361,11 @@ def load_config(path: str | Path | None = None) -> ShoeConfig:
     cfg = ShoeConfig(zones, _build(Foot, data["foot"], "foot", where),
                      _build(Gait, data["gait"], "gait", where),
                      _build(Pulse, data["pulse"], "pulse", where),
-                     supply_from_table(data.get("supply", {}), where))
+                     supply_from_table(data.get("supply", {}), where),
+                     _build(Protection, data["protection"], "protection", where)
+                     if "protection" in data else Protection())
     _check(cfg, where)
     return cfg
 
 
-__all__ = ["Foot", "Gait", "Pulse", "ShoeConfig", "Zone", "load_config", "supply_from_table"]
+__all__ = ["Foot", "Gait", "Protection", "Pulse", "ShoeConfig", "Zone", "load_config", "supply_from_table"]

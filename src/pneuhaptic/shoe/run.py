@@ -8,7 +8,9 @@ terrain: the zone curves themselves, no bladders).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -16,14 +18,14 @@ import numpy as np
 import pandas as pd
 
 from ..control.smc import ForceController, paper_gains
-from ..errors import ParameterError
+from ..errors import ParameterError, PneuhapticWarning
 from ..models.controller import ControllerModels
 from ..physics.supply import SupplyParams
 from ..sim.backend import BenchSetup, bench_actuator
 from ..sim.integrator import initial_state
 from ..sim.layouts import CHANNELS, LOG, PLANT, pack_plant
 from ..sim.params import TwinParams
-from ..sim.relief import check_protected
+from ..sim.protection import Protection, check_protection
 from ..sim.sensors import seed_rng
 from ..sim.valves import initial_valves
 from ..terrain.curves import TerrainCurve
@@ -95,6 +97,69 @@ def shoe_supply(cfg_supply: SupplyParams, params: TwinParams) -> SupplyParams:
     return cfg_supply
 
 
+def shoe_twin(cfg: ShoeConfig, params: TwinParams) -> TwinParams:
+    """Every bladder's twin in the shoe: ``params`` with the shoe's own relief valve
+    (``[protection] relief_lohm``; a twin whose relief valve passes more keeps its own).
+
+    Parameters
+    ----------
+    cfg : ShoeConfig
+    params : TwinParams
+
+    Returns
+    -------
+    TwinParams
+    """
+    r = params.relief_valve
+    if r.lohm <= cfg.protection.relief_lohm:
+        return params
+    return params.replace(relief_valve=dataclasses.replace(r, lohm=cfg.protection.relief_lohm))
+
+
+def check_shoe(cfg: ShoeConfig, params: TwinParams, hard_limit_psig: float = 12.0) -> Protection:
+    """The protection gate for the shoe's bladders (:func:`shoe_twin`) at the walker's
+    fastest zone compression (``[protection] compression_rate_mm_s``), down to the bladders'
+    end stop.
+
+    Parameters
+    ----------
+    cfg : ShoeConfig
+    params : TwinParams
+        The twin as given (before :func:`shoe_twin`).
+    hard_limit_psig : float
+        [psi gauge].
+
+    Returns
+    -------
+    Protection
+
+    Raises
+    ------
+    ParameterError
+        One line: required vs available flow, the rate, the pressures.
+    """
+    try:
+        return check_protection(shoe_twin(cfg, params), hard_limit_psig=hard_limit_psig,
+                                rate_mm_s=cfg.protection.compression_rate_mm_s,
+                                z_max_mm=cfg.foot.bladder_stop_mm)
+    except ParameterError as exc:
+        raise ParameterError(f"shoe [protection]: {exc}") from None
+
+
+def _check_walk_rate(cfg: ShoeConfig, zone_z_m: np.ndarray, dt: float) -> None:
+    """Warn when the walk compressed a zone faster than the gate held (in contact)."""
+    if zone_z_m.shape[0] < 2:
+        return
+    rate = np.diff(zone_z_m, axis=0) / dt * 1e3
+    rate[0.5 * (zone_z_m[1:] + zone_z_m[:-1]) <= 0.0] = 0.0
+    top = float(rate.max())
+    if top > cfg.protection.compression_rate_mm_s:
+        warnings.warn(f"the walk compressed a zone at {top:.4g} mm/s, faster than the "
+                      f"{cfg.protection.compression_rate_mm_s:g} mm/s the protection gate "
+                      "checked ([protection] compression_rate_mm_s): raise it and size the "
+                      "relief valve for it", PneuhapticWarning, stacklevel=3)
+
+
 def _plant(params: TwinParams) -> np.ndarray:
     prm = pack_plant(params)
     for name in ("sup_on", "sup_lin", "sup_quad"):  # the twin's own supply: shared here
@@ -133,7 +198,8 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     variant : str
         One of :data:`VARIANTS`.
     params : TwinParams, optional
-        Every bladder's twin (default: the calibrated bench).
+        Every bladder's twin (default: the calibrated bench), fitted with the shoe's relief
+        valve (:func:`shoe_twin`).
     models : ControllerModels, optional
         The controllers' identified models (required unless ``variant="reference"``;
         :func:`pneuhaptic.shoe.identify.shoe_models` builds them from bench logs).
@@ -151,14 +217,17 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     Raises
     ------
     ParameterError
-        An unknown variant, too few steps, missing models, or a supply above the hard limit
-        without a relief valve.
+        An unknown variant, too few steps, missing models, or bladders the protection gate
+        refuses (:func:`check_shoe`).
     """
     if variant not in VARIANTS:
         raise ParameterError(f"variant={variant!r}: expected one of {list(VARIANTS)}")
     if not 1 <= int(n_steps) <= 1000:
         raise ParameterError(f"--steps {n_steps}: expected 1-1000 steps")
     params = TwinParams() if params is None else params
+    if variant != "reference":  # bladders on a foot: the shoe's relief valves, the gate
+        params = shoe_twin(cfg, params)
+        check_shoe(cfg, params)
     dt = 1.0 / params.sensors.sample_rate_hz
     load = walking_load(cfg.gait, n_steps, dt, cfg.foot.length_m) if load is None else load
     n = load.t_s.size
@@ -195,6 +264,8 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     run_lockstep(mode, n, fprm, fs, lever, cfg.bladders(), c_tissue, Z_GRID_MM, ref_f, load.force_n, cop,
                  load.stance.astype(float), sup_arr, prm2, setup, aprm, y2, vs3, pwm2, cparams2,
                  cstate2, rng2, logs, zone_z, zone_f, foot_log)
+    if mode == 0:
+        _check_walk_rate(cfg, zone_z, dt)
     frames = ({} if mode else
               {name: pd.DataFrame(logs[i], columns=list(CHANNELS)) for i, name in enumerate(cfg.names)})
     return ShoeRun(variant, cfg.names, load, zone_z, zone_f, foot_log[:, FL.THETA],
@@ -223,9 +294,9 @@ def _controllers(cfg: ShoeConfig, terrain: ZoneTerrain, params: TwinParams,
                                        pulse_s=pulse.duration_s, contact_mm=pulse.contact_mm,
                                        rearm_mm=pulse.rearm_mm))
         rows_s.append(pack_shoe_state(built.state0))
-    check_protected(params, hard)
+    check_shoe(cfg, params, hard)  # at the controllers' own hard limit
     return np.array(rows_p), np.array(rows_s), bench_actuator(params, hard_limit_psig=hard)
 
 
-__all__ = ["GAINS_CURVE", "GAINS_RATE_MM_S", "VARIANTS", "ShoeRun", "Variant", "shoe_supply",
-           "simulate_shoe"]
+__all__ = ["GAINS_CURVE", "GAINS_RATE_MM_S", "VARIANTS", "ShoeRun", "Variant", "check_shoe",
+           "shoe_supply", "shoe_twin", "simulate_shoe"]

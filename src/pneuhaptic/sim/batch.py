@@ -22,7 +22,8 @@ from .layouts import CHANNELS, LOG
 from .loops import batch_for, loop_for
 from .params import TwinParams
 from .profiles import Profile
-from .relief import check_protected, relief_metadata
+from .protection import check_run
+from .relief import relief_metadata
 from .result import SimulationResult, run_metadata
 from .sensors import seed_rng
 from .valves import initial_valves
@@ -176,7 +177,7 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         n_ticks = nt
         act = bench_actuator(p) if actuators is None else np.asarray(actuators[i], float)
         if person_on_device:  # as simulate: against this bladder's own hard limit
-            check_protected(p, float(ACTUATOR.unpack(act)["p_hard_pa"]) / PA_PER_PSI)
+            check_run(p, profile, float(ACTUATOR.unpack(act)["p_hard_pa"]) / PA_PER_PSI)
         prms.append(prm)
         sts.append(st)
         y0s.append(y)

@@ -2,8 +2,8 @@
 protected, and the twin for bench procedures without one.
 
 A controller run (``simulate`` with a controller, ``evaluate``, ``reproduce``'s
-evaluation) on a twin whose supply exceeds the hard limit must have a relief valve:
-:func:`check_protected` refuses it otherwise. Bench procedures with no person on the
+evaluation, the shoe) passes the protection gate (:mod:`pneuhaptic.sim.protection`;
+:func:`check_protected` is the gate at a given rate). Bench procedures with no person on the
 device (the sealed volume test) run on :func:`without_relief` and record
 :func:`relief_metadata` in their log's metadata.
 """
@@ -14,15 +14,16 @@ import dataclasses
 import math
 from typing import Any
 
-from ..errors import ParameterError
-from ..physics.geometry import contact_area_m2
-from ..physics.lee import lee_flow_slpm, temperature_factor
-from .components import ReliefValveParams
 from .params import TwinParams
+from .protection import Protection, assess, check_protection, relief_slpm
 
 
-def check_protected(params: TwinParams, hard_limit_psig: float = 12.0) -> None:
-    """Refuse a twin without a relief valve whose supply exceeds the hard limit.
+def check_protected(params: TwinParams, hard_limit_psig: float = 12.0, *,
+                    rate_mm_s: float = 20.0, z_max_mm: float = 20.0) -> Protection:
+    """The protection gate (:func:`pneuhaptic.sim.protection.check_protection`) at a rate.
+
+    The default rate is the paper's fastest (20 mm/s, Table 1); a run along a profile passes
+    :func:`pneuhaptic.sim.protection.check_run`, which takes the profile's own.
 
     Parameters
     ----------
@@ -30,18 +31,23 @@ def check_protected(params: TwinParams, hard_limit_psig: float = 12.0) -> None:
         The twin.
     hard_limit_psig : float
         The actuator layer's hard limit [psi gauge].
+    rate_mm_s : float
+        Fastest compression rate of the run [mm/s].
+    z_max_mm : float
+        Deepest compression of the run [mm].
+
+    Returns
+    -------
+    Protection
 
     Raises
     ------
     ParameterError
-        One line naming both pressures.
+        One line naming the required and available flows, the rate and the pressures (a
+        supply above the limit without a relief valve: both pressures).
     """
-    supply = params.environment.supply_psig
-    if supply > hard_limit_psig and not params.relief_valve.fitted:
-        raise ParameterError(
-            f"supply {supply:g} psig exceeds the hard limit {hard_limit_psig:g} psig and the "
-            "twin has no relief valve ([relief_valve] lohm = inf): a controller run with a "
-            "person on the device needs one")
+    return check_protection(params, hard_limit_psig=hard_limit_psig, rate_mm_s=rate_mm_s,
+                            z_max_mm=z_max_mm)
 
 
 def without_relief(params: TwinParams) -> TwinParams:
@@ -84,7 +90,8 @@ def sizing(params: TwinParams, *, hard_limit_psig: float = 12.0, supply_psig: fl
 
     Worst case: the inlet stuck fully open at ``supply_psig`` plus the largest compression
     flow (the largest contact area of the force model at ``rate_mm_s``), with the outlets
-    stuck closed.
+    stuck closed. The same figures as the protection gate
+    (:mod:`pneuhaptic.sim.protection`, whose docstring derives them), at a chosen supply.
 
     Parameters
     ----------
@@ -100,23 +107,14 @@ def sizing(params: TwinParams, *, hard_limit_psig: float = 12.0, supply_psig: fl
     Returns
     -------
     dict
-        ``inlet_slpm``, ``compression_slpm``, ``required_slpm``, ``relief_slpm`` (fully
-        open at the limit), ``area_max_mm2`` and ``margin`` (relief / required).
+        ``inlet_slpm``, ``compression_slpm``, ``required_slpm``, ``relief_slpm`` (at its lift
+        at the limit), ``area_max_mm2`` and ``margin`` (relief / required).
     """
-    e, b = params.environment, params.bladder
-    f_t = temperature_factor(e.temperature_f)
-    p_lim = e.atmosphere_psia + hard_limit_psig
-    q_in = lee_flow_slpm(e.atmosphere_psia + supply_psig, p_lim, params.inlet.lohm, e.lee_k, f_t)
-    c = b.force_poly_mm_psi
-    area = max(contact_area_m2(0.25 * k, c[2], c[4], b.force_z3p_n_per_mm3_psi)
-               for k in range(1, 81))
-    # compression flow at bladder conditions, in standard litres (isothermal reference)
-    q_comp = area * rate_mm_s * 1e-3 * 6e4 * p_lim / e.atmosphere_psia
-    r: ReliefValveParams = params.relief_valve
-    q_rel = (lee_flow_slpm(p_lim, e.atmosphere_psia, r.lohm, e.lee_k, f_t)
-             * min(1.0, max(0.0, (hard_limit_psig - r.cracking_psig)
-                            / r.full_open_overpressure_psi))) if r.fitted else 0.0
-    need = max(q_in, 0.0) + q_comp
-    return {"inlet_slpm": float(q_in), "compression_slpm": float(q_comp),
-            "required_slpm": float(need), "relief_slpm": float(q_rel),
-            "area_max_mm2": float(area * 1e6), "margin": float(q_rel / need)}
+    at = params.replace(environment=dataclasses.replace(params.environment,
+                                                        supply_psig=supply_psig))
+    p = assess(at, hard_limit_psig=hard_limit_psig, rate_mm_s=rate_mm_s)
+    q_rel = relief_slpm(at, hard_limit_psig)
+    return {"inlet_slpm": p.inlet_slpm, "compression_slpm": p.compression_slpm,
+            "required_slpm": p.required_slpm, "relief_slpm": q_rel,
+            "area_max_mm2": p.area_max_mm2,
+            "margin": q_rel / p.required_slpm if p.required_slpm > 0 else math.inf}

@@ -18,7 +18,8 @@ from .layouts import CHANNELS, LOG, L
 from .loops import loop_for
 from .params import TwinParams
 from .profiles import Profile
-from .relief import check_protected, relief_metadata
+from .protection import check_run
+from .relief import relief_metadata
 from .result import ChannelStats, SimulationResult, run_metadata
 from .sensors import seed_rng
 
@@ -98,8 +99,10 @@ def simulate(profile: Profile, controller: CompiledController, *,
         The actuator layer's parameters (``ACTUATOR`` layout; default
         :func:`~pneuhaptic.sim.backend.bench_actuator` of ``params``: a 12 psig hard limit).
     person_on_device : bool
-        A person may be on the device: a twin without a relief valve whose supply exceeds
-        the hard limit is refused (:func:`~pneuhaptic.sim.relief.check_protected`). Bench
+        A person may be on the device: the run passes the protection gate first
+        (:func:`~pneuhaptic.sim.protection.check_run`: the relief valve, or without one the
+        supply and the outlets, must hold the hard limit against a stuck-open inlet and the
+        profile's fastest compression). Bench
         procedures with nobody on the device pass False, and the log's metadata says so.
 
     Returns
@@ -109,7 +112,7 @@ def simulate(profile: Profile, controller: CompiledController, *,
     params = TwinParams() if params is None else params
     aprm = bench_actuator(params) if actuator is None else np.asarray(actuator, dtype=float)
     if person_on_device:
-        check_protected(params, float(ACTUATOR.unpack(aprm)["p_hard_pa"]) / PA_PER_PSI)
+        check_run(params, profile, float(ACTUATOR.unpack(aprm)["p_hard_pa"]) / PA_PER_PSI)
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = prepare(params, profile, setup, duration_s)
     meta = run_metadata(params, controller.metadata, setup, seed, profile, metadata)
@@ -194,6 +197,8 @@ def simulate_python(profile: Profile,
     """
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
+    check_run(params, profile, float(ACTUATOR.unpack(bench_actuator(params))["p_hard_pa"])
+              / PA_PER_PSI)  # the protection gate, against the backend's actuator layer
     backend = TwinBackend(params, profile, setup=setup, duration_s=duration_s, seed=seed)
     backend.run(controller)
     return SimulationResult(backend.log, CHANNELS,

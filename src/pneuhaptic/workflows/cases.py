@@ -111,10 +111,12 @@ def evaluate(curves: Sequence[str | TerrainCurve] = CURVES, rates_mm_s: Sequence
     Raises
     ------
     pneuhaptic.errors.ParameterError
-        The twin's supply exceeds the 12 psig hard limit and it has no relief valve.
+        The twin cannot hold the 12 psig hard limit at the fastest rate (the protection
+        gate, :mod:`pneuhaptic.sim.protection`).
     """
     params = TwinParams() if params is None else params
-    check_protected(params)  # a controller run: a supply above the hard limit needs relief
+    # the protection gate at the fastest rate, before any case starts (each run passes it too)
+    check_protected(params, rate_mm_s=max((float(r) for r in rates_mm_s), default=0.0))
     models = ControllerModels() if models is None else models
     cases = [EvaluationCase(as_curve(c), float(r), law, cycles, hold_s, seed=seed,
                             faults=tuple(faults))
