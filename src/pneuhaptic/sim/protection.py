@@ -56,7 +56,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..physics.geometry import contact_area_m2
 from ..physics.lee import lee_coefficient, lee_flow_coef, lee_flow_slpm, temperature_factor
-from ..units import STD_PRESSURE_PA, STD_TEMPERATURE_K, PA_PER_PSI, fahrenheit_to_kelvin
+from ..units import PA_PER_PSI, STD_PRESSURE_PA, STD_TEMPERATURE_K, fahrenheit_to_kelvin
 from .params import TwinParams
 from .profiles import Profile
 
