@@ -8,6 +8,7 @@ from pneuhaptic.control.openloop import OpenLoop
 from pneuhaptic.control.smc import ForceController
 from pneuhaptic.errors import ParameterError
 from pneuhaptic.sim.backend import bench_actuator
+from pneuhaptic.sim.components import ReliefValveParams
 from pneuhaptic.sim.layouts import CHANNELS
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.sim.profiles import Profile
@@ -58,7 +59,9 @@ def _batch_minus_single(ctrl, parallel: bool = True, decimate: int = 1) -> float
     """Largest difference [in each channel's unit] between a batch row and the single run of
     its bladder, over every log channel (each bladder with its own actuator limit)."""
     profile = Profile.triangle(20.0, rate_mm_s=20.0)
-    params = [TwinParams(), TwinParams().replace(pwm_hz=25.0)]
+    # the 3 psig bladder has a relief valve for its limit (the protection gate's condition)
+    low_relief = ReliefValveParams(cracking_psig=2.5)
+    params = [TwinParams(), TwinParams().replace(pwm_hz=25.0, relief_valve=low_relief)]
     acts = [bench_actuator(p, hard_limit_psig=h) for p, h in zip(params, (12.0, 3.0), strict=True)]
     channels = [c for c in CHANNELS if c != "time_s"]
     batch = simulate_batch(profile, [ctrl, ctrl], params, seed=7, channels=channels,

@@ -6,7 +6,6 @@ parameter files and JSON output. Flag blocks that several commands share (logs, 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -14,7 +13,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..errors import PneuhapticError
-from ..io.logs import json_default
 
 if TYPE_CHECKING:
     from ..sim.params import TwinParams
@@ -226,14 +224,17 @@ def load_params(path: str | None, pwm_hz: float | None = None) -> TwinParams:
 
 
 def emit_json(obj: Any) -> None:
-    """Print ``obj`` as indented JSON on standard output.
+    """Print ``obj`` as indented strict JSON on standard output (never ``NaN``/``Infinity``:
+    :func:`pneuhaptic.io.writers.to_json`).
 
     Parameters
     ----------
     obj : Any
         JSON-serialisable object (numpy values and paths allowed).
     """
-    sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
+    from ..io.writers import to_json  # strict: non-finite floats as null with a "<key>_note"
+
+    sys.stdout.write(to_json(obj) + "\n")
 
 
 def info(msg: str) -> None:

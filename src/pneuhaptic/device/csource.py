@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PneuhapticError
+from ..io.writers import write_bytes_atomic
 
 SOURCES = ("pneuhaptic_device.c", "pneuhaptic_device.h")
 """The files written by :func:`write_device_sources`."""
@@ -69,7 +70,7 @@ def write_device_sources(out_dir: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name in SOURCES:
-        shutil.copyfile(source_dir() / name, out / name)
+        write_bytes_atomic(out / name, (source_dir() / name).read_bytes())
         written.append(out / name)
     return written
 

@@ -43,6 +43,7 @@ from ..control.force_step import P as FP
 from ..control.mass_balance import MB_PARAMS, MB_STATE
 from ..control.signals import CMD
 from ..errors import ParameterError
+from ..io.writers import to_json, write_text_atomic
 from ..layout import Layout
 from ..physics.lee import CHOKED_RATIO
 from ..units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA
@@ -228,11 +229,11 @@ def export_controller(built: CompiledController, sample_rate_hz: float, out_dir:
     tdir = resources.files("pneuhaptic.export") / "templates"
     for name in (HEADER, SOURCE):
         text = Template((tdir / f"{name}.in").read_text()).substitute(subs)
-        (out / name).write_text(text)
+        write_text_atomic(out / name, text)
     meta = {"generator": f"pneuhaptic {__version__}", "sample_rate_hz": sample_rate_hz,
             "float32": float32, "summary": summary, "controller": built.metadata,
             "params": [float(v) for v in params]}
-    (out / SIDECAR).write_text(json.dumps(meta, indent=1) + "\n")
+    write_text_atomic(out / SIDECAR, to_json(meta, indent=1) + "\n")
     return Export(out, params, sample_rate_hz, float32)
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.writers import write_text_atomic
 from .build import STRICT_FLAGS
 from .codegen import Export
 
@@ -131,10 +132,10 @@ def arm_size(export: Export, work_dir: str | Path) -> dict:
 def _arm_harness(export: Export, work: Path, cols: np.ndarray, n_steps: int) -> Path:
     rows = ",\n".join("{" + ", ".join(float(v).hex() for v in r) + "}" for r in cols)
     data = work / f"ph_data_{n_steps}.h"
-    data.write_text(f"static const double PH_COLS[{cols.shape[0]}][5] = {{\n{rows}\n}};\n"
+    write_text_atomic(data, f"static const double PH_COLS[{cols.shape[0]}][5] = {{\n{rows}\n}};\n"
                     f"#define PH_N {n_steps}\n")
     src = work / "ph_arm_main.c"
-    src.write_text(_ARM_MAIN)
+    write_text_atomic(src, _ARM_MAIN)
     elf = work / f"ph_arm_{n_steps}.elf"
     _run(["arm-none-eabi-gcc", *M4_FLAGS, "-std=c99", "-ffp-contract=off", "-nostartfiles",
           "--specs=nosys.specs", f"-I{export.out_dir}", f"-include{data}", str(src),

@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from ..io.writers import write_text_atomic
 from ..workflows.calibrate import Calibration
 from ..workflows.calibrate_replay import Replay
 from ..workflows.calibrate_sim import quiet, run_replay
@@ -128,7 +129,7 @@ def write_report(cal: Calibration, folder: str | Path) -> Path:
         parts.append(f"<h2>{html.escape(name)}</h2><img src='{path.name}' alt='{name} overlay'>")
     parts.append("</body></html>")
     page = folder / "index.html"
-    page.write_text("\n".join(parts))
+    write_text_atomic(page, "\n".join(parts))
     return page
 
 

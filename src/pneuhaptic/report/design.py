@@ -17,6 +17,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from ..io.writers import write_text_atomic
 from ..studies.analysis import GOAL_HZ, ok_rows, pareto, partial_dependence, swept_levers
 from ..studies.levers import LEVERS
 from .figures import WIDTH_IN, save_figure
@@ -175,7 +176,7 @@ def write_design_report(table: pd.DataFrame, summary: dict[str, Any], out: str |
     parts.append(f"<h2>Summary (JSON)</h2><pre>{html.escape(json.dumps(summary, indent=1))}</pre>")
     parts.append("</body></html>")
     page = out / "design_report.html"
-    page.write_text("\n".join(parts))
+    write_text_atomic(page, "\n".join(parts))
     return page
 
 

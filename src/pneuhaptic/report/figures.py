@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ..io.writers import save_figure as _save_atomic
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
 from ..workflows.evaluate import CaseResult, time_response_runs
@@ -50,9 +51,9 @@ def save_figure(fig: Figure, path: str | Path, *, layout: bool = True, svg: bool
     path.parent.mkdir(parents=True, exist_ok=True)
     if layout:
         fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    _save_atomic(fig, path, dpi=DPI)
     if svg and path.suffix.lower() == ".png":
-        fig.savefig(path.with_suffix(".svg"), dpi=DPI)
+        _save_atomic(fig, path.with_suffix(".svg"), dpi=DPI)
     return path
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .. import paper
 from ..io.logs import read_log
+from ..io.writers import write_text_atomic
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
@@ -195,7 +196,7 @@ def write_report(result: ReproduceResult) -> Path:
     parts.append("</body></html>")
     path = out / "report.html"
     page = "\n".join(p for p in parts if p)  # wide tables scroll inside their box, not the page
-    path.write_text(page.replace("<table", "<div class='wide'><table").replace(
+    write_text_atomic(path, page.replace("<table", "<div class='wide'><table").replace(
         "</table>", "</table></div>"))
     return path
 

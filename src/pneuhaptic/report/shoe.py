@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..io.writers import json_default
+from ..io.writers import json_default, write_text_atomic
 from ..shoe.walk import WalkResult
 from .shoe_figures import shoe_figures
 
@@ -119,7 +119,7 @@ def write_shoe_report(result: WalkResult, out: str | Path) -> Path:
         "<h2>All metrics</h2><pre>" + html.escape(json.dumps(m, indent=1, default=json_default))
         + "</pre></body></html>"]
     path = out / "report.html"
-    path.write_text("\n".join(page))
+    write_text_atomic(path, "\n".join(page))
     return path
 
 

@@ -216,11 +216,14 @@ class TwinParams:
         path : str or Path
             The file.
         """
-        Path(path).write_text(self.to_toml())
+        from ..io.writers import write_text_atomic
+
+        write_text_atomic(path, self.to_toml())
 
     @classmethod
     def load(cls, path: str | Path) -> TwinParams:
-        """Read parameters from a TOML file (missing keys keep their defaults).
+        """Read parameters from a TOML file (missing keys keep their defaults; an empty
+        file is refused).
 
         Parameters
         ----------
@@ -236,6 +239,9 @@ class TwinParams:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError(f"{p}: not valid TOML: {exc}") from None
+        if not data:  # a 0-byte or empty file (an interrupted write) is not the default twin
+            raise ParameterError(f"{p}: the parameter file is empty ({len(text.encode())} bytes, "
+                                 "no tables); expected the twin's TOML (pneuhaptic params write)")
         return cls.from_dict(data, source=str(p))
 
 

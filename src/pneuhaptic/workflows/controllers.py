@@ -215,9 +215,9 @@ def write_config(path: str | Path, config: Mapping[str, Any]) -> Path:
     -------
     pathlib.Path
     """
-    path = Path(path)
-    path.write_text(tomli_w.dumps(_tomlable(config)))
-    return path
+    from ..io.writers import write_text_atomic
+
+    return write_text_atomic(path, tomli_w.dumps(_tomlable(config)))
 
 
 def _tomlable(x: Any) -> Any:
