@@ -27,8 +27,13 @@ def run(capsys, *args, ok=True):
     return code, out, err
 
 
+def _non_strict(name):
+    raise ValueError(f"--json printed the non-strict constant {name}")
+
+
 def run_json(capsys, *args):
-    return json.loads(run(capsys, *args)[1])
+    """``--json`` output, parsed strictly (NaN and Infinity are refused)."""
+    return json.loads(run(capsys, *args)[1], parse_constant=_non_strict)
 
 
 def subprocess_run(*args, cwd=None):
