@@ -29,7 +29,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from ..control.actuator import DRIVE, actuate, default_actuator
+from ..control.actuator import ACTUATOR, DRIVE, actuate, default_actuator
 from ..control.signals import CMD, MEAS
 from ..errors import ParameterError
 from ..physics.lee import lee_coefficient, temperature_factor
@@ -42,6 +42,8 @@ from .profiles import Profile
 from .sensors import sample_sensors, seed_rng
 from .tick import RATES, SEG_INTEGRATOR, SEG_SENSORS, record, scratch, tick
 from .valves import initial_valves
+
+ACT_P_HARD = ACTUATOR.offset("p_hard_pa")
 
 PythonController = Callable[[float, np.ndarray, np.ndarray], None]
 """``controller(t, meas, out)``: time [s], measurement (MEAS), command to fill (CMD)."""
@@ -223,14 +225,22 @@ class TwinBackend:
         Simulated time [s]; defaults to the profile's duration (sets ``n_ticks``).
     seed : int
         Seed of the sensor noise.
+    person_on_device : bool
+        Pass the protection gate first (:func:`~pneuhaptic.sim.protection.check_run`, against
+        the actuator layer's hard limit); False only for bench runs with nobody on the device.
     """
 
     def __init__(self, params: TwinParams, profile: Profile, *, setup: BenchSetup | None = None,
-                 duration_s: float | None = None, seed: int = 0) -> None:
+                 duration_s: float | None = None, seed: int = 0,
+                 person_on_device: bool = True) -> None:
         setup = BenchSetup() if setup is None else setup
+        self.aprm = bench_actuator(params)
+        if person_on_device:  # every loop on the twin (Python, emulated device, C in the loop)
+            from .protection import check_run
+
+            check_run(params, profile, float(self.aprm[ACT_P_HARD]) / PA_PER_PSI)
         self.prm, self.setup, self.y, self.vs, self.pwm, self.n_ticks = prepare(
             params, profile, setup, duration_s)
-        self.aprm = bench_actuator(params)
         self.kt, self.kz = profile.t_s, profile.z_m
         self.rng = seed_rng(seed)
         self.sample_period_s = float(self.prm[P.CTRL_DT])

@@ -197,8 +197,7 @@ def simulate_python(profile: Profile,
     """
     params = TwinParams() if params is None else params
     setup = BenchSetup() if setup is None else setup
-    check_run(params, profile, float(ACTUATOR.unpack(bench_actuator(params))["p_hard_pa"])
-              / PA_PER_PSI)  # the protection gate, against the backend's actuator layer
+    # the backend passes the protection gate (against its actuator layer) before it starts
     backend = TwinBackend(params, profile, setup=setup, duration_s=duration_s, seed=seed)
     backend.run(controller)
     return SimulationResult(backend.log, CHANNELS,
