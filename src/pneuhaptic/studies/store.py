@@ -11,7 +11,6 @@ which :meth:`DesignStore.table` drops.
 
 from __future__ import annotations
 
-import os
 import time
 import uuid
 from collections.abc import Iterable, Sequence
@@ -22,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
+from ..io.writers import atomic_write
 from .levers import LEVERS
 
 #: Result columns after the lever values: name -> dtype.
@@ -103,11 +103,8 @@ class DesignStore:
         if not rows:
             return None
         name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"
-        tmp = self.path / f".{name}.tmp"
-        rows_frame(rows).to_parquet(tmp, index=False)
-        final = self.path / name
-        os.replace(tmp, final)
-        return final
+        frame = rows_frame(rows)
+        return atomic_write(self.path / name, lambda tmp: frame.to_parquet(tmp, index=False))
 
     def table(self) -> pd.DataFrame:
         """Every stored design, one row per ``design_id`` (the first stored kept).
