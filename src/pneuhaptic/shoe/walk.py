@@ -17,7 +17,7 @@ from ..sim.params import TwinParams
 from .config import ShoeConfig, load_config
 from .identify import shoe_models
 from .metrics import shoe_metrics
-from .run import VARIANTS, ShoeRun, simulate_shoe
+from .run import VARIANTS, ShoeRun, shoe_twin, simulate_shoe
 from .terrain import ZoneTerrain, parse_terrain
 
 
@@ -81,7 +81,9 @@ def walk(terrain: str = "concrete", *, n_steps: int = 10, params: TwinParams | N
         runs[v] = simulate_shoe(cfg, zt, n_steps=n_steps, variant=v, params=params,
                                 models=models, seed=seed)
         secs[v] = time.perf_counter() - t0
-    return WalkResult(cfg, zt, runs, shoe_metrics(runs, cfg, zt, params, n_steps), secs)
+    # the metrics see the bladders' twin as the shoe ran it (its own relief valves)
+    return WalkResult(cfg, zt, runs, shoe_metrics(runs, cfg, zt, shoe_twin(cfg, params), n_steps),
+                      secs)
 
 
 __all__ = ["WalkResult", "walk"]
