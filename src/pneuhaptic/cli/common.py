@@ -227,18 +227,17 @@ def load_params(path: str | None, pwm_hz: float | None = None) -> TwinParams:
 
 
 def emit_json(obj: Any) -> None:
-    """Print ``obj`` as indented JSON on standard output.
+    """Print ``obj`` as indented strict JSON on standard output (never ``NaN``/``Infinity``:
+    :func:`pneuhaptic.io.writers.to_json`).
 
     Parameters
     ----------
     obj : Any
         JSON-serialisable object (numpy values and paths allowed).
     """
-    import json
+    from ..io.writers import to_json  # strict: non-finite floats as null with a "<key>_note"
 
-    from ..io.writers import json_default
-
-    sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
+    sys.stdout.write(to_json(obj) + "\n")
 
 
 def info(msg: str) -> None:

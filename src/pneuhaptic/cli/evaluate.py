@@ -130,7 +130,7 @@ def check(args: argparse.Namespace) -> None:
     parse_gains(args.gain)
     check_curves("--curves", curves, curve_columns(args))
     params = load_params(args.params, args.pwm_hz)
-    check_relief(f"--params {args.params or '(default twin)'}", params)
+    check_relief(f"--params {args.params or '(default twin)'}", params, rate_mm_s=max(rates))
     durations = [afs_duration_s(r, args.cycles, args.hold_s) for r in rates]
     fs = params.sensors.sample_rate_hz
     samples = n_curves * sum(durations) * fs

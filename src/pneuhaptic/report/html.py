@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .. import paper
 from ..io.logs import read_log
+from ..io.writers import write_text_atomic
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..progress import progress, stage
 from ..sim.params import TwinParams
@@ -246,7 +247,7 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
     parts.append("</body></html>")
     path = out / "report.html"
     page = "\n".join(p for p in parts if p)  # wide tables scroll inside their box, not the page
-    path.write_text(page.replace("<table", "<div class='wide'><table").replace(
+    write_text_atomic(path, page.replace("<table", "<div class='wide'><table").replace(
         "</table>", "</table></div>"))
     return path
 
