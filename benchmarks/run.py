@@ -1,15 +1,24 @@
-"""Benchmarks of the twin: ``make bench`` (or ``.venv/bin/python benchmarks/run.py``).
+"""Speed benchmarks of the twin; one JSON object per line on stdout.
 
-Prints one JSON object per line:
+``make bench`` (``.venv/bin/python benchmarks/run.py``) runs the twin rows, in under two
+minutes on two cores once the loops are compiled:
 
 * ``closed_loop_single``: the full twin (gas dynamics, three PWM valves with coil and
   armature dynamics, hysteresis, sensors with noise) under the sliding-mode force
   controller on C1 at 1 kHz, 40 Hz PWM, the 20 mm compression triangle at 2 mm/s
   (20 simulated seconds), event-landing RK4 with steps of at most 1 ms;
 * ``closed_loop_fixed_50us``: the same run with the step capped at 50 us, the fixed 20 kHz
-  grid that event landing replaces (``speedup`` is relative to it);
+  grid that event landing replaces (``speedup_of_event_landing`` is relative to it);
 * ``batch``: 1,000 such bladders with spread parameters (volume, Lohm ratings, coil time
   constant) at 20 mm/s, 2 simulated seconds each, in parallel on all cores;
+* ``c_reference``: the plain-C loop of ../shared/bench-reference (``BENCH_REFERENCE``
+  names another ``bladder.c``), built with gcc and timed in the same run, single and batch;
+  ``ratio_vs_c`` is the single run's real-time factor over the C loop's and
+  ``batch_ratio_vs_c`` the C batch's wall time over the twin's (above 1: the twin is
+  faster), when those rows ran in the same invocation.
+
+``make bench-all`` (``benchmarks/run.py --all``) adds the long rows:
+
 * ``shoe_10_steps``: the Smart Shoe (five bladder twins with their controllers, the foot
   and the shared supply in lockstep at 1 kHz) walking 10 steps over a stone under the
   lateral heel, one variant (the estimated-force shoe); compilation and the cached eq. 4
@@ -25,36 +34,52 @@ Prints one JSON object per line:
   design. ``BENCH_DESIGNS`` sets the sample size (default 60);
 * ``design_short_vs_full``: the shortened protocol's bandwidth against the full protocol's
   on 17 designs (the start and a Latin hypercube of 16);
-* ``c_reference``: the plain-C loop of ../shared/bench-reference (if gcc and the file are
-  there), built and timed here, and ``ratio_vs_c`` of the single run against it.
-
 * ``device_loop_twin``, ``device_loop_serial_pty``: the host's 1 kHz absolute-deadline loop
   (``pneuhaptic run``) on the wall clock, C3 at 8 mm/s for 5 s, on the twin in-process and
   as the serial backend against ``pneuhaptic emulate --pty`` in another process
   (``period_mean_us``, ``jitter_std_us``, ``p99_abs_err_us``, ``max_abs_err_us``,
   ``deadline_misses``, with the machine's load average); ``device_frame_python``: the
-  Python cost of one sensor frame, encoded and decoded.
+  Python cost of one sensor frame, encoded and decoded;
 * ``export_c``: the exported C controller (``pneuhaptic export c``, C3 at 20 mm/s, 1 kHz)
   replaying a recorded evaluation run: ``ns_per_step`` (double and float32, x86, -O2),
   x86 instructions per step (``valgrind --tool=callgrind``, libm included), and for the
   float32 build on Cortex-M4F (where arm-none-eabi-gcc and qemu-arm are installed) the
   code and data size and the estimated cycles per step at 168 MHz
-  (:mod:`pneuhaptic.export.cost`), with the core's load at 1 and 10 kHz.
+  (:mod:`pneuhaptic.export.cost`), with the core's load at 1 and 10 kHz;
+* ``compile`` (one row per kernel family, then ``family: "total"``): numba's first-call
+  compile time of each family of kernels (``benchmarks/compile_probe.py``: the generated
+  closed loop per controller kernel, the generic loop, the Python prototype's tick, the
+  serial and parallel batch, the shoe's lockstep loop, calibrate's replays, the sealed
+  ODEs, export verify's replay, the device loop on the twin, the Lee-law helpers), all in
+  one fresh process with an empty temporary ``NUMBA_CACHE_DIR`` and ``PNEUHAPTIC_LOOP_DIR``
+  (``cold_s``, ``cold_cpu_s``), then in a second fresh process with the cache the first
+  filled (``warm_s``: loading from the cache), with ``specialisations`` (signatures added
+  to pneuhaptic's dispatchers) and what numba compiled; ``docs/architecture.md``, "Compile
+  time", keeps the table (``BENCH_COMPILE_FAMILIES=a,b`` measures only those families);
+* ``compile_reproduce_quick``: ``pneuhaptic reproduce --quick`` with an empty cache and
+  again with the cache it filled (another output folder, so no log is reused): the wall
+  and CPU time of each and the share of the cold run that is compiling.
 
-``realtime_factor`` is simulated seconds (of one bladder, summed over the batch) per wall
-second, with compilation excluded (``compile_s``).
+``--only NAME[,NAME]`` runs the named rows (row names as above, or ``device_loops`` for
+the three device rows; ``--list`` prints them). ``realtime_factor`` is simulated seconds
+(of one bladder, summed over the batch) per wall second, with compilation excluded
+(``compile_s``). The machine's 1-minute load average is printed on stderr at the start and
+the end (the rows are under whatever else runs).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +92,10 @@ from pneuhaptic.sim.profiles import Profile  # noqa: E402
 from pneuhaptic.sim.simulate import simulate, simulate_batch  # noqa: E402
 from pneuhaptic.terrain.curves import get_curve  # noqa: E402
 
-REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "bench-reference" / "bladder.c"
+REFERENCE = Path(os.environ.get("BENCH_REFERENCE") or Path(__file__).resolve().parents[2]
+                 / "shared" / "bench-reference" / "bladder.c")
+"""The plain-C reference loop (read only; built into a temporary folder)."""
+PROBE = Path(__file__).with_name("compile_probe.py")
 
 
 def _median_time(fn, min_reps: int = 3, min_s: float = 1.0) -> tuple[float, object]:
@@ -153,10 +181,11 @@ def bench_shoe(n_steps: int = 10) -> dict:
             "compile_s": max(0.0, first), "threads": os.cpu_count(), "target_wall_s": 10.0}
 
 
-def bench_c_reference() -> dict | None:
+def bench_c_reference() -> dict:
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None or not REFERENCE.exists():
-        return None
+        return {"name": "c_reference",
+                "skipped": "no C compiler (gcc, cc)" if cc is None else f"no {REFERENCE}"}
     with tempfile.TemporaryDirectory() as tmp:
         exe = Path(tmp) / "bladder"
         subprocess.run([cc, "-O2", "-ffp-contract=off", "-fopenmp", "-o", str(exe),
@@ -363,32 +392,157 @@ def bench_design_agreement(n: int = 16, seed: int = 3) -> dict:
             "cpu_s_per_design": {k: c / (n + 1) for k, c in cpu.items()}}
 
 
-def main() -> int:
-    rows = []
-    single = bench_single("closed_loop_single", 1e-3, min_s=2.0)
-    rows.append(single)
-    print(json.dumps(single), flush=True)
-    fixed = bench_single("closed_loop_fixed_50us", 50e-6, min_s=1.0)
-    fixed["speedup_of_event_landing"] = single["realtime_factor"] / fixed["realtime_factor"]
-    print(json.dumps(fixed), flush=True)
-    batch = bench_batch()
-    print(json.dumps(batch), flush=True)
-    print(json.dumps(bench_shoe()), flush=True)
-    print(json.dumps(bench_calibrate()), flush=True)
-    for row in bench_design():
-        print(json.dumps(row), flush=True)
-    print(json.dumps(bench_design_agreement()), flush=True)
-    c = bench_c_reference()
-    if c is not None:
-        c["ratio_vs_c"] = single["realtime_factor"] / c["realtime_factor"]
-        c["batch_ratio_vs_c"] = c["batch_wall_s"] / batch["wall_s"]
-        print(json.dumps(c), flush=True)
-    for row in bench_device_loops():
-        print(json.dumps(row), flush=True)
-    export = bench_export_c()
-    if export is not None:
-        print(json.dumps(export), flush=True)
+def bench_compile() -> list[dict]:
+    """First-call compile time per kernel family, cold (empty cache) and warm (its cache)."""
+    families = os.environ.get("BENCH_COMPILE_FAMILIES") or "all"
+    with tempfile.TemporaryDirectory(prefix="pneuhaptic-compile-") as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
+               "PNEUHAPTIC_LOOP_DIR": str(Path(tmp) / "loops"), "PYTHONWARNINGS": "ignore"}
+        passes = {}
+        for label in ("cold", "warm"):
+            load0 = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            out = subprocess.run([sys.executable, str(PROBE), families], env=env, check=True,
+                                 stdout=subprocess.PIPE, text=True).stdout
+            rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+            passes[label] = {"process_s": time.perf_counter() - t0, "rows": rows,
+                             "load_avg_1min": [load0, os.getloadavg()[0]]}
+    cold, warm = passes["cold"], passes["warm"]
+    result = []
+    for c, w in zip(cold["rows"], warm["rows"], strict=True):
+        result.append({"name": "compile", "family": c["family"], "what": c["what"],
+                       "cold_s": c["compile_s"], "cold_cpu_s": c["compile_cpu_s"],
+                       "warm_s": w["compile_s"], "warm_cpu_s": w["compile_cpu_s"],
+                       "specialisations": c["specialisations"],
+                       "specialisations_warm": w["specialisations"],
+                       "compiled_s": {k: v for k, v in c["compiled"].items() if v > 0.0},
+                       "dispatchers": c["dispatchers"], "cache_hits_warm": w["cache_hits"]})
+    total = {"name": "compile", "family": "total"}
+    for key in ("cold_s", "cold_cpu_s", "warm_s", "warm_cpu_s", "specialisations",
+                "specialisations_warm"):
+        total[key] = sum(r[key] for r in result)
+    total.update({"import_s": {"cold": cold["rows"][0]["import_s"],
+                               "warm": warm["rows"][0]["import_s"]},
+                  "process_s": {"cold": cold["process_s"], "warm": warm["process_s"]},
+                  "load_avg_1min": {"cold": cold["load_avg_1min"], "warm": warm["load_avg_1min"]},
+                  "commit": _commit(), "threads": os.cpu_count()})
+    return [*result, total]
+
+
+def bench_compile_reproduce() -> dict:
+    """``pneuhaptic reproduce --quick`` with an empty cache, then warm: the compile share."""
+    row: dict = {"name": "compile_reproduce_quick"}
+    with tempfile.TemporaryDirectory(prefix="pneuhaptic-reproduce-") as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
+               "PNEUHAPTIC_LOOP_DIR": str(Path(tmp) / "loops"), "MPLBACKEND": "Agg"}
+        for label in ("cold", "warm"):
+            load0 = os.getloadavg()[0]
+            c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "pneuhaptic", "reproduce", "--quick", "--out",
+                            str(Path(tmp) / label)], env=env, check=True, capture_output=True)
+            c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            row[f"{label}_s"] = time.perf_counter() - t0
+            row[f"{label}_cpu_s"] = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+            row[f"load_avg_1min_{label}"] = [load0, os.getloadavg()[0]]
+    row["compile_s"] = row["cold_s"] - row["warm_s"]
+    row["compile_share_of_cold"] = row["compile_s"] / row["cold_s"]
+    row["compile_cpu_s"] = row["cold_cpu_s"] - row["warm_cpu_s"]
+    row["commit"] = _commit()
+    return row
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(Path(__file__).parent), "rev-parse", "--short",
+                               "HEAD"], check=True, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _emit(row: dict) -> None:
+    print(json.dumps(row), flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description="Speed benchmarks of the twin (see the module docstring for the rows).")
+    parser.add_argument("--all", action="store_true",
+                        help="also the long rows (shoe, calibrate, design sweep, short vs full, "
+                             "device loops, export, compile times)")
+    parser.add_argument("--only", metavar="NAME[,NAME]",
+                        help="run only these rows (in the usual order); see --list")
+    parser.add_argument("--list", action="store_true", help="print the row names and exit")
+    args = parser.parse_args(argv)
+    if args.list:
+        for name in ROWS:
+            print(f"{name}{'' if name in DEFAULT else '  (--all)'}")
+        return 0
+    if args.only:
+        chosen = [n.strip() for n in args.only.split(",") if n.strip()]
+        unknown = [n for n in chosen if n not in ROWS]
+        if unknown:
+            parser.error(f"--only {args.only!r}: unknown rows {unknown}; expected some of "
+                         f"{list(ROWS)}")
+        names = [n for n in ROWS if n in chosen]
+    else:
+        names = list(ROWS) if args.all else list(DEFAULT)
+    print(f"load average (1 min) at start: {os.getloadavg()[0]:.2f}", file=sys.stderr)
+    done: dict[str, dict] = {}
+    for name in names:
+        for row in ROWS[name](done):
+            done[row["name"]] = row
+            _emit(row)
+    print(f"load average (1 min) at end: {os.getloadavg()[0]:.2f}", file=sys.stderr)
     return 0
+
+
+def _single(done: dict) -> list[dict]:
+    return [bench_single("closed_loop_single", 1e-3, min_s=2.0)]
+
+
+def _fixed(done: dict) -> list[dict]:
+    fixed = bench_single("closed_loop_fixed_50us", 50e-6, min_s=1.0)
+    if "closed_loop_single" in done:
+        fixed["speedup_of_event_landing"] = (done["closed_loop_single"]["realtime_factor"]
+                                             / fixed["realtime_factor"])
+    return [fixed]
+
+
+def _c_reference(done: dict) -> list[dict]:
+    c = bench_c_reference()
+    if "skipped" not in c:
+        if "closed_loop_single" in done:
+            c["ratio_vs_c"] = done["closed_loop_single"]["realtime_factor"] / c["realtime_factor"]
+        if "batch" in done:
+            c["batch_ratio_vs_c"] = c["batch_wall_s"] / done["batch"]["wall_s"]
+    return [c]
+
+
+def _optional(fn: Callable[[], dict | None], name: str, why: str) -> Callable[[dict], list[dict]]:
+    def run(done: dict) -> list[dict]:
+        row = fn()
+        return [row if row is not None else {"name": name, "skipped": why}]
+    return run
+
+
+ROWS: dict[str, Callable[[dict], list[dict]]] = {
+    "closed_loop_single": _single,
+    "closed_loop_fixed_50us": _fixed,
+    "batch": lambda done: [bench_batch()],
+    "c_reference": _c_reference,
+    "shoe_10_steps": lambda done: [bench_shoe()],
+    "calibrate_paper_protocol": lambda done: [bench_calibrate()],
+    "design_sweep": lambda done: bench_design(),
+    "design_short_vs_full": lambda done: [bench_design_agreement()],
+    "device_loops": lambda done: bench_device_loops(),
+    "export_c": _optional(lambda: bench_export_c(), "export_c", "no C compiler (cc)"),
+    "compile": lambda done: bench_compile(),
+    "compile_reproduce_quick": lambda done: [bench_compile_reproduce()],
+}
+"""Every row (or group of rows) in the order they run; each gets the rows run before it."""
+DEFAULT = ("closed_loop_single", "closed_loop_fixed_50us", "batch", "c_reference")
+"""What ``make bench`` runs."""
 
 
 if __name__ == "__main__":
