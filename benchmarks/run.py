@@ -407,7 +407,27 @@ def bench_compile() -> list[dict]:
             rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
             passes[label] = {"process_s": time.perf_counter() - t0, "rows": rows,
                              "load_avg_1min": [load0, os.getloadavg()[0]]}
-    cold, warm = passes["cold"], passes["warm"]
+        saved = [f for f in Path(tmp).rglob("*") if f.suffix in (".nbi", ".nbc")]
+    total = compile_rows(passes["cold"], passes["warm"])
+    total[-1]["cache_entries"] = sum(f.suffix == ".nbc" for f in saved)
+    total[-1]["cache_mb"] = sum(f.stat().st_size for f in saved) / 1e6
+    return total
+
+
+def compile_rows(cold: dict, warm: dict) -> list[dict]:
+    """The ``compile`` rows from a cold and a warm pass of ``compile_probe.py``.
+
+    Parameters
+    ----------
+    cold, warm : dict
+        ``rows`` (the probe's JSON objects), ``process_s`` (the process's wall time [s]) and
+        ``load_avg_1min`` (at its start and end).
+
+    Returns
+    -------
+    list of dict
+        One row per family and the total.
+    """
     result = []
     for c, w in zip(cold["rows"], warm["rows"], strict=True):
         result.append({"name": "compile", "family": c["family"], "what": c["what"],
@@ -439,8 +459,12 @@ def bench_compile_reproduce() -> dict:
             load0 = os.getloadavg()[0]
             c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "pneuhaptic", "reproduce", "--quick", "--out",
-                            str(Path(tmp) / label)], env=env, check=True, capture_output=True)
+            done = subprocess.run([sys.executable, "-m", "pneuhaptic", "reproduce", "--quick",
+                                   "--out", str(Path(tmp) / label)], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            if done.returncode != 0:
+                sys.stderr.write(done.stderr)
+                done.check_returncode()
             c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             row[f"{label}_s"] = time.perf_counter() - t0
             row[f"{label}_cpu_s"] = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
