@@ -81,6 +81,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -98,8 +99,10 @@ REFERENCE = Path(os.environ.get("BENCH_REFERENCE") or Path(__file__).resolve().p
 PROBE = Path(__file__).with_name("compile_probe.py")
 
 
-def _median_time(fn, min_reps: int = 3, min_s: float = 1.0) -> tuple[float, object]:
-    times, out = [], None
+def _median_time(fn: Callable[[], Any], min_reps: int = 3,
+                 min_s: float = 1.0) -> tuple[float, Any]:
+    times: list[float] = []
+    out = None
     start = time.perf_counter()
     while len(times) < min_reps or time.perf_counter() - start < min_s:
         t0 = time.perf_counter()
@@ -142,7 +145,7 @@ def bench_batch(n: int = 1000) -> dict:
                                         "lohm": base.inlet.lohm * rng.uniform(0.9, 1.1),
                                         "coil_rise_time_s": base.inlet.coil_rise_time_s
                                         * rng.uniform(0.9, 1.1)})
-        outs = tuple(o.__class__(**{**o.__dict__, "lohm": o.lohm * rng.uniform(0.9, 1.1)})
+        outs: Any = tuple(o.__class__(**{**o.__dict__, "lohm": o.lohm * rng.uniform(0.9, 1.1)})
                      for o in base.outlets)
         params_list.append(TwinParams(bladder=b.__class__(**{**b.__dict__,
                                                              "volume_uncompressed_m3": v0}),
@@ -247,6 +250,7 @@ def bench_device_loops(duration_s: float = 5.0) -> list[dict]:
                             "--duration", str(duration_s + 1.0)], stdout=subprocess.PIPE,
                            stderr=subprocess.DEVNULL, text=True)
     try:
+        assert emu.stdout is not None  # stdout=PIPE
         path = emu.stdout.readline().strip()
         link = SerialLink(path)
         clock = WallClock()
@@ -360,7 +364,7 @@ def bench_design_agreement(n: int = 16, seed: int = 3) -> dict:
         warnings.simplefilter("ignore", PneuhapticWarning)
         for v in parse_spec(design_levers_lhs(n, seed)).designs(start):
             p = apply_levers(base, {k: x for k, x in v.items() if x != start[k]})
-            row = {}
+            row: dict[str, Any] = {}
             for name in ("full", "short"):
                 c0 = time.process_time()
                 P = PROTOCOLS[name]
@@ -437,7 +441,7 @@ def compile_rows(cold: dict, warm: dict) -> list[dict]:
                        "specialisations_warm": w["specialisations"],
                        "compiled_s": {k: v for k, v in c["compiled"].items() if v > 0.0},
                        "dispatchers": c["dispatchers"], "cache_hits_warm": w["cache_hits"]})
-    total = {"name": "compile", "family": "total"}
+    total: dict[str, Any] = {"name": "compile", "family": "total"}
     for key in ("cold_s", "cold_cpu_s", "warm_s", "warm_cpu_s", "specialisations",
                 "specialisations_warm"):
         total[key] = sum(r[key] for r in result)
