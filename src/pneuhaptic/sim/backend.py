@@ -276,7 +276,7 @@ class TwinBackend:
             Sanitised in place by the actuator layer.
         """
         self._cmd = (float(out[CMD.enum.DUTY_IN]), float(out[CMD.enum.DUTY_OUT]))
-        actuate(self._t, self._meas, out, self.aprm, self.pwm, W.ACTUATOR, self._drive)
+        actuate(self._t, self._meas, out, self.aprm, self.pwm, int(W.ACTUATOR), self._drive)
         self._out[:] = out
 
     def advance(self, t_end_s: float) -> None:
