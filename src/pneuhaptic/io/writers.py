@@ -485,7 +485,9 @@ class StreamingLog:
         if rows.ndim != 2 or rows.shape[1] != len(self.channels):
             raise ValueError(f"rows of shape {rows.shape}; expected (n, {len(self.channels)})")
         try:
-            np.savetxt(self._fh, rows, delimiter=",", fmt="%.9g")
+            # what np.savetxt(fmt="%.9g", delimiter=",") writes, formatted as one block
+            line = ",".join(["%.9g"] * rows.shape[1]) + "\n"
+            self._fh.write((line * rows.shape[0]) % tuple(rows.ravel().tolist()))
             self._flush()
             if self._suffix == ".parquet":
                 import pyarrow as pa
