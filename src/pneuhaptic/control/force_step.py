@@ -207,7 +207,7 @@ def _enter_safe(params, state, cause, latched, out):
     out[C.FORCE_DES_N] = state[S.F_DES_N]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # compiled once and linked into every loop (not inlined into each)
 def force_tracking_step(t: float, meas: np.ndarray, params: np.ndarray, state: np.ndarray,
                         out: np.ndarray) -> None:
     """One sample of the Fig. 10 chain with the SMC (eqs. 10-13) or PD law and the safeguards.
