@@ -1,10 +1,13 @@
 """Compiled loops per controller kernel, produced here so that no controller builds its own.
 
-Every loop runs :func:`pneuhaptic.sim.tick.tick` over chunks of ticks (the batch loop per
-bladder into a small scratch log it copies the recorded channels from). numba caches a function on
-disk only if every function it calls is a module-level global, so a loop that takes the
-controller kernel as an argument cannot be cached, and compiling the twin costs seconds
-per process. For each kernel that is importable by ``kernel.py_func.__module__`` and
+Every loop runs :func:`pneuhaptic.sim.tick.tick` over chunks of ticks; the parallel batch
+loop calls the kernel's compiled single-bladder loop per bladder (into a small scratch log
+it copies the recorded channels from) instead of inlining the twin a second time, so a
+kernel's twin is compiled once, and the parallel loop adds only its own bookkeeping.
+
+numba caches a function on disk only if every function it calls is a module-level global,
+so a loop that takes the controller kernel as an argument cannot be cached, and compiling
+the twin costs seconds per process. For each kernel that is importable by ``kernel.py_func.__module__`` and
 ``__qualname__``, :func:`loop_for` therefore writes a tiny generated module (the template
 :data:`_TEMPLATE`) into the cache directory (``NUMBA_CACHE_DIR`` if set, else
 ``~/.cache/pneuhaptic``; ``PNEUHAPTIC_LOOP_DIR`` overrides both), imports it, and
@@ -38,7 +41,8 @@ from .valves import reset_valves
 
 _N_VS, _N_PWM, _N_LOG = int(VS.SIZE), int(W.SIZE), int(L.SIZE)
 BATCH_CHUNK = 64
-"""Rows of the batch loop's per-bladder scratch log (ticks run per call: this x decimate)."""
+"""Recorded rows per bladder per call of the single loop in the parallel batch (its scratch
+log holds this x decimate ticks)."""
 
 
 @njit(cache=True, inline="always")
@@ -69,10 +73,36 @@ def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n
          log, 0, 1)
 
 
+@njit(cache=True, inline="always")
+def _bladder_start(y0s, cstate2, seeds, b):
+    """Bladder ``b``'s initial plant, valve, PWM, controller and noise state (copies)."""
+    vs = np.zeros((N_VALVES, _N_VS))
+    pwm = np.zeros(_N_PWM)
+    reset_valves(vs, pwm)
+    rng = np.zeros(1, dtype=np.uint64)
+    rng[0] = seeds[b]
+    return y0s[b].copy(), vs, pwm, cstate2[b].copy(), rng
+
+
+@njit(cache=True, inline="always")
+def _keep_rows(log, n, decimate, cols, out, b, j):
+    """Copy every ``decimate``-th of the first ``n`` log rows into ``out[b, j:]``; rows copied."""
+    n_rec = (n + decimate - 1) // decimate
+    for r in range(n_rec):
+        for c in range(cols.size):
+            out[b, j + r, c] = log[r * decimate, cols[c]]
+    return n_rec
+
+
 @njit(cache=True, parallel=True, inline="always")
-def batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
+def batch_body(prm2, setup2, aprm2, kt, kz, y0s, loop, cparams2, cstate2, n_ticks, seeds,
                decimate, cols, out):
     """Many bladders in parallel (rows of ``prm2``), recording every ``decimate`` ticks.
+
+    Each bladder runs the compiled single-bladder loop ``loop`` (the run of
+    :func:`loop_for`, called, not inlined) over chunks of :data:`BATCH_CHUNK` recorded rows:
+    the parallel loop compiles only its own bookkeeping, and bladder ``i`` is the single
+    run, sample for sample.
 
     Parameters
     ----------
@@ -84,7 +114,8 @@ def batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_tick
     kt, kz : ndarray, shape (n_knots,)
     y0s : ndarray, shape (n_bladders, STATE.size)
         Initial states.
-    ctrl : numba dispatcher
+    loop : numba dispatcher
+        ``loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log)``.
     cparams2, cstate2 : ndarray, shape (n_bladders, ...)
     n_ticks : int
     seeds : ndarray of uint64, shape (n_bladders,)
@@ -94,31 +125,17 @@ def batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_tick
     out : ndarray, shape (n_bladders, n_samples, n_channels)
         Receives the recorded channels (in their log units).
     """
-    nb = prm2.shape[0]
-    nc = cols.size
-    for b in prange(nb):
-        prm = prm2[b]
-        y = y0s[b].copy()
-        vs = np.zeros((N_VALVES, _N_VS))
-        pwm = np.zeros(_N_PWM)
-        reset_valves(vs, pwm)
-        rng = np.zeros(1, dtype=np.uint64)
-        rng[0] = seeds[b]
-        cstate = cstate2[b].copy()
-        cparams = cparams2[b]
-        work = scratch()
-        chunk = np.zeros((BATCH_CHUNK, _N_LOG))
+    chunk = min(BATCH_CHUNK * decimate, n_ticks)
+    for b in prange(prm2.shape[0]):
+        y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
+        log = np.zeros((chunk, _N_LOG))
         k = 0
         j = 0
         while k < n_ticks:
-            n = min(BATCH_CHUNK * decimate, n_ticks - k)
-            tick(k, n, prm, setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng,
-                 work, chunk, 0, decimate)
-            n_rec = (n + decimate - 1) // decimate
-            for r in range(n_rec):
-                for c in range(nc):
-                    out[b, j + r, c] = chunk[r, cols[c]]
-            j += n_rec
+            n = min(chunk, n_ticks - k)
+            loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, cparams2[b], cstate, k, n, rng,
+                 log[:n])
+            j += _keep_rows(log, n, decimate, cols, out, b, j)
             k += n
 
 
@@ -142,7 +159,7 @@ def run_loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, r
 @njit(cache=True, parallel=True)
 def run_batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
               cols, out):
-    batch_body(prm2, setup2, aprm2, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks, seeds,
+    batch_body(prm2, setup2, aprm2, kt, kz, y0s, run_loop, cparams2, cstate2, n_ticks, seeds,
                decimate, cols, out)
 """
 
@@ -158,8 +175,18 @@ def _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0,
 @njit(parallel=True)
 def _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
                    decimate, cols, out):
-    batch_body(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
-               decimate, cols, out)
+    chunk = min(BATCH_CHUNK * decimate, n_ticks)
+    for b in prange(prm2.shape[0]):
+        y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
+        log = np.zeros((chunk, _N_LOG))
+        k = 0
+        j = 0
+        while k < n_ticks:
+            n = min(chunk, n_ticks - k)
+            _generic_loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl, cparams2[b],
+                          cstate, k, n, rng, log[:n])
+            j += _keep_rows(log, n, decimate, cols, out, b, j)
+            k += n
 
 
 def cache_dir() -> Path:
