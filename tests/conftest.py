@@ -1,11 +1,27 @@
 """Shared fixtures: bench logs recorded once per test session on the twin, and one quick
-``pneuhaptic reproduce`` whose outputs several tests read."""
+``pneuhaptic reproduce`` whose outputs several tests read; and, for a parallel run of the
+whole suite, the compiled loops warmed up once before the workers start.
+
+Compiling the twin's loops is most of a fresh clone's test time, and numba has no lock
+between processes: two pytest-xdist workers that reach the same loop at once both compile
+it. So the controller of a parallel run of the whole suite (``pytest`` with the default
+paths and ``-n`` of 2 or more) first compiles every loop family the suite uses into the
+shared disk cache, in :data:`WARM_UP_GROUPS` (one process per group, as many at once as
+there are workers; a group that needs the twin's integrator waits for the group that
+compiles it), and the workers then load them from the cache. A warm cache makes this a
+few seconds; a run of chosen files or ``-n 0`` skips it.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import io
 import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
 import warnings
 from pathlib import Path
 
@@ -15,6 +31,91 @@ from pneuhaptic.errors import PneuhapticWarning
 from pneuhaptic.io.logs import write_log
 from pneuhaptic.procedures import catalog as pr
 from pneuhaptic.procedures.sealed import sealed_test
+
+_WARM_UP = r"""
+import sys, time, warnings
+from pathlib import Path
+
+warnings.simplefilter("ignore")
+group, marker = sys.argv[1], Path(sys.argv[2])
+import numpy as np
+
+from pneuhaptic.control.openloop import OpenLoop
+from pneuhaptic.control.smc import ForceController
+from pneuhaptic.sim.params import TwinParams
+from pneuhaptic.sim.profiles import Profile
+from pneuhaptic.sim.simulate import simulate, simulate_batch, simulate_python
+from pneuhaptic.terrain.curves import get_curve
+
+hold = Profile.hold(0.002)
+if group == "twin":  # the integrator first (every loop links it), then the small loops
+    from pneuhaptic.control.pressure import PressureController
+    simulate(hold, OpenLoop(30.0, 0.0).build(1000, 2))
+    marker.touch()
+    simulate(hold, PressureController(np.full(2, 2.0), 30.0).build(1000))
+    simulate_batch(hold, [OpenLoop(30.0, 0.0).build(1000, 2)], [TwinParams()])
+    simulate_python(hold, lambda t, meas, out: None)
+else:  # the force controller's kernel, then the loops that link it and the twin
+    from pneuhaptic.export.verify import python_replay
+    from pneuhaptic.shoe.config import load_config
+    from pneuhaptic.shoe.run import simulate_shoe
+    from pneuhaptic.shoe.terrain import parse_terrain
+    ctrl = ForceController(get_curve("C1")).build(1000)
+    python_replay(ctrl.params, *(np.zeros(2) for _ in range(5)))
+    t0 = time.monotonic()
+    while not marker.exists() and time.monotonic() - t0 < 600:
+        time.sleep(0.5)
+    simulate(hold, ctrl)
+    cfg = load_config()
+    simulate_shoe(cfg, parse_terrain("concrete", cfg), n_steps=1, variant="reference")
+"""
+WARM_UP_GROUPS = ("twin", "force")
+"""Warm-up processes: the twin's integrator and small loops; the force controller's loops."""
+
+
+def _warm_up(n_workers: int) -> None:
+    """Compile the loop families into the disk cache, ``n_workers`` processes at a time."""
+    with tempfile.TemporaryDirectory() as tmp:
+        marker = Path(tmp) / "integrator-ready"
+        todo = list(WARM_UP_GROUPS)
+        running: list[subprocess.Popen] = []
+        t0 = time.monotonic()
+        while todo or running:
+            while todo and len(running) < max(n_workers, 1):
+                running.append(subprocess.Popen([sys.executable, "-c", _WARM_UP, todo.pop(0),
+                                                 str(marker)], stdout=subprocess.DEVNULL,
+                                                stderr=subprocess.PIPE, text=True))
+            for p in list(running):
+                if p.poll() is not None:
+                    running.remove(p)
+                    if p.returncode != 0:  # the tests then compile what is missing and fail
+                        print(f"conftest: warm-up failed: {p.stderr.read()[-2000:]}",
+                              file=sys.stderr)
+                    if not marker.exists():  # the group waiting for it must not wait long
+                        marker.touch()
+            time.sleep(0.2)
+        print(f"conftest: compiled loops ready in {time.monotonic() - t0:.0f} s",
+              file=sys.stderr)
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """In the controller of a parallel run of the default paths, warm the loops up first."""
+    config = session.config
+    n = getattr(config.option, "numprocesses", None) or 0
+    whole = config.args_source == pytest.Config.ArgsSource.TESTPATHS
+    if (not hasattr(config, "workerinput") and isinstance(n, int) and n >= 2 and whole
+            and not os.environ.get("PNEUHAPTIC_NO_WARM_UP")):
+        _warm_up(n)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Keep the tests of the shared quick reproduction on one worker (``--dist loadgroup``):
+    a session fixture is made once per worker, and this one runs the whole workflow."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        if {"reproduced", "quick_report"} & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group("reproduce"))
 
 
 @pytest.fixture(scope="session")
