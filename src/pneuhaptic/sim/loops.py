@@ -125,18 +125,18 @@ def batch_body(prm2, setup2, aprm2, kt, kz, y0s, loop, cparams2, cstate2, n_tick
     out : ndarray, shape (n_bladders, n_samples, n_channels)
         Receives the recorded channels (in their log units).
     """
-    chunk = min(BATCH_CHUNK * decimate, n_ticks)
+    chunk = max(min(BATCH_CHUNK * decimate, n_ticks), 1)
     for b in prange(prm2.shape[0]):
         y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
         log = np.zeros((chunk, _N_LOG))
-        k = 0
         j = 0
-        while k < n_ticks:
+        # k from a range, not a counter from 0: the first call would pass k0 as the literal
+        # 0 and compile a second specialisation of the loop
+        for k in range(0, n_ticks, chunk):
             n = min(chunk, n_ticks - k)
             loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, cparams2[b], cstate, k, n, rng,
                  log[:n])
             j += _keep_rows(log, n, decimate, cols, out, b, j)
-            k += n
 
 
 _TEMPLATE = """\
@@ -175,18 +175,16 @@ def _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0,
 @njit(parallel=True)
 def _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
                    decimate, cols, out):
-    chunk = min(BATCH_CHUNK * decimate, n_ticks)
+    chunk = max(min(BATCH_CHUNK * decimate, n_ticks), 1)
     for b in prange(prm2.shape[0]):
         y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
         log = np.zeros((chunk, _N_LOG))
-        k = 0
         j = 0
-        while k < n_ticks:
+        for k in range(0, n_ticks, chunk):
             n = min(chunk, n_ticks - k)
             _generic_loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl, cparams2[b],
                           cstate, k, n, rng, log[:n])
             j += _keep_rows(log, n, decimate, cols, out, b, j)
-            k += n
 
 
 def cache_dir() -> Path:
