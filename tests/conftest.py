@@ -8,8 +8,9 @@ it. So the controller of a parallel run of the whole suite (``pytest`` with the 
 paths and ``-n`` of 2 or more) first compiles every loop family the suite uses into the
 shared disk cache, in :data:`WARM_UP_GROUPS` (one process per group, as many at once as
 there are workers; a group that needs the twin's integrator waits for the group that
-compiles it), and the workers then load them from the cache. A warm cache makes this a
-few seconds; a run of chosen files or ``-n 0`` skips it.
+compiles it), and the workers then load them from the cache. A stamp in the loop cache
+skips it while the sources it compiles are unchanged; a run of chosen files or ``-n 0``
+skips it too.
 """
 
 from __future__ import annotations
@@ -53,9 +54,9 @@ if group == "twin":  # the integrator first (every loop links it), then the smal
     simulate(hold, OpenLoop(30.0, 0.0).build(1000, 2))
     marker.touch()
     simulate(hold, PressureController(np.full(2, 2.0), 30.0).build(1000))
-    simulate_batch(hold, [OpenLoop(30.0, 0.0).build(1000, 2)], [TwinParams()])
     simulate_python(hold, lambda t, meas, out: None)
-else:  # the force controller's kernel, then the loops that link it and the twin
+else:  # the force controller's kernel, then the loops that link it and the twin, then the
+    # parallel batch (it calls the open-loop loop the other group compiled with the twin)
     from pneuhaptic.export.verify import python_replay
     from pneuhaptic.shoe.config import load_config
     from pneuhaptic.shoe.run import simulate_shoe
@@ -68,13 +69,26 @@ else:  # the force controller's kernel, then the loops that link it and the twin
     simulate(hold, ctrl)
     cfg = load_config()
     simulate_shoe(cfg, parse_terrain("concrete", cfg), n_steps=1, variant="reference")
+    simulate_batch(hold, [OpenLoop(30.0, 0.0).build(1000, 2)], [TwinParams()])
 """
 WARM_UP_GROUPS = ("twin", "force")
-"""Warm-up processes: the twin's integrator and small loops; the force controller's loops."""
+"""Warm-up processes: the twin's integrator and small loops; the force controller's loops
+and the parallel batch (about the same CPU time each)."""
 
 
 def _warm_up(n_workers: int) -> None:
-    """Compile the loop families into the disk cache, ``n_workers`` processes at a time."""
+    """Compile the loop families into the disk cache, ``n_workers`` processes at a time.
+
+    Skipped when the stamp in the loop cache holds the digest of this file and of every
+    package source it imports (the warm-up's imports included): the cache is warm."""
+    from pneuhaptic.codecache import sources_digest
+    from pneuhaptic.sim.loops import cache_dir
+
+    stamp = cache_dir() / "tests-warm-up.txt"
+    key = sources_digest(__file__)
+    if stamp.exists() and stamp.read_text() == key:
+        return
+    failed = False
     with tempfile.TemporaryDirectory() as tmp:
         marker = Path(tmp) / "integrator-ready"
         todo = list(WARM_UP_GROUPS)
@@ -89,6 +103,7 @@ def _warm_up(n_workers: int) -> None:
                 if p.poll() is not None:
                     running.remove(p)
                     if p.returncode != 0:  # the tests then compile what is missing and fail
+                        failed = True
                         print(f"conftest: warm-up failed: {p.stderr.read()[-2000:]}",
                               file=sys.stderr)
                     if not marker.exists():  # the group waiting for it must not wait long
@@ -96,6 +111,8 @@ def _warm_up(n_workers: int) -> None:
             time.sleep(0.2)
         print(f"conftest: compiled loops ready in {time.monotonic() - t0:.0f} s",
               file=sys.stderr)
+    if not failed:
+        stamp.write_text(key)
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
