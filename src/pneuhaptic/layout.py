@@ -126,6 +126,9 @@ class Layout:
         if unknown:
             raise KeyError(f"Layout {self.name}: unknown field(s) {unknown}; fields: {list(self.fields)}")
         for field, v in items.items():
+            if type(v) is float and self._lengths[field] == 1:  # the common case, fast
+                out[self._offsets[field]] = v
+                continue
             arr = np.atleast_1d(np.asarray(v, dtype=float))
             if arr.size != self._lengths[field]:
                 raise ValueError(f"Layout {self.name}.{field}: expected {self._lengths[field]} "

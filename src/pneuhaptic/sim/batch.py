@@ -27,6 +27,7 @@ from .result import SimulationResult, run_metadata
 from .sensors import seed_rng
 from .valves import initial_valves
 
+_P_HARD = ACTUATOR.offset("p_hard_pa")
 SERIAL_CHUNK = 4096
 """Recorded rows per call of the single-bladder loop in the serial mode."""
 #: Channels :func:`simulate_batch` records by default (the force and the true pressure).
@@ -176,7 +177,7 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         n_ticks = nt
         act = bench_actuator(p) if actuators is None else np.asarray(actuators[i], float)
         if person_on_device:  # as simulate: against this bladder's own hard limit
-            check_protected(p, float(ACTUATOR.unpack(act)["p_hard_pa"]) / PA_PER_PSI)
+            check_protected(p, float(act[_P_HARD]) / PA_PER_PSI)
         prms.append(prm)
         sts.append(st)
         y0s.append(y)

@@ -220,7 +220,8 @@ def valve_row(valve: object) -> np.ndarray:
     -------
     ndarray, shape (VALVE.size,)
     """
-    return VALVE.pack(dataclasses.asdict(valve))  # type: ignore[call-overload]
+    return VALVE.pack({f.name: getattr(valve, f.name)
+                       for f in dataclasses.fields(valve)})  # type: ignore[arg-type]
 
 
 def pack_plant(params: TwinParams) -> np.ndarray:

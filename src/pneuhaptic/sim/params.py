@@ -34,6 +34,7 @@ nothing here was tuned to it.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
@@ -159,9 +160,9 @@ class TwinParams:
     # -- TOML -----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Nested plain dict (TOML-ready)."""
-        d = dataclasses.asdict(self)
+        d = _plain(self)
         d["bladder"]["force_poly_mm_psi"] = list(self.bladder.force_poly_mm_psi)
-        d["outlets"] = [dataclasses.asdict(v) for v in self.outlets]
+        d["outlets"] = [_plain(v) for v in self.outlets]
         return d
 
     @classmethod
@@ -237,6 +238,28 @@ class TwinParams:
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError(f"{p}: not valid TOML: {exc}") from None
         return cls.from_dict(data, source=str(p))
+
+
+_ATOMS = (float, int, str, bool, type(None))
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def _plain(obj: Any) -> Any:
+    """``dataclasses.asdict`` of the parameter dataclasses, without its deep copy of every
+    number (the same dict; a batch run records one per bladder)."""
+    cls = type(obj)
+    if cls in _ATOMS:
+        return obj
+    names = _FIELD_NAMES.get(cls)
+    if names is None and dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in fields(obj))
+    if names is not None:
+        return {n: _plain(getattr(obj, n)) for n in names}
+    if cls in (list, tuple):
+        return cls(_plain(v) for v in obj)
+    if cls is dict:
+        return {_plain(k): _plain(v) for k, v in obj.items()}
+    return copy.deepcopy(obj)
 
 
 def _reject_unknown(data: dict[str, Any], known: set[str], source: str, where: str) -> None:
