@@ -18,13 +18,15 @@ imports, so an edit of any of them recompiles it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from ..physics.geometry import volume_m3
 from ..physics.lee import lee_coefficient
 from ..units import R_AIR_J_KG_K
-from .gas import derivatives
+from .gas import derivatives, gas_constants, plant_constants
 from .layouts import (
     F_INLET_CLOSED,
     F_INLET_OPEN,
@@ -42,17 +44,19 @@ from .layouts import (
     F,
     P,
     S,
+    V,
     W,
     Y,
 )
 from .profiles import EPS_T, profile_at
-from .valves import process_events, valve_rate
+from .valves import lift_rate, process_events, valve_base
 
 # Fast-math without the no-NaN/no-inf assumptions: events use inf for "none pending" and
 # the safeguards test for NaN, so only reassociation, contraction, reciprocal and
 # approximate-function flags are allowed.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 RK4 = 4.0
+INF = math.inf
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -89,16 +93,26 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
     hmax = prm[P.H_MAX]
     rk4 = prm[P.METHOD] == RK4
     n_fault = int(setup[S.N_FAULT])
-    pe = prm.copy() if n_fault > 0 else prm  # parameters as modified by active plant faults
+    g = plant_constants(prm, setup)  # as modified by active plant faults (below)
+    # each valve's armature opening and closing rates [1/s]
+    k0 = valve_base(VALVE_IN)
+    k1 = valve_base(VALVE_OUT1)
+    k2 = valve_base(VALVE_OUT2)
+    opening = (1.0 / prm[k0 + V.OPENING_TIME_S], 1.0 / prm[k1 + V.OPENING_TIME_S],
+               1.0 / prm[k2 + V.OPENING_TIME_S])
+    closing = (1.0 / prm[k0 + V.CLOSING_TIME_S], 1.0 / prm[k1 + V.CLOSING_TIME_S],
+               1.0 / prm[k2 + V.CLOSING_TIME_S])
+    t_due = -INF  # earliest pending valve or PWM event (-inf: look at once)
     while t < t_end - EPS_T:
-        process_events(t, vs, pwm, drive, prm)
+        if t_due <= t + EPS_T:  # nothing can be due before it (the drive is fixed here)
+            process_events(t, vs, pwm, drive, prm)
         tn = t_end
         force_in = -1.0  # lift override of the inlet (-1: none)
         force_out = -1.0
         if n_fault > 0:
-            pe[P.P_SUP_PSIA] = prm[P.P_SUP_PSIA]
-            pe[P.LEE_LEAK] = prm[P.LEE_LEAK]
-            pe[P.DUMP_OPEN] = 0.0
+            p_sup = prm[P.P_SUP_PSIA]
+            lee_leak = prm[P.LEE_LEAK]
+            dump_open = 0.0
             for i in range(n_fault):
                 b = S.SIZE + F.SIZE * i
                 t0 = setup[b + F.START_S]
@@ -123,18 +137,18 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                 elif kind == F_POWER_LOSS:  # every coil de-energised
                     force_in = 0.0
                     force_out = 0.0
-                    pe[P.DUMP_OPEN] = 1.0  # a normally-open dump valve opens
+                    dump_open = 1.0  # a normally-open dump valve opens
                 elif kind == F_SUPPLY_LOSS:
-                    pe[P.P_SUP_PSIA] = prm[P.P_ATM_PSIA]
+                    p_sup = prm[P.P_ATM_PSIA]
                 elif kind == F_LEAK:
-                    pe[P.LEE_LEAK] = lee_coefficient(setup[b + F.VALUE], prm[P.K_GAS], prm[P.F_T])
-        if pwm[W.NEXT_START_S] < tn:
-            tn = pwm[W.NEXT_START_S]
+                    lee_leak = lee_coefficient(setup[b + F.VALUE], prm[P.K_GAS], prm[P.F_T])
+            g = gas_constants(prm, setup, p_sup, lee_leak, dump_open)
+        t_due = pwm[W.NEXT_START_S]
         for i in range(N_VALVES):
             for j in (VS.FALL_S, VS.PULL_S, VS.RELEASE_S, VS.RISE_S):
-                if vs[i, j] < tn:
-                    tn = vs[i, j]
-            r = valve_rate(vs, i, prm)
+                if vs[i, j] < t_due:
+                    t_due = vs[i, j]
+            r = lift_rate(vs[i, VS.X], vs[i, VS.ARMATURE], opening[i], closing[i])
             rates[i] = r
             if r > 0.0:
                 ts = t + (1.0 - vs[i, VS.X]) / r
@@ -144,6 +158,8 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                 ts = t - vs[i, VS.X] / r
                 if ts < tn:
                     tn = ts
+        if t_due < tn:
+            tn = t_due
         z0, zd = profile_at(t, kt, kz, seg)
         i_seg = seg[0]
         if i_seg + 1 < kt.shape[0] and kt[i_seg + 1] < tn:
@@ -178,17 +194,17 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
         zmh = (z0 + zd * hh) * 1e3
         zm1 = (z0 + zd * h) * 1e3
         a0, a1, a2, a3, a4, a5, a6, a7 = derivatives(p0, m0, h0, q0, s0, e0, zm0, zd, x0, x1,
-                                                     x2, pe, setup)
+                                                     x2, g)
         if rk4:
             b0, b1, b2, b3, b4, b5, b6, b7 = derivatives(
                 p0 + hh * a0, m0 + hh * a1, h0 + hh * a2, q0 + hh * a3, s0 + hh * a6,
-                e0 + hh * a7, zmh, zd, x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
+                e0 + hh * a7, zmh, zd, x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, g)
             c0, c1, c2, c3, c4, c5, c6, c7 = derivatives(
                 p0 + hh * b0, m0 + hh * b1, h0 + hh * b2, q0 + hh * b3, s0 + hh * b6,
-                e0 + hh * b7, zmh, zd, x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, pe, setup)
+                e0 + hh * b7, zmh, zd, x0 + r0 * hh, x1 + r1 * hh, x2 + r2 * hh, g)
             d0, d1, d2, d3, d4, d5, d6, d7 = derivatives(
                 p0 + h * c0, m0 + h * c1, h0 + h * c2, q0 + h * c3, s0 + h * c6, e0 + h * c7,
-                zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
+                zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, g)
             w = h / 6.0
             y[Y.PRESSURE_PA] = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
             y[Y.MASS_KG] = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
@@ -201,7 +217,7 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
         else:  # Heun (explicit trapezoidal, RK2)
             d0, d1, d2, d3, d4, d5, d6, d7 = derivatives(
                 p0 + h * a0, m0 + h * a1, h0 + h * a2, q0 + h * a3, s0 + h * a6, e0 + h * a7,
-                zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, pe, setup)
+                zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, g)
             y[Y.PRESSURE_PA] = p0 + hh * (a0 + d0)
             y[Y.MASS_KG] = m0 + hh * (a1 + d1)
             y[Y.HYSTERESIS] = h0 + hh * (a2 + d2)

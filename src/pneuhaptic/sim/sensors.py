@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .gas import plate, temperature_k
+from .gas import force_constants, gas_temperature_k, plate
 from .layouts import (
     F_FORCE_DRIFT,
     F_FORCE_DROPOUT,
@@ -116,14 +116,15 @@ def sample_sensors(t, y, prm, setup, kt, kz, seg, rng, meas, truth):
     """
     z, zd = profile_at(t, kt, kz, seg)
     zmm = z * 1e3
+    g = force_constants(prm)
     zp_mm, zdp, f, _dd = plate(y[Y.PRESSURE_PA], y[Y.HYSTERESIS], y[Y.VISCO_N], y[Y.DEFL_M],
-                               zmm, zd, prm)
+                               zmm, zd, g)
     pg = y[Y.PRESSURE_PA] - prm[P.P_ATM]
     truth[T.Z_M] = zp_mm * 1e-3
     truth[T.ZDOT_M_S] = zdp
     truth[T.FORCE_N] = f
     truth[T.PRESSURE_PA] = pg
-    truth[T.TEMPERATURE_K] = temperature_k(y, zmm, prm)
+    truth[T.TEMPERATURE_K] = gas_temperature_k(y[Y.PRESSURE_PA], y[Y.MASS_KG], zp_mm, g)
     f_cell = f
     if prm[P.LC_ON] > 0.0:
         # second-order load cell, exact discretisation at the sample rate with the input

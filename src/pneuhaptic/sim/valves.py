@@ -42,22 +42,22 @@ def valve_base(i):
 
 
 @njit(cache=True, inline="always")
-def valve_rate(vs, i, prm) -> float:
-    """Lift rate of valve ``i`` [1/s]: armature opening, closing, or at rest.
+def lift_rate(x, armature, opening_rate, closing_rate) -> float:
+    """Lift rate of a valve [1/s]: armature opening, closing, or at rest.
 
     Parameters
     ----------
-    vs : ndarray, shape (N_VALVES, VSTATE.size)
-        Valve state.
-    i : int
-        Valve index.
-    prm : ndarray, shape (PLANT.size,)
+    x : float
+        Lift [0-1].
+    armature : float
+        Armature drive (1 pulled in, 0 released).
+    opening_rate, closing_rate : float
+        ``1 / opening_time_s`` and ``1 / closing_time_s`` of the valve [1/s].
     """
-    k = valve_base(i)
-    if vs[i, VS.ARMATURE] == 1.0 and vs[i, VS.X] < 1.0:
-        return 1.0 / prm[k + V.OPENING_TIME_S]
-    if vs[i, VS.ARMATURE] == 0.0 and vs[i, VS.X] > 0.0:
-        return -1.0 / prm[k + V.CLOSING_TIME_S]
+    if armature == 1.0 and x < 1.0:
+        return opening_rate
+    if armature == 0.0 and x > 0.0:
+        return -closing_rate
     return 0.0
 
 
