@@ -76,10 +76,6 @@ def gas_constants(prm, setup, p_sup_psia, lee_leak, dump_open):
     p_sup_psia, lee_leak, dump_open : float
         Supply [psia], leak ``2 K f_T / L`` [SLPM/psi] and dump valve state (1 open) as
         the active plant faults leave them (``prm``'s own values without faults).
-
-    Returns
-    -------
-    GasConstants
     """
     return GasConstants(
         p_atm=prm[P.P_ATM], t_amb=prm[P.T_AMB], n_poly=prm[P.N_POLY],
@@ -107,10 +103,6 @@ def plant_constants(prm, setup):
     prm : ndarray, shape (PLANT.size,)
     setup : ndarray
         Setup array (layout ``SETUP``).
-
-    Returns
-    -------
-    GasConstants
     """
     return gas_constants(prm, setup, prm[P.P_SUP_PSIA], prm[P.LEE_LEAK], prm[P.DUMP_OPEN])
 
@@ -296,18 +288,12 @@ def derivatives(p, m, h, meter, s_visco, defl, z_mm, zdot, xin, xo1, xo2, g):
 
 @njit(cache=True, inline="always")
 def force_constants(prm):
-    """The :data:`GasConstants` that :func:`plate` and :func:`gas_temperature_k` read.
-
-    From the plant array alone: the fields neither reads (the flows' and the setup's) are
-    zero.
+    """The :data:`GasConstants` that :func:`plate` and :func:`gas_temperature_k` read, from
+    the plant array alone (the fields neither reads are zero).
 
     Parameters
     ----------
     prm : ndarray, shape (PLANT.size,)
-
-    Returns
-    -------
-    GasConstants
     """
     return GasConstants(
         p_atm=prm[P.P_ATM], t_amb=0.0, n_poly=0.0, heat_rate=0.0, v0=prm[P.V0], c1=prm[P.C1],
