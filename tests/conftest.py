@@ -58,7 +58,7 @@ if group == "twin":  # the integrator first (every loop links it), then the smal
 else:  # the force controller's kernel, then the loops that link it and the twin, then the
     # parallel batch (it calls the open-loop loop the other group compiled with the twin)
     from pneuhaptic.export.verify import python_replay
-    from pneuhaptic.shoe.config import load_config
+    from pneuhaptic.shoe.config_file import load_config
     from pneuhaptic.shoe.run import simulate_shoe
     from pneuhaptic.shoe.terrain import parse_terrain
     ctrl = ForceController(get_curve("C1")).build(1000)

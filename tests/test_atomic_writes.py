@@ -10,7 +10,7 @@ import pytest
 
 from pneuhaptic.cli import main
 from pneuhaptic.errors import ParameterError, PneuhapticError
-from pneuhaptic.io.writers import atomic_write, write_text_atomic
+from pneuhaptic.io.atomic import atomic_write, write_text_atomic
 from pneuhaptic.sim.params import TwinParams
 
 SAMPLE_FORCE = Path(__file__).resolve().parents[1] / "src/pneuhaptic/data/sample_rig/force.csv"

@@ -1,4 +1,4 @@
-"""io/ split into columns, readers and writers; io.logs re-exports them unchanged."""
+"""io/ split into columns, readers, writers, atomic and strict_json; io.logs re-exports them unchanged."""
 
 import json
 
@@ -8,14 +8,15 @@ import pytest
 
 import pneuhaptic.io.logs as facade
 from pneuhaptic.errors import LogFormatError, PneuhapticWarning
-from pneuhaptic.io import columns, readers, writers
+from pneuhaptic.io import atomic, columns, readers, strict_json, writers
 from pneuhaptic.units import STANDARD_ATMOSPHERE_PSIA
 
 
 def test_logs_facade_reexports_the_modules_names():
     for name in facade.__all__:
         obj = getattr(facade, name)
-        owners = [m for m in (columns, readers, writers) if getattr(m, name, None) is obj]
+        modules = (columns, readers, writers, atomic, strict_json)
+        owners = [m for m in modules if getattr(m, name, None) is obj]
         assert owners, name
     for name in ("read_log", "write_log", "StreamingLog", "json_default", "read_metadata",
                  "parse_column_map", "canonical_name", "UNIT_HINT"):
@@ -51,7 +52,7 @@ def test_streaming_log_is_readable_while_recording_and_flags_truncation(tmp_path
 
 def test_json_default_handles_numpy_and_falls_back_to_text():
     assert json.dumps({"a": np.float32(0.5), "b": np.arange(2), "c": {1, }},
-                      default=writers.json_default) == '{"a": 0.5, "b": [0, 1], "c": "{1}"}'
+                      default=strict_json.json_default) == '{"a": 0.5, "b": [0, 1], "c": "{1}"}'
 
 
 def test_canonical_name_and_column_map():

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from pneuhaptic.cli import main
-from pneuhaptic.io.writers import to_json, write_json_atomic
+from pneuhaptic.io.atomic import write_json_atomic
+from pneuhaptic.io.strict_json import to_json
 
 SRC = Path(__file__).resolve().parents[1] / "src/pneuhaptic"
 
@@ -56,7 +57,7 @@ def test_json_files_are_strict(tmp_path):
 
 
 def test_no_command_prints_json_itself():
-    # every --json goes through cli.common.emit_json (io.writers.to_json)
+    # every --json goes through cli.common.emit_json (io.strict_json.to_json)
     for f in (SRC / "cli").glob("*.py"):
         text = f.read_text()
         assert "json.dumps" not in text and "json.dump(" not in text, f.name

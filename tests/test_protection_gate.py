@@ -152,7 +152,8 @@ def test_sample_rig_is_accepted():
 
 
 def test_default_shoe_is_accepted_and_needs_its_relief_valves():
-    from pneuhaptic.shoe.config import Protection, load_config
+    from pneuhaptic.shoe.config import Protection
+    from pneuhaptic.shoe.config_file import load_config
     from pneuhaptic.shoe.run import check_shoe, shoe_twin
 
     cfg = load_config()

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from pneuhaptic.control.actuator import ACT_STATE, DRIVE, D, actuate, default_actuator
 from pneuhaptic.control.signals import CMD, MEAS, ST_IMMEDIATE
 from pneuhaptic.errors import ParameterError
-from pneuhaptic.shoe.config import load_config
+from pneuhaptic.shoe.config_file import load_config
 from pneuhaptic.shoe.gait import (
     WalkingLoad,
     footfalls,

@@ -108,7 +108,7 @@ def test_a_walk_over_the_memory_budget_is_refused(capsys):
 
 def test_sagging_shared_supply_trips_the_mass_balance_check():
     from pneuhaptic.physics.supply import SupplyParams
-    from pneuhaptic.shoe.config import load_config
+    from pneuhaptic.shoe.config_file import load_config
     from pneuhaptic.shoe.run import simulate_shoe
     from pneuhaptic.shoe.terrain import parse_terrain
 

@@ -235,7 +235,7 @@ def emit_json(obj: Any) -> None:
     obj : Any
         JSON-serialisable object (numpy values and paths allowed).
     """
-    from ..io.writers import to_json  # strict: non-finite floats as null with a "<key>_note"
+    from ..io.strict_json import to_json  # strict: non-finite floats as null with a "<key>_note"
 
     sys.stdout.write(to_json(obj) + "\n")
 

@@ -206,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
                         config=config, overrides=parse_gains(args.gain))
     tab = evaluation.table1
     if args.out:
-        from ..io.writers import write_json_atomic
+        from ..io.atomic import write_json_atomic
         from ..provenance import collect
         from ..report.figures import evaluation_figures
 

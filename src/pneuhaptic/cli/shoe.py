@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
-    from ..shoe.config import load_config
+    from ..shoe.config_file import load_config
     from ..shoe.terrain import parse_terrain
     from ..shoe.walk import walk
 

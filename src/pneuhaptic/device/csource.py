@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PneuhapticError
-from ..io.writers import write_bytes_atomic
+from ..io.atomic import write_bytes_atomic
 
 SOURCES = ("pneuhaptic_device.c", "pneuhaptic_device.h")
 """The files written by :func:`write_device_sources`."""

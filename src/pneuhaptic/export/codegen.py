@@ -43,7 +43,8 @@ from ..control.force_step import P as FP
 from ..control.mass_balance import MB_PARAMS, MB_STATE
 from ..control.signals import CMD
 from ..errors import ParameterError
-from ..io.writers import to_json, write_text_atomic
+from ..io.atomic import write_text_atomic
+from ..io.strict_json import to_json
 from ..layout import Layout
 from ..physics.lee import CHOKED_RATIO
 from ..units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.writers import write_text_atomic
+from ..io.atomic import write_text_atomic
 from .build import STRICT_FLAGS
 from .codegen import Export
 

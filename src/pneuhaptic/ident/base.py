@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, NoReturn, Protocol, TypeVar, cast
 
 from ..errors import NotFittedError
-from ..io.writers import write_json_atomic
+from ..io.atomic import write_json_atomic
 
 _M = TypeVar("_M")  # an estimator's fitted value: its model_, a frozen dataclass in models/
 

@@ -1,18 +1,7 @@
-"""Writing files: atomic writes of every user-visible output, logs with a JSON metadata
-sidecar, streaming (crash-safe) logs, and strict JSON.
+"""Writing logs: a log with its JSON metadata sidecar, and streaming (crash-safe) logs.
 
-Every file the package writes for a user (parameters, models, logs, figures, reports, the
-exported C code, JSON) goes through :func:`atomic_write` (or its text, bytes and JSON
-forms): written to a hidden temporary file in the same folder, flushed to disk (``fsync``),
-then renamed over the final name. On any error the temporary file is removed and one
-:class:`~pneuhaptic.errors.PneuhapticError` line names the path and the OS error (``No
-space left on device``): the final name holds the old file or the complete new one, never
-a partial or 0-byte file.
-
-JSON (stdout and files) is strict: :func:`to_json` replaces every non-finite float by
-``null`` and records why in a sibling key ``"<key>_note"`` (``"NaN"``, ``"Infinity"``,
-``"-Infinity"``; in a list, the list's key gets ``"<key>_note"`` naming the indices), then
-encodes with ``allow_nan=False``.
+Files are written through :mod:`pneuhaptic.io.atomic` (atomic writes) and JSON through
+:mod:`pneuhaptic.io.strict_json` (no ``NaN`` or ``Infinity``).
 
 Crash safety, for every log the package writes:
 
@@ -29,42 +18,22 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 import re
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from ..errors import LogFormatError, PneuhapticError, PneuhapticWarning
+from ..errors import LogFormatError, PneuhapticWarning
+from .atomic import atomic_write, fsync_dir, write_error, write_json_atomic
 
 FORMATS = (".csv", ".parquet")
 _TEMP = re.compile(r"^\..+\.tmp(\d+)(\.[a-z]+)?$")
 _PROVENANCE: dict[str, Any] = {}
-
-
-def json_default(obj: Any) -> Any:
-    """``json.dumps(default=...)`` for NumPy values (and anything else as text).
-
-    Parameters
-    ----------
-    obj : object
-        A value ``json`` cannot encode itself.
-
-    Returns
-    -------
-    object
-        A Python scalar for NumPy scalars, a list for arrays, else ``str(obj)``.
-    """
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return str(obj)
 
 
 def provenance() -> dict[str, Any]:
@@ -82,214 +51,6 @@ def provenance() -> dict[str, Any]:
     if not _PROVENANCE:
         _PROVENANCE.update(collect())
     return dict(_PROVENANCE, date_utc=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
-
-
-def _finite(obj: Any) -> Any:
-    """``obj`` with NumPy values as Python ones and non-finite floats as None, each noted in
-    a sibling ``"<key>_note"`` (module docstring)."""
-    if isinstance(obj, np.ndarray):
-        obj = obj.tolist()
-    elif isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        out: dict[Any, Any] = {}
-        notes: dict[str, str] = {}
-        for k, v in obj.items():
-            raw = v.item() if isinstance(v, np.generic) else v
-            if isinstance(raw, float) and not math.isfinite(raw):
-                notes[f"{k}_note"] = _why(raw)
-            elif isinstance(raw, list | tuple | np.ndarray):
-                items = raw.ravel().tolist() if isinstance(raw, np.ndarray) else raw
-                bad = [i for i, x in enumerate(items)
-                       if isinstance(x, float | np.floating) and not math.isfinite(float(x))]
-                if bad:
-                    notes[f"{k}_note"] = (f"non-finite values (NaN or infinite) at indices "
-                                          f"{bad[:20]}{' ...' if len(bad) > 20 else ''} "
-                                          "written as null")
-            out[k] = _finite(v)
-        for k, why in notes.items():
-            out.setdefault(k, why)
-        return out
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def _why(x: float) -> str:
-    return "NaN" if math.isnan(x) else ("Infinity" if x > 0 else "-Infinity")
-
-
-def to_json(obj: Any, *, indent: int | None = 2, sort_keys: bool = False) -> str:
-    """Strict JSON text: non-finite floats as null with a ``"<key>_note"`` sibling, NumPy
-    values as Python ones, anything else unknown as its text; never ``NaN`` or ``Infinity``.
-
-    Parameters
-    ----------
-    obj : object
-        JSON-serialisable apart from NumPy values and non-finite floats.
-    indent : int, optional
-        Indentation.
-    sort_keys : bool
-        Sort the keys.
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> to_json({"bandwidth_hz": float("nan"), "n": 3}, indent=None)
-    '{"bandwidth_hz": null, "n": 3, "bandwidth_hz_note": "NaN"}'
-    """
-    def default(o: Any) -> Any:
-        return _finite(json_default(o))
-
-    return json.dumps(_finite(obj), indent=indent, sort_keys=sort_keys, default=default,
-                      allow_nan=False)
-
-
-def _temp_name(path: Path) -> Path:
-    # hidden, beside the final file, named after this process (remove_stale knows the form)
-    return path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix.lower()}")
-
-
-def _fail(path: Path, exc: OSError) -> PneuhapticError:
-    return PneuhapticError(f"{path}: cannot write ({exc.strerror or exc})")
-
-
-def _fsync_path(p: Path) -> None:
-    fd = os.open(p, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
-                 allow_empty: bool = False) -> Path:
-    """Write a file atomically: ``write(tmp)`` writes a hidden temporary file beside
-    ``path``, which is flushed to disk and renamed to ``path``.
-
-    Parameters
-    ----------
-    path : str or Path
-        Destination (its folder is created).
-    write : callable
-        ``write(tmp_path)`` writes the whole file to ``tmp_path`` (whose suffix is
-        ``path``'s, so writers that pick the format by suffix work).
-    allow_empty : bool
-        Accept a 0-byte result (else it is refused and nothing is left).
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    PneuhapticError
-        One line naming ``path`` and the OS error; the temporary file is removed and
-        ``path`` is left as it was.
-    """
-    path = Path(path)
-    tmp = _temp_name(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write(tmp)
-        if not allow_empty and tmp.stat().st_size == 0:
-            raise PneuhapticError(f"{path}: nothing to write (0 bytes); the file was not written")
-        _fsync_path(tmp)
-        os.replace(tmp, path)
-        _fsync_dir(path.parent)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise _fail(path, exc) from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _write_all(tmp: Path, data: bytes) -> None:
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-    try:
-        view = memoryview(data)
-        while view:
-            n = os.write(fd, view)
-            view = view[n:]
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_bytes_atomic(path: str | Path, data: bytes, *, allow_empty: bool = False) -> Path:
-    """Write bytes atomically (:func:`atomic_write`).
-
-    Parameters
-    ----------
-    path : str or Path
-    data : bytes
-    allow_empty : bool
-        Accept empty ``data``.
-
-    Returns
-    -------
-    Path
-    """
-    return atomic_write(path, lambda tmp: _write_all(tmp, data), allow_empty=allow_empty)
-
-
-def write_text_atomic(path: str | Path, text: str, *, allow_empty: bool = False) -> Path:
-    """Write UTF-8 text atomically (:func:`atomic_write`).
-
-    Parameters
-    ----------
-    path : str or Path
-    text : str
-    allow_empty : bool
-        Accept empty ``text``.
-
-    Returns
-    -------
-    Path
-    """
-    return write_bytes_atomic(path, text.encode("utf-8"), allow_empty=allow_empty)
-
-
-def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:
-    """``fig.savefig`` atomically (:func:`atomic_write`; the format from ``path``'s suffix).
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    path : str or Path
-    **kwargs
-        Passed to ``savefig`` (``dpi``).
-
-    Returns
-    -------
-    Path
-    """
-    fmt = Path(path).suffix.lstrip(".").lower() or None
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
-
-
-def write_json_atomic(path: str | Path, data: dict[str, Any]) -> Path:
-    """Write strict JSON (:func:`to_json`) atomically (:func:`atomic_write`).
-
-    Parameters
-    ----------
-    path : str or Path
-        Destination.
-    data : dict
-        JSON-serialisable (NumPy values and non-finite floats allowed: see :func:`to_json`).
-
-    Returns
-    -------
-    Path
-    """
-    return write_text_atomic(path, to_json(data))
 
 
 def _alive(pid: int) -> bool:
@@ -352,22 +113,11 @@ def _finish(tmp: Path, final: Path, metadata: dict[str, Any] | None) -> None:
     side = final.with_name(final.name + ".json")
     side.unlink(missing_ok=True)  # never an old sidecar beside the new file
     os.replace(tmp, final)
-    _fsync_dir(final.parent)
+    fsync_dir(final.parent)
     if metadata is not None:
         meta = dict(metadata, status="complete")
         meta.setdefault("provenance", provenance())
         write_json_atomic(side, meta)
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    except OSError:
-        pass  # not every file system syncs a folder
 
 
 def write_log(frame: pd.DataFrame, path: str | Path, *,
@@ -462,7 +212,7 @@ class StreamingLog:
             self._fh.write(",".join(self.channels) + "\n")
             self._flush()
         except OSError as exc:
-            raise _fail(self.path, exc) from None
+            raise write_error(self.path, exc) from None
         self._tmp = self.final.with_name(f".{self.final.name}.tmp{os.getpid()}")
         self._pq: Any = None
 
@@ -498,7 +248,7 @@ class StreamingLog:
                     self._pq = pq.ParquetWriter(self._tmp, table.schema)
                 self._pq.write_table(table)
         except OSError as exc:  # the partial log keeps the rows flushed before
-            raise _fail(self.path, exc) from None
+            raise write_error(self.path, exc) from None
         self.n_rows += rows.shape[0]
 
     def append_frame(self, frame: pd.DataFrame) -> None:
@@ -523,7 +273,7 @@ class StreamingLog:
             return self._finish_files()
         except OSError as exc:
             self._tmp.unlink(missing_ok=True)
-            raise _fail(self.final, exc) from None
+            raise write_error(self.final, exc) from None
 
     def _finish_files(self) -> Path:
         self._close_files()

@@ -22,8 +22,8 @@ import numpy as np
 
 from .. import paper
 from ..errors import ParameterError
+from ..io.atomic import write_json_atomic
 from ..io.models import load_json
-from ..io.writers import write_json_atomic
 
 PAPER_BASIS: tuple[str, ...] = ("z", "z2", "zP", "z3", "z2P")
 """Term names of the paper's eq. 4 basis, in the paper's order."""

@@ -21,8 +21,8 @@ import control
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.atomic import write_json_atomic
 from ..io.models import load_json
-from ..io.writers import write_json_atomic
 
 
 @dataclass(frozen=True)

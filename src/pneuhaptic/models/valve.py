@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
+from ..io.atomic import write_json_atomic
 from ..io.models import load_json
-from ..io.writers import write_json_atomic
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.atomic import write_json_atomic
 from ..io.models import load_json
-from ..io.writers import write_json_atomic
 from ..units import STANDARD_ATMOSPHERE_PSIA
 
 AIR_HEAT_CAPACITY_RATIO = 1.4

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..io.writers import write_text_atomic
+from ..io.atomic import write_text_atomic
 from ..workflows.calibrate import Calibration
 from ..workflows.calibrate_replay import Replay
 from ..workflows.calibrate_sim import quiet, run_replay

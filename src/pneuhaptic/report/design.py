@@ -17,7 +17,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..io.writers import write_text_atomic
+from ..io.atomic import write_text_atomic
 from ..studies.analysis import GOAL_HZ, ok_rows, pareto, partial_dependence, swept_levers
 from ..studies.levers import LEVERS
 from .figures import WIDTH_IN, save_figure

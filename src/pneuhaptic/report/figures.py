@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ..io.writers import save_figure as _save_atomic
+from ..io.atomic import save_figure as _save_atomic
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
 from ..workflows.evaluate import CaseResult

@@ -15,8 +15,8 @@ from functools import partial
 from pathlib import Path
 
 from .. import paper
+from ..io.atomic import write_text_atomic
 from ..io.logs import read_log
-from ..io.writers import write_text_atomic
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..progress import progress, stage
 from ..sim.params import TwinParams

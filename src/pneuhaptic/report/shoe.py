@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..io.writers import json_default, write_text_atomic
+from ..io.atomic import write_text_atomic
+from ..io.strict_json import json_default
 from ..shoe.walk import WalkResult
 from .shoe_figures import shoe_figures
 

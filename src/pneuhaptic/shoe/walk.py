@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..sim.params import TwinParams
-from .config import ShoeConfig, load_config
+from .config import ShoeConfig
+from .config_file import load_config
 from .identify import shoe_models
 from .metrics import shoe_metrics
 from .run import VARIANTS, ShoeRun, shoe_twin, simulate_shoe

@@ -217,7 +217,7 @@ class TwinParams:
         path : str or Path
             The file.
         """
-        from ..io.writers import write_text_atomic
+        from ..io.atomic import write_text_atomic
 
         write_text_atomic(path, self.to_toml())
 

@@ -1,6 +1,9 @@
 """The protection gate: every controller run with a person on the device passes it before
 it starts.
 
+Long module: the derivation of the flows the gate compares is kept beside the code that
+computes them.
+
 A run is protected when, at the hard limit ``P_lim``, the twin can remove air as fast as
 the worst case can bring it in. Two sources push the bladder's pressure up:
 

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
-from ..io.writers import atomic_write
+from ..io.atomic import atomic_write
 from .levers import LEVERS
 
 #: Result columns after the lever values: name -> dtype.

@@ -215,7 +215,7 @@ def write_config(path: str | Path, config: Mapping[str, Any]) -> Path:
     -------
     pathlib.Path
     """
-    from ..io.writers import write_text_atomic
+    from ..io.atomic import write_text_atomic
 
     return write_text_atomic(path, tomli_w.dumps(_tomlable(config)))
 

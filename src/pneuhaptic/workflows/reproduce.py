@@ -31,7 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__, paper
-from ..io.writers import provenance, write_json_atomic
+from ..io.atomic import write_json_atomic
+from ..io.writers import provenance
 from ..models.controller import ControllerModels
 from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
 from ..models.workspace import Workspace
