@@ -21,6 +21,13 @@ from .strict_json import to_json
 
 
 def fsync_dir(folder: Path) -> None:
+    """Flush a folder's entries to disk (after a rename into it), where the OS allows.
+
+    Parameters
+    ----------
+    folder : Path
+        The folder.
+    """
     try:
         fd = os.open(folder, os.O_RDONLY)
         try:
@@ -37,6 +44,20 @@ def _temp_name(path: Path) -> Path:
 
 
 def write_error(path: Path, exc: OSError) -> PneuhapticError:
+    """The one-line error of a failed write.
+
+    Parameters
+    ----------
+    path : Path
+        The file that could not be written.
+    exc : OSError
+        What the OS said (``No space left on device``).
+
+    Returns
+    -------
+    PneuhapticError
+        ``"<path>: cannot write (<reason>)"``.
+    """
     return PneuhapticError(f"{path}: cannot write ({exc.strerror or exc})")
 
 
