@@ -14,16 +14,16 @@ from ..workflows.evaluate import CaseResult, time_response_runs
 from .figures import time_response_figure, tracking_grid_figure
 from .sections import describe_runs
 
-FigureJob = tuple[str, Callable[[], Path], str]
+_FigureJob = tuple[str, Callable[[], Path], str]
 """A figure not drawn yet: (key, a call that draws and saves it and returns its path, caption)."""
 
 
-def draw_jobs(jobs: Iterable[FigureJob]) -> dict[str, tuple[Path, str]]:
+def draw_jobs(jobs: Iterable[_FigureJob]) -> dict[str, tuple[Path, str]]:
     """Draw figure jobs here, one after the other.
 
     Parameters
     ----------
-    jobs : iterable of FigureJob
+    jobs : iterable of _FigureJob
         ``(key, draw, caption)``.
 
     Returns
@@ -35,7 +35,7 @@ def draw_jobs(jobs: Iterable[FigureJob]) -> dict[str, tuple[Path, str]]:
 
 
 def time_response_jobs(results: Sequence[CaseResult], folder: str | Path, *,
-                       curves: Sequence[str] | None = None) -> list[FigureJob]:
+                       curves: Sequence[str] | None = None) -> list[_FigureJob]:
     """:func:`~pneuhaptic.report.figures.time_response_figures` as figure jobs, not drawn yet.
 
     Parameters
@@ -45,7 +45,7 @@ def time_response_jobs(results: Sequence[CaseResult], folder: str | Path, *,
 
     Returns
     -------
-    list of FigureJob
+    list of _FigureJob
     """
     folder = Path(folder)
     paper = {id(r): no for no, r in time_response_runs(results)}
@@ -55,7 +55,7 @@ def time_response_jobs(results: Sequence[CaseResult], folder: str | Path, *,
         runs = sorted((r for r in results if r.curve == c), key=lambda r: r.rate_mm_s)
         picked.update((id(r), r) for r in runs[:1] + runs[-1:])
     order = {c: k for k, c in enumerate(dict.fromkeys(r.curve for r in results))}
-    jobs: list[FigureJob] = []
+    jobs: list[_FigureJob] = []
     for r in sorted(picked.values(), key=lambda r: (order[r.curve], r.rate_mm_s)):
         slug = f"{r.curve.lower()}_{r.rate_mm_s:g}mms"
         if id(r) in paper:
@@ -73,7 +73,7 @@ def time_response_jobs(results: Sequence[CaseResult], folder: str | Path, *,
 
 
 def evaluation_jobs(workspace: Workspace, results: Sequence[CaseResult], folder: str | Path, *,
-                    time_curves: Sequence[str] | None = None) -> list[FigureJob]:
+                    time_curves: Sequence[str] | None = None) -> list[_FigureJob]:
     """:func:`~pneuhaptic.report.figures.evaluation_figures` as figure jobs, not drawn yet.
 
     Parameters
@@ -83,14 +83,14 @@ def evaluation_jobs(workspace: Workspace, results: Sequence[CaseResult], folder:
 
     Returns
     -------
-    list of FigureJob
+    list of _FigureJob
     """
     folder = Path(folder)
     what = describe_runs(results)
     caption = (f"Fig. 12: {what}; each panel gives the mean |F - F_des| inside the workspace. "
                "Green: workspace of the identified force model; black: desired force; "
                "orange: measured force.")
-    jobs: list[FigureJob] = [("12", partial(tracking_grid_figure, workspace, results,
+    jobs: list[_FigureJob] = [("12", partial(tracking_grid_figure, workspace, results,
                                             folder / "fig12_tracking.png"), caption)]
     if len({r.rate_mm_s for r in results}) > 2:  # wider than two columns: a phone layout too
         jobs.append(("12-narrow", partial(tracking_grid_figure, workspace, results,
@@ -104,4 +104,5 @@ def _time_caption(r: CaseResult) -> str:
             f"{r.rate_mm_s:g} mm/s (mean |F - F_des| inside the workspace {r.mean_n:.1f} N).")
 
 
-__all__ = ["FigureJob", "draw_jobs", "evaluation_jobs", "time_response_jobs"]
+# _FigureJob is private: autosummary cannot document a type alias
+__all__ = ["draw_jobs", "evaluation_jobs", "time_response_jobs"]

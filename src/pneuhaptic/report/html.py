@@ -26,12 +26,12 @@ from ..workflows.pool import process_pool
 from ..workflows.reproduce import ReproduceResult
 from . import figures as F
 from .controllers import controllers_html
-from .figure_jobs import FigureJob, draw_jobs, evaluation_jobs
+from .figure_jobs import _FigureJob, draw_jobs, evaluation_jobs
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
 from .tables import describe_protocol, format_interval, summary_rows
 
 
-def _figure_jobs(result: ReproduceResult) -> list[FigureJob]:
+def _figure_jobs(result: ReproduceResult) -> list[_FigureJob]:
     out, ident, ws = result.out, result.ident, result.workspace
     figs = out / "figures"
 
@@ -64,7 +64,7 @@ def _figure_jobs(result: ReproduceResult) -> list[FigureJob]:
     ]
 
 
-_FORKED_JOBS: list[FigureJob] = []
+_FORKED_JOBS: list[_FigureJob] = []
 """The figure jobs a forked worker draws by index (set only while the pool runs, so that the
 runs' logs reach the workers through the fork instead of a pickle)."""
 
