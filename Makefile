@@ -1,13 +1,15 @@
 # pneuhaptic: two commands on a fresh machine, `make demo` and `make test`.
-# Both install the exact versions in requirements/lock.txt (`make lock` re-resolves it on
-# purpose; `make test-latest` runs the suite on a fresh resolution to see upstream breakage
-# early). pyproject.toml keeps the lower bounds for installing pneuhaptic elsewhere.
+# Both install the exact versions in requirements/lock.txt with uv (`uv pip sync`: nothing
+# more, nothing less; `make lock` re-resolves it on purpose; `make test-latest` runs the
+# suite on a fresh resolution to see upstream breakage early). pyproject.toml keeps the
+# lower bounds for installing pneuhaptic elsewhere.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 LOCK := requirements/lock.txt
 STAMP := $(VENV)/.installed
-UV_VERSION := 0.13.15
+# the installer, at the version the lock pins (the lock lists it so that sync keeps it)
+UV_VERSION := $(shell sed -n 's/^uv==//p' $(LOCK))
 # numba's compiled kernels and pneuhaptic's generated loops, shared by demo, test and bench
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
@@ -15,11 +17,12 @@ export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
 
 # the lock pins pip and the build backend too: the package is built without isolation
 $(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r $(LOCK)
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(BIN)/uv pip sync --quiet --python $(BIN)/python $(LOCK)
+	$(BIN)/uv pip install --quiet --python $(BIN)/python --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -45,7 +48,7 @@ test-latest:
 # re-resolve the lock on purpose (newest releases within pyproject.toml's ranges)
 lock:
 	$(PY) -m venv .venv-lock
-	.venv-lock/bin/python -m pip install --quiet uv==$(UV_VERSION)
+	.venv-lock/bin/python -m pip install --quiet uv==$(or $(UV_VERSION),0.13.15)
 	.venv-lock/bin/uv pip compile --upgrade --quiet pyproject.toml requirements/tools.in \
 	    --extra test --extra docs --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
 	    -o $(LOCK)
