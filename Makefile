@@ -1,12 +1,12 @@
 # pneuhaptic: two commands on a fresh machine, `make demo` and `make test`.
-# Both install the exact versions in requirements/lock.txt with uv (`uv pip sync`: nothing
-# more, nothing less; `make lock` re-resolves it on purpose; `make test-latest` runs the
-# suite on a fresh resolution to see upstream breakage early). pyproject.toml keeps the
-# lower bounds for installing pneuhaptic elsewhere.
+# Both install the exact versions in requirements/requirements-lock.txt with uv (`uv pip
+# sync`: nothing more, nothing less; `make lock` re-resolves it on purpose; `make
+# test-latest` runs the suite on a fresh resolution to see upstream breakage early).
+# pyproject.toml keeps the lower bounds for installing pneuhaptic elsewhere.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-LOCK := requirements/lock.txt
+LOCK := requirements/requirements-lock.txt
 STAMP := $(VENV)/.installed
 # the installer, at the version the lock pins (the lock lists it so that sync keeps it)
 UV_VERSION := $(shell sed -n 's/^uv==//p' $(LOCK))
