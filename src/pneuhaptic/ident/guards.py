@@ -21,7 +21,7 @@ input (the force test's pressure) does not take levels the data can tell apart.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -148,14 +148,22 @@ def resolve(reasons: Sequence[str], *, source: str, what: str, allow_degenerate:
     IdentificationError
         When there are reasons and ``allow_degenerate`` is False.
     """
-    reasons = tuple(reasons)
+    return _refuse_or_keep(
+        tuple(reasons), allow=allow_degenerate, kept=f"{source}: degenerate {what} kept",
+        refused=lambda text: (f"{source}: degenerate {what}: {text} (pass allow_degenerate=True "
+                              "/ --allow-degenerate to keep it marked as degenerate)"),
+        stacklevel=stacklevel + 1)
+
+
+def _refuse_or_keep(reasons: tuple[str, ...], *, allow: bool, kept: str,
+                    refused: Callable[[str], str], stacklevel: int) -> tuple[str, ...]:
+    """Raise ``refused(text)`` for a flawed fit, or warn ``kept: text`` when it is allowed."""
     if not reasons:
         return ()
     text = "; ".join(reasons)
-    if not allow_degenerate:
-        raise IdentificationError(f"{source}: degenerate {what}: {text} (pass allow_degenerate=True "
-                                  "/ --allow-degenerate to keep it marked as degenerate)")
-    warnings.warn(f"{source}: degenerate {what} kept: {text}", PneuhapticWarning, stacklevel=stacklevel)
+    if not allow:
+        raise IdentificationError(refused(text))
+    warnings.warn(f"{kept}: {text}", PneuhapticWarning, stacklevel=stacklevel)
     return reasons
 
 
@@ -315,12 +323,8 @@ def resolve_poor_fit(reasons: Sequence[str], *, source: str, what: str, cause: s
     IdentificationError
         When there are reasons and ``allow_poor_fit`` is False.
     """
-    reasons = tuple(reasons)
-    if not reasons:
-        return ()
-    text = "; ".join(reasons)
-    if not allow_poor_fit:
-        raise IdentificationError(f"{source}: poor {what}: {text}. Likely cause: {cause} (pass "
-                                  "allow_poor_fit=True / --allow-poor-fit to keep it, marked as poor)")
-    warnings.warn(f"{source}: poor {what} kept: {text}", PneuhapticWarning, stacklevel=stacklevel)
-    return reasons
+    return _refuse_or_keep(
+        tuple(reasons), allow=allow_poor_fit, kept=f"{source}: poor {what} kept",
+        refused=lambda text: (f"{source}: poor {what}: {text}. Likely cause: {cause} (pass "
+                              "allow_poor_fit=True / --allow-poor-fit to keep it, marked as poor)"),
+        stacklevel=stacklevel + 1)
