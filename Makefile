@@ -12,6 +12,11 @@ STAMP := $(VENV)/.installed
 UV_VERSION := $(shell sed -n 's/^uv==//p' $(LOCK))
 # numba's compiled kernels and pneuhaptic's generated loops, shared by demo, test and bench
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
+# Python's own bytecode cache: an environment that sets PYTHONDONTWRITEBYTECODE (as some
+# containers do) makes every process compile its ~1,500 imported modules from source again,
+# about 5 CPU-s each for the CLI, every test worker and every pool worker; `make` keeps the
+# cache (written once, on first import, beside the sources and in the virtual environment)
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: demo test check test-latest lock bench bench-all docs lint clean
 
