@@ -16,9 +16,11 @@ skips it too.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -158,17 +160,50 @@ def force_log():
     return pr.force_test()
 
 
+def _tree_digest() -> str:
+    """Digest of everything a deterministic run's outputs can depend on: every file of the
+    package (sources, shipped data), the lock, this file and the interpreter's version."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256(sys.version.encode())
+    files = [f for f in sorted((root / "src" / "pneuhaptic").rglob("*"))
+             if f.is_file() and "__pycache__" not in f.parts]
+    for f in [*files, root / "requirements" / "requirements-lock.txt", Path(__file__)]:
+        if f.exists():
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:20]
+
+
 @pytest.fixture(scope="session")
-def reproduced(tmp_path_factory) -> tuple[Path, dict, str]:
+def reproduced(tmp_path_factory, request) -> tuple[Path, dict, str]:
     """One ``pneuhaptic reproduce --quick --json --jobs 2`` run in-process, shared by the
-    tests that read its outputs: (output folder, the JSON it printed, its stderr)."""
+    tests that read its outputs: (output folder, the JSON it printed, its stderr).
+
+    The run is deterministic (fixed seeds), so its outputs are kept in pytest's cache under
+    :func:`_tree_digest` (as numba keeps compiled loops under their sources' digest): a
+    later session with the same package, lock and interpreter copies them instead of
+    running it again; any edit under ``src/`` runs it afresh, as does
+    ``PNEUHAPTIC_FRESH_FIXTURES=1`` or ``pytest --cache-clear``. Only a run that exited 0 is
+    kept, and each session reads a copy, so a test cannot change the kept outputs."""
     from pneuhaptic.cli import main
 
     out = tmp_path_factory.mktemp("reproduce") / "results"
+    kept = request.config.cache.mkdir("pneuhaptic-reproduce") / _tree_digest()
+    if (kept / "complete").exists() and not os.environ.get("PNEUHAPTIC_FRESH_FIXTURES"):
+        shutil.copytree(kept / "results", out)
+        return out, json.loads((kept / "stdout.json").read_text()), (kept / "stderr.txt").read_text()
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         code = main(["reproduce", "--quick", "--out", str(out), "--json", "--jobs", "2"])
     assert code == 0, stderr.getvalue()
+    shutil.rmtree(kept.parent, ignore_errors=True)  # outputs of older sources go
+    tmp = kept.with_name(f".{kept.name}.tmp{os.getpid()}")
+    shutil.copytree(out, tmp / "results")
+    (tmp / "stdout.json").write_text(stdout.getvalue())
+    (tmp / "stderr.txt").write_text(stderr.getvalue())
+    (tmp / "complete").touch()
+    kept.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(tmp, kept)
     return out, json.loads(stdout.getvalue()), stderr.getvalue()
 
 
