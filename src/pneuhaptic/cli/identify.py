@@ -186,7 +186,9 @@ def run_force(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(model.to_json_dict())
     else:
-        print("F = " + " + ".join(f"{v:.5g}*{k}" for k, v in model.coef_.items()))
+        from ..report.numbers import equation
+
+        print("F = " + equation([(v, k) for k, v in model.coef_.items()], 5, times="*"))
         print(f"R^2 = {model.r2_:.4f}, RMSE = {model.rmse_n_:.3g} N, n = {model.n_samples_}, "
               f"bounds f_u/f_l = fit x (1 +- {model.bound_fraction_:.3f})")
         tare = model.tare_
@@ -232,7 +234,11 @@ def run_flow(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(model.to_json_dict())
     else:
-        print(f"DC_{args.valve} = {model.a_:.5g} * L^(-{model.b_:.4f}) + {model.c_:.3f}  [%]")
+        from ..report.numbers import equation
+
+        print(f"DC_{args.valve} = "
+              + equation([(model.a_, f"L^(-{model.b_:.4f})"), (model.c_, "")], 5, times=" * ")
+              + "  [%]")
         print(f"RMSE = {model.rmse_pct_:.3f} % duty, n = {model.n_samples_} "
               f"(excluded: {model.to_json_dict()['excluded']})")
     return 0

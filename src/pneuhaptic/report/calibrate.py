@@ -2,9 +2,10 @@
 
 :func:`plot_replay` draws one log segment and the twin's replay of it on an axis;
 :func:`write_report` writes one PNG per experiment (its segments in a grid) and an
-``index.html`` with the residuals, the fitted values with their standard deviations, and
-the parameters the logs did not determine (with what each is confounded with, and the
-combinations the logs do determine).
+``index.html`` in the shared report style with the residuals (with their units), each fitted
+value once with its standard deviation (values on a search bound flagged), the parameters
+the logs did not determine (with what each is confounded with, and the combinations the
+logs do determine), and ``calibration.json`` linked.
 """
 
 from __future__ import annotations
@@ -22,7 +23,11 @@ from ..io.atomic import write_text_atomic
 from ..workflows.calibrate import Calibration
 from ..workflows.calibrate_replay import Replay
 from ..workflows.calibrate_sim import quiet, run_replay
+from ..workflows.calibrate_space import Knob
+from ..workflows.calibrate_stages import STAGES
 from .figures import save_figure
+from .numbers import fixed, sig
+from .page import figure, json_link, page, table
 
 UNITS = {"force_N": "force [N]", "pressure_psi": "pressure [psi gauge]", "flow_lpm": "flow [L/min]"}
 MAX_PANELS = 6
@@ -72,13 +77,106 @@ def _figure(replays: list[Replay], cal: Calibration, path: Path) -> Path:
     return save_figure(fig, path, svg=False)
 
 
-def _rows(items: list[tuple[Any, ...]]) -> str:
-    return "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>"
-                   for row in items)
+_UNIT = {"force_N": "N", "pressure_psi": "psi (gauge)", "flow_lpm": "L/min"}
+_SUFFIX_UNIT = {"_m3": "m^3", "_m": "m", "_s": "s", "_n": "N", "_n_s_per_m": "N s/m", "_lohm": "Lohm",
+                "lohm": "Lohm", "_mL": "mL", "_ms": "ms", "_1_s": "1/s", "_psi": "psi",
+                "_n_per_mm3_psi": "N/(mm^3 psi)"}
+BOUND_REL = 1e-6
+"""A fitted value this close to a bound (relative to the knob's scale, or in log space) is
+flagged as lying on it [-]."""
+
+
+def _unit(name: str) -> str:
+    """The unit in a knob's name (``bladder.volume_uncompressed_m3`` -> ``m^3``)."""
+    if "force_poly" in name:
+        return "N, mm, psi (eq. 4)"
+    for suffix in sorted(_SUFFIX_UNIT, key=len, reverse=True):
+        if name.endswith(suffix):
+            return _SUFFIX_UNIT[suffix]
+    return "-"
+
+
+def _bounds(cal: Calibration) -> dict[tuple[str, str], Knob]:
+    """(stage, knob) -> the knob's definition (its bounds) in the stages that ran."""
+    by_name = {st.name: st for st in STAGES}
+    out = {}
+    for s in cal.stages:
+        st = by_name.get(s.name)
+        if st is None:
+            continue
+        for k in st.knobs(cal.params, set(cal.replays)):
+            out[(s.name, k.name)] = k
+    return out
+
+
+def on_bound(value: float, knob: Knob | None) -> str:
+    """``"lower"`` or ``"upper"`` when ``value`` sits on the knob's bound, else ``""``.
+
+    Parameters
+    ----------
+    value : float
+        Fitted value [the knob's unit].
+    knob : Knob or None
+        The knob (its ``lo``, ``hi``, ``log`` and ``scale``).
+
+    Returns
+    -------
+    str
+    """
+    if knob is None or not math.isfinite(value):
+        return ""
+    for side, b in (("lower", knob.lo), ("upper", knob.hi)):
+        if not math.isfinite(b):
+            continue
+        if knob.log and b > 0 and value > 0:
+            near = abs(math.log(value / b)) < 1e-4
+        else:
+            near = abs(value - b) <= BOUND_REL * max(abs(knob.scale), abs(b))
+        if near:
+            return side
+    return ""
+
+
+def parameter_rows(cal: Calibration) -> list[list[str]]:
+    """One row per fitted knob (the last stage that fitted it sets the twin's value).
+
+    Parameters
+    ----------
+    cal : Calibration
+        The calibration.
+
+    Returns
+    -------
+    list of list of str
+        parameter, unit, value, std, start, stage, identified, note.
+    """
+    knobs = _bounds(cal)
+    last: dict[str, tuple[Any, float]] = {}
+    earlier: dict[str, list[str]] = {}
+    for s in cal.stages:
+        for k, v in s.values.items():
+            if k in last:
+                prev_stage, prev_v = last[k]
+                earlier.setdefault(k, []).append(f"{prev_stage.name} stage gave {sig(prev_v)}")
+            last[k] = (s, v)
+    unid = set(cal.unidentified)
+    rows = []
+    for k, (s, v) in last.items():
+        notes = []
+        side = on_bound(v, knobs.get((s.name, k)))
+        if side:
+            b = knobs[(s.name, k)].lo if side == "lower" else knobs[(s.name, k)].hi
+            notes.append(f"ON ITS {side.upper()} BOUND ({sig(b)}): not determined by the logs")
+        if s.confounded.get(k):
+            notes.append(f"confounded with {', '.join(s.confounded[k])}")
+        notes += earlier.get(k, [])
+        rows.append([k, _unit(k), sig(v, 5), sig(s.std.get(k)), sig(s.start.get(k), 5), s.name,
+                     "no" if k in unid else "yes", "; ".join(notes) or "-"])
+    return rows
 
 
 def write_report(cal: Calibration, folder: str | Path) -> Path:
-    """Write the overlay figures and ``index.html``.
+    """Write the overlay figures, ``calibration.json`` and ``index.html``.
 
     Parameters
     ----------
@@ -96,41 +194,46 @@ def write_report(cal: Calibration, folder: str | Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     figs = [(name, _figure(reps, cal, folder / f"{name}.png"))
             for name, reps in cal.replays.items() if reps]
-    unid = set(cal.unidentified)
-    fitted = [(s.name, k, f"{v:.5g}", f"{s.std[k]:.3g}", f"{s.start[k]:.5g}",
-               ("no" if k in unid else "yes")
-               + (f" (confounded with {', '.join(s.confounded[k])})" if s.confounded.get(k) else ""))
-              for s in cal.stages for k, v in s.values.items()]
-    combos = [(k, f"{c['value']:.5g}", f"{c['std']:.3g}", " + ".join(c["parts"]),
-               "yes" if c["identified"] else "no") for k, c in cal.combinations.items()]
-    res = [(k, f"{v:.4g}") for k, v in cal.residuals.items()]
-    parts = ["<html><head><meta charset='utf-8'><title>pneuhaptic calibrate</title></head><body>",
-             "<h1>Calibrated twin</h1>",
-             f"<p>{len(cal.stages)} stage(s) in {cal.elapsed_s:.1f} s. Residual: RMS of the "
-             "twin's replay minus the log (force N, pressure psi, flow L/min); fitted to these "
-             "logs, so a consistency check.</p>",
-             "<h2>Residuals</h2><table border=1><tr><th>log</th><th>RMS</th></tr>",
-             _rows(res), "</table>",
-             "<h2>Fitted parameters</h2><table border=1><tr><th>stage</th><th>parameter</th>"
-             "<th>fitted</th><th>std (lower bound)</th><th>start</th><th>identified</th></tr>",
-             _rows(fitted), "</table>"]
+    channel = {name: reps[0].channel for name, reps in cal.replays.items() if reps}
+    res = [[k, channel.get(k, "-"), sig(v), _UNIT.get(channel.get(k, ""), "-")]
+           for k, v in cal.residuals.items()]
+    combos = [[k, _unit(k), sig(c["value"], 5), sig(c["std"]), " + ".join(c["parts"]),
+               "yes" if c["identified"] else "no"] for k, c in cal.combinations.items()]
+    parts = [f"<p>{len(cal.stages)} stage(s) in {fixed(cal.elapsed_s, 1)} s. Each log is replayed "
+             "on the calibrated twin through the same bench plumbing; fitted to these logs, so "
+             "the residuals are a consistency check, not a prediction.</p>",
+             "<h2>Residuals</h2>",
+             table(["log", "channel", "RMS of twin minus log", "unit"], res, left=2),
+             "<h2>Fitted parameters</h2>",
+             "<p class='legend'><b>std</b>: one standard deviation of the estimate (a lower "
+             "bound, from the fit's covariance), <i>not</i> the 95 % interval that "
+             "<code>pneuhaptic identify</code> reports. Each parameter is listed once, with the "
+             "value of the last stage that fitted it (the calibrated twin's); a value on a "
+             "search bound is flagged: the logs did not pull it inside.</p>",
+             table(["parameter", "unit", "fitted", "std (1 sigma, lower bound)", "start", "stage",
+                    "identified", "note"], parameter_rows(cal), left=2)]
     if combos:
         parts += ["<h2>Identified combinations</h2><p>Confounded parameters: the logs determine "
-                  "these sums, not the split.</p><table border=1><tr><th>combination</th>"
-                  "<th>value</th><th>std (lower bound)</th><th>sum of</th><th>identified</th></tr>",
-                  _rows(combos), "</table>"]
+                  "these sums, not the split.</p>",
+                  table(["combination", "unit", "value", "std (1 sigma, lower bound)", "sum of",
+                         "identified"], combos, left=2)]
     if cal.not_calibrated:
-        parts += ["<h2>Not calibrated (log missing)</h2><table border=1>",
-                  _rows(sorted(cal.not_calibrated.items())), "</table>"]
+        parts += ["<h2>Not calibrated (log missing)</h2>",
+                  table(["parameter", "the log that would calibrate it"],
+                        [list(r) for r in sorted(cal.not_calibrated.items())], left=2)]
     if cal.holdout:
-        parts.append(f"<h2>Held-out tracking log</h2><p>fit {cal.holdout['fit_pct']:.1f} %, RMS "
-                     f"error {cal.holdout['rmse_N']:.3g} N (not fitted).</p>")
+        parts.append(f"<h2>Held-out tracking log</h2><p>fit {fixed(cal.holdout['fit_pct'], 1)} %, "
+                     f"RMS error {sig(cal.holdout['rmse_N'], 3)} N (not fitted).</p>")
     for name, path in figs:
-        parts.append(f"<h2>{html.escape(name)}</h2><img src='{path.name}' alt='{name} overlay'>")
-    parts.append("</body></html>")
-    page = folder / "index.html"
-    write_text_atomic(page, "\n".join(parts))
-    return page
+        parts += [f"<h2>{html.escape(name)}: log and calibrated twin</h2>",
+                  figure(path, folder, f"{name}: the log (grey) and the calibrated twin's replay "
+                         f"of it (blue), {UNITS.get(channel[name], channel[name])} against time; "
+                         f"up to {MAX_PANELS} segments, evenly spread.", alt=f"{name} overlay")]
+    parts.append(json_link(cal.to_json(), folder / "calibration.json", folder,
+                           "The calibration as JSON (the --json object)"))
+    path = folder / "index.html"
+    write_text_atomic(path, page("Calibrated twin", parts))
+    return path
 
 
-__all__ = ["plot_replay", "write_report"]
+__all__ = ["on_bound", "parameter_rows", "plot_replay", "write_report"]

@@ -18,6 +18,7 @@ from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve
 from ..workflows.evaluate import CaseResult
 from . import plots
+from .bode import plot_bode
 from .sections import describe_runs
 
 DPI = 110
@@ -110,7 +111,7 @@ def flow_figure(model: Any, path: str | Path, *, paper_map: Any = None,
 def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
                      title: str = "Fig. 8: closed-loop pressure response",
                      paper_fit: Mapping[str, float] | None = None) -> Path:
-    """Fig. 8 as a file (see :func:`~pneuhaptic.report.plots.plot_bandwidth`).
+    """Fig. 8 as a file: gain and phase (see :func:`~pneuhaptic.report.bode.plot_bode`).
 
     Parameters
     ----------
@@ -128,8 +129,9 @@ def bandwidth_figure(fits: Mapping[str, Any], path: str | Path, *,
     pathlib.Path
         ``path``.
     """
-    fig = Figure(figsize=(WIDTH_IN, 3.8))
-    plots.plot_bandwidth(fig.subplots(), fits, title=title, paper_fit=paper_fit)
+    fig = Figure(figsize=(WIDTH_IN, 5.6))
+    ax_mag, ax_phase = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    plot_bode(ax_mag, ax_phase, fits, title=title, paper_fit=paper_fit)
     return save_figure(fig, path)
 
 

@@ -27,8 +27,10 @@ from ..workflows.reproduce import ReproduceResult
 from . import figures as F
 from .controllers import controllers_html
 from .figure_jobs import _FigureJob, draw_jobs, evaluation_jobs
+from .numbers import fixed, interval, sig
 from .sections import CSS, figure_html, provenance_html, provenance_line, provenance_of, table1_html
-from .tables import describe_protocol, format_interval, summary_rows
+from .summary_figures import forest_figure, table1_bars_figure
+from .tables import describe_protocol, summary_rows
 
 
 def _figure_jobs(result: ReproduceResult) -> list[_FigureJob]:
@@ -53,13 +55,22 @@ def _figure_jobs(result: ReproduceResult) -> list[_FigureJob]:
          "Fig. 7: inlet flow model (dots: bench data; red: the fit; dashed: the paper's eq. 7)."),
         ("8", partial(F.bandwidth_figure, {f"{k} Hz PWM": v for k, v in ident.sweeps.items()},
                       figs / "fig08_bandwidth.png", paper_fit=paper.FIG8_40HZ),
-         "Fig. 8: closed-loop pressure response at "
-         + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM (dots: measured gain) with "
-         "the fitted second-order model (eq. 8, lines); dotted lines mark the -3 dB bandwidth; "
-         "black dashed: the paper's own 40 Hz fit."),
+         "Fig. 8: Bode plot of the closed-loop pressure response at "
+         + ", ".join(f"{k}" for k in ident.sweeps) + " Hz PWM: gain [dB] above, phase [degrees] "
+         "below (dots: measured), the fitted second-order model (eq. 8 with its DC gain, delay "
+         "and the PWM hold, lines) and its band (shaded: the fit over the corners of the 95 % "
+         "intervals of its parameters); dotted lines mark the -3 dB bandwidth; black dashed: "
+         "the paper's own 40 Hz fit (magnitude only, so no delay in its phase)."),
         ("11", partial(F.workspace_figure, ws, curves, figs / "fig11_workspace.png"),
          "Fig. 11: haptic workspace of the identified force model (green band: the forces "
          "reachable between 0 psi and the supply) and the curves C1-C4."),
+        ("t1", partial(table1_bars_figure, result.doc, figs / "table1_bars.png"),
+         "Table 1 as bars: mean |F - F_des| [N] per curve and rate, one bar per controller "
+         "(whisker: the standard deviation), the paper's mean as a black diamond."),
+        ("forest", partial(forest_figure, result.doc, figs / "identified_vs_paper.png"),
+         "Identified models against the paper: each quantity's twin value over the paper's "
+         "(dot; 1: the paper's value, log scale) with the twin's 95 % interval (bar; an arrow: "
+         "the interval reaches past the axis; grey dot: no interval reported)."),
         *evaluation_jobs(ws, result.results["smc"], figs),
     ]
 
@@ -93,20 +104,20 @@ def _make_figures(result: ReproduceResult, *, jobs: int, show: bool
     return {key: (paths[i], caption) for i, (key, _, caption) in enumerate(todo)}
 
 
-def _diff_cell(ours: float, paper: float | None, fmt: str = "{:.4g}") -> str:
+def _diff_cell(ours: float, paper: float | None) -> str:
     if paper is None:
-        return f"<td>{fmt.format(ours)}</td><td>-</td><td>-</td>"
+        return f"<td>{sig(ours)}</td><td>-</td><td>-</td>"
     rel = (ours - paper) / abs(paper) * 100 if paper else float("nan")
-    return f"<td>{fmt.format(ours)}</td><td>{fmt.format(paper)}</td><td>{rel:+.1f} %</td>"
+    return f"<td>{sig(ours)}</td><td>{sig(paper)}</td><td>{fixed(rel, 1, sign=True)} %</td>"
 
 
-def _fig(made: dict[str, tuple[Path, str]], key: str) -> str:
+def _fig(made: dict[str, tuple[Path, str]], key: str, alt: str | None = None) -> str:
     if key not in made:
         return ""
     path, caption = made[key]
     narrow = made.get(f"{key}-narrow")
-    return figure_html(path, caption, alt=f"Fig. {key}", narrow=narrow[0] if narrow else None,
-                       anchor=f"fig{key}")
+    return figure_html(path, caption, alt=alt or f"Fig. {key}",
+                       narrow=narrow[0] if narrow else None, anchor=f"fig{key}")
 
 
 def _time_responses(made: dict[str, tuple[Path, str]]) -> list[str]:
@@ -152,8 +163,8 @@ def holdout_html(doc: dict) -> str:
         kind = "held out (not fitted)" if c.get("held_out") else "its own fit (consistency check)"
         parts.append(f"<tr><td class='l'>{html.escape(name)}</td><td class='l'>"
                      f"{html.escape(str(c.get('log', '')))}</td><td class='l'>"
-                     f"{html.escape(str(c['channel']))}</td><td>{c['fit_pct']:.1f}</td>"
-                     f"<td>{c['rmse']:.3g} {html.escape(str(c['unit']))}</td>"
+                     f"{html.escape(str(c['channel']))}</td><td>{fixed(c['fit_pct'], 1)}</td>"
+                     f"<td>{sig(c['rmse'], 3)} {html.escape(str(c['unit']))}</td>"
                      f"<td class='l'>{kind}</td></tr>")
     parts.append("</table></div><p class='prov'>fit = 100 (1 - |y - y_hat| / |y - mean(y)|); "
                  "the held-out logs are the quick force and flow procedures run again with "
@@ -205,16 +216,19 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
              "<th>twin 95 % interval</th></tr>"]
     for name, ours, theirs, ci in summary_rows(doc):
         parts.append(f"<tr><td class='l'>{html.escape(name)}</td>{_diff_cell(ours, theirs)}"
-                     f"<td>{html.escape(format_interval(ci))}</td></tr>")
+                     f"<td>{html.escape(interval(ci, words=True))}</td></tr>")
     parts.append("</table></div><p class='prov'>Intervals: block bootstrap over the experiment's "
                  "compression cycles, duty steps or sweep frequencies (95 %).</p>")
     parts.append(holdout_html(doc))
     vm = doc["volume_model"]
-    parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
-                 f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")
+    parts.append(_fig(made, "forest", "Identified models against the paper"))
+    parts.append(f"<p>Volume from the sealed compression: V0 = {fixed(vm['V0_mL'], 2)} mL, "
+                 f"V_min = {fixed(vm['V_min_mL'], 2)} mL, A_b,u = {fixed(vm['A_max_mm2'], 0)} "
+                 "mm&sup2;.</p>")
     parts += [_fig(made, k) for k in ("5", "6", "7", "8")]
     parts.append("<h2>Table 1: tracking error [N], mean (std)</h2>")
     parts.append(table1_html(doc))
+    parts.append(_fig(made, "t1", "Table 1 as bars"))
     parts.append(controllers_html(doc))
     parts += [_fig(made, "11"), _fig(made, "12")]
     parts.append("<h2>Time responses</h2>")
@@ -227,7 +241,7 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
                      "<th>detected [s]</th><th>safe state [s]</th><th>recovered [s]</th></tr>")
         for c, r, e in events:
             def cell(v: float | None) -> str:
-                return "-" if v is None else f"{v:.3f}"
+                return fixed(v, 3)
             parts.append(f"<tr><td class='l'>{c}, {r} mm/s</td><td class='l'>{html.escape(e['kind'])}</td>"
                          f"<td>{cell(e['start_s'])}</td><td>{cell(e.get('end_s'))}</td>"
                          f"<td>{cell(e.get('detected_s'))}</td><td>{cell(e.get('safe_state_s'))}</td>"
@@ -237,12 +251,15 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
     if outside:
         parts.append("<h2>Where the curves leave the workspace</h2><ul>")
         for c, ranges in outside.items():
-            text = ", ".join(f"{r['from_mm']:.2f}-{r['to_mm']:.2f} mm {r['side']}" for r in ranges)
+            text = ", ".join(f"{fixed(r['from_mm'], 2)}-{fixed(r['to_mm'], 2)} mm {r['side']}"
+                             for r in ranges)
             parts.append(f"<li>{c}: {html.escape(text or 'inside throughout')}</li>")
         parts.append("</ul>")
-    toml = TwinParams.from_dict(doc["params"]).to_toml()
-    parts.append("<h2>Twin parameters</h2><details><summary>the twin's parameters as TOML (pass "
-                 f"to <code>--params</code>)</summary><pre>{html.escape(toml)}</pre></details>")
+    write_text_atomic(out / "twin_params.toml", TwinParams.from_dict(doc["params"]).to_toml())
+    parts.append("<h2>Data files</h2><p>The twin's parameters as TOML (pass to "
+                 "<code>--params</code>): <a href='twin_params.toml'><code>twin_params.toml</code>"
+                 "</a>; every number of this page at full precision: <a href='results.json'>"
+                 "<code>results.json</code></a>; the bench logs: <code>logs/</code>.</p>")
     parts.append(provenance_html(prov, recorded=recorded, timing_s=doc.get("timing_s")))
     parts.append("</body></html>")
     path = out / "report.html"

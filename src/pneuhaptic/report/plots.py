@@ -19,6 +19,7 @@ from matplotlib.lines import Line2D
 from ..errors import PneuhapticError
 from ..models.workspace import Workspace
 from ..terrain.curves import TerrainCurve, get_curve
+from .numbers import equation, fixed, sig
 
 WORKSPACE_COLOR = "#b7e4b0"
 MEASURED_COLOR = "#ff8c1a"
@@ -115,7 +116,7 @@ def plot_force(ax: Axes, frame: pd.DataFrame, model: Any, *,
         color = cmap(0.9 * k / max(1, len(levels) - 1))  # the top of viridis is too pale on white
         sub = frame.loc[sel].iloc[::step]
         (data,) = ax.plot(sub["z_mm"], sub["force_N"], "o", ms=1.0, mew=0, color=color, alpha=0.35,
-                          rasterized=True, label=f"{lvl:.0f} psi")
+                          rasterized=True, label=f"{fixed(lvl, 0)} psi")
         ax.plot(z, model.predict(z, np.full_like(z, lvl)), "--", color=FIT_COLOR, lw=1.1, zorder=3)
         handles.append(Line2D([], [], ls="", marker="o", ms=5, color=color, label=data.get_label()))
     handles.append(Line2D([], [], ls="--", color=FIT_COLOR, lw=1.1, label="eq. 4 fit"))
@@ -151,10 +152,11 @@ def plot_flow(ax: Axes, model: Any, *, paper_map: Any = None, title: str | None 
             rasterized=True)
     lo = np.geomspace(model.lohm_.min(), model.lohm_.max(), 200)
     ax.plot(lo, model.predict(lo), "r-", lw=1.6,
-            label=f"fit DC = {model.a_:.0f} L^-{model.b_:.3f} + {model.c_:.1f}")
+            label="fit DC = " + equation([(model.a_, f"L^-{sig(model.b_, 3)}"), (model.c_, "")], 4))
     if paper_map is not None:
         ax.plot(lo, paper_map.duty_pct(lo), "k--", lw=1.2,
-                label=f"paper DC = {paper_map.a:.0f} L^-{paper_map.b} + {paper_map.c}")
+                label="paper DC = " + equation([(paper_map.a, f"L^-{sig(paper_map.b, 3)}"),
+                                                (paper_map.c, "")], 4))
     ax.set_xscale("log")
     ax.set_xlabel("effective flow resistance L [Lohm]")
     ax.set_ylabel("duty cycle [%]")
@@ -294,9 +296,9 @@ def plot_tracking(ax: Axes, workspace: Workspace, result: Any = None, *, curve: 
     ax.set_ylim(0, 320)
     ax.grid(alpha=0.3)
     if xlabel:
-        ax.set_xlabel("z [mm]", fontsize=8)
+        ax.set_xlabel("compression z [mm]", fontsize=8)
     if ylabel:
-        ax.set_ylabel("F [N]", fontsize=8)
+        ax.set_ylabel("force F [N]", fontsize=8)
     ax.tick_params(labelsize=7)
     return ax
 
@@ -326,7 +328,7 @@ def plot_time_response(ax_flow: Axes, ax_force: Axes, result: Any, *, title: str
     f = result.frame
     t = f["time_s"].to_numpy()
     ax_flow.plot(*_envelope(t, f["q_des_lpm"]), color="C0", lw=0.8, rasterized=True)
-    ax_flow.set_ylabel("Q_des [L/min]")
+    ax_flow.set_ylabel("desired flow [L/min]")
     ax_flow.grid(alpha=0.3)
     ax_force.plot(*_envelope(t, f["force_des_N"]), "-", color=DESIRED_COLOR, lw=1.0, label="F_des")
     ax_force.plot(*_envelope(t, f["force_N"]), color=MEASURED_COLOR, lw=0.7, label="F measured",

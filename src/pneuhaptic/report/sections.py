@@ -13,6 +13,7 @@ from typing import Any
 
 from .. import provenance as _provenance
 from ..workflows.cases import CaseResult
+from .numbers import fixed
 
 #: Ratio (twin / paper mean error) inside which a Table 1 cell counts as reproduced.
 RATIO_BAND = (0.5, 2.0)
@@ -37,6 +38,8 @@ pre{{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.8em;max-height:24e
 th[colspan]{{text-align:center}}
 .prov{{font-size:.9em;color:#444}}code{{overflow-wrap:anywhere}}
 details{{margin:.6em 0}}summary{{cursor:pointer;font-weight:600}}
+.verdict{{padding:.6em;font-size:1.15em}}.better{{color:#0a5d0a;background:#e2f3df}}
+.worse{{color:#8a4b00;background:#fdf0dc}}small.cost{{white-space:nowrap}}
 @media (max-width:{NARROW_PX}px){{body{{margin:1em auto;padding:0 .7em}}h1{{font-size:1.35em}}
 th,td{{padding:.2em .35em}}table{{font-size:.85em}}}}
 """
@@ -111,7 +114,8 @@ def figure_html(path: Path, caption: str, *, alt: str, narrow: Path | None = Non
 
 
 def _cell(stats: Mapping[str, Any] | None) -> str:
-    return f"<td>{stats['mean_N']:.1f} ({stats['std_N']:.1f})</td>" if stats else "<td>-</td>"
+    return (f"<td>{fixed(stats['mean_N'], 1)} ({fixed(stats['std_N'], 1)})</td>" if stats
+            else "<td>-</td>")
 
 
 def table1_html(doc: Mapping[str, Any]) -> str:
@@ -129,13 +133,15 @@ def table1_html(doc: Mapping[str, Any]) -> str:
     ours, pd_, paper = doc["table1"], doc.get("table1_pd", {}), doc["paper"]["table1"]
     curves = list(ours)
     rates = sorted({r for c in curves for r in ours[c]}, key=float)
-    lo, hi = RATIO_BAND
+    hi = RATIO_BAND[1]
     parts = [f"<p class='legend'>Each cell: mean (standard deviation) of |F - F_des| [N]. "
-             f"<b>ratio</b> = twin SMC mean / paper mean (below 1: the twin tracks more closely "
-             f"than the paper's bench); <span class='swatch ok'>green</span> within a factor of "
-             f"two of the paper ({lo:g}-{hi:g}), <span class='swatch bad'>red</span> outside it; "
-             "'-': no value (the paper did not report that case). PD: the baseline controller on "
-             "the twin.</p>",
+             f"<b>ratio</b> = twin SMC mean / paper mean, coloured by which side tracks more "
+             f"closely: <span class='swatch better'>green</span> at or below 1 (the twin tracks "
+             f"at least as closely as the paper's bench), <span class='swatch worse'>amber</span> "
+             f"above 1 but within a factor of two of the paper (up to {hi:g}), "
+             f"<span class='swatch bad'>red</span> worse than the paper by more than a factor of "
+             f"two; '-': no value (the paper did not report that case). PD: the baseline "
+             "controller on the twin.</p>",
              "<table class='t1'><tr><th>rate [mm/s]</th>"]
     parts += [f"<th colspan='4'>{html.escape(c)}</th>" for c in curves]
     parts.append("</tr><tr><th></th>" + "<th>twin SMC</th><th>paper</th><th>ratio</th><th>twin PD</th>"
@@ -147,10 +153,11 @@ def table1_html(doc: Mapping[str, Any]) -> str:
             parts.append(_cell(o) + _cell(p))
             if o and p and p["mean_N"]:
                 ratio = o["mean_N"] / p["mean_N"]
-                cls = "ok" if lo <= ratio <= hi else "bad"
-                word = "within" if cls == "ok" else "outside"
-                parts.append(f"<td class='{cls}' title='{word} a factor of two of the paper'>"
-                             f"{ratio:.2f}</td>")
+                cls, word = (("better", "the twin tracks at least as closely as the paper")
+                             if ratio <= 1.0 else ("worse", "worse than the paper, within a "
+                                                   "factor of two") if ratio <= hi else
+                             ("bad", "worse than the paper by more than a factor of two"))
+                parts.append(f"<td class='{cls}' title='{word}'>{fixed(ratio, 2)}</td>")
             else:
                 parts.append("<td>-</td>")
             parts.append(_cell(q))
@@ -230,7 +237,7 @@ def provenance_html(prov: Mapping[str, Any], *, recorded: bool,
              "numpy": "NumPy", "platform": "platform"}
     rows = [(names.get(k, k), "-" if v is None else str(v)) for k, v in prov.items()]
     if timing_s:
-        rows.append(("wall time [s]", ", ".join(f"{k} {v:.1f}" for k, v in timing_s.items())))
+        rows.append(("wall time [s]", ", ".join(f"{k} {fixed(v, 1)}" for k, v in timing_s.items())))
     note = "" if recorded else (" <i>Not recorded with these results: collected when the report "
                                 "was written.</i>")
     body = "".join(f"<tr><th class='l'>{html.escape(k)}</th><td class='l'><code>{html.escape(v)}"

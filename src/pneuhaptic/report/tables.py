@@ -5,6 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 from ..paper import heldout
+from .numbers import fixed, interval, sig
+
+
+def _ms(cell: dict[str, Any], width: int) -> str:
+    """``mean (std)`` of a Table 1 cell, one decimal, right-aligned in ``width``."""
+    return f"{fixed(cell['mean_N'], 1):>{width}} ({fixed(cell['std_N'], 1):>{width}})"
 
 
 def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = None) -> str:
@@ -31,8 +37,8 @@ def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = No
         for c in curves:
             o = ours[c].get(r)
             p = ref.get(c, {}).get(r)
-            ot = f"{o['mean_N']:4.1f} ({o['std_N']:4.1f})" if o else "    -      "
-            pt = f"{p['mean_N']:4.1f} ({p['std_N']:4.1f})" if p else "    -      "
+            ot = _ms(o, 4) if o else "    -      "
+            pt = _ms(p, 4) if p else "    -      "
             cells.append(f"{ot} {pt}")
         lines.append(f"{r:>11} | " + " | ".join(cells))
     return "\n".join(lines)
@@ -56,8 +62,9 @@ def format_metrics(ours: dict[str, Any]) -> str:
         return ""
     lines = ["curve rate [mm/s] | reversals [1/s] | air [std L/cycle] | peak [psig] | rho clipped"]
     for c, r, v in cells:
-        lines.append(f"{c:>5} {r:>10} | {v['reversals_per_s']:15.1f} | {v['air_std_l']:17.3f} | "
-                     f"{v['peak_psi']:11.2f} | {100 * v.get('rho_clipped_fraction', 0.0):10.1f} %")
+        lines.append(f"{c:>5} {r:>10} | {fixed(v['reversals_per_s'], 1):>15} | "
+                     f"{fixed(v['air_std_l'], 3):>17} | {fixed(v['peak_psi'], 2):>11} | "
+                     f"{fixed(100 * v.get('rho_clipped_fraction', 0.0), 1):>10} %")
     return "\n".join(lines)
 
 
@@ -85,11 +92,11 @@ def format_controllers(tables: dict[str, dict[str, Any]]) -> str:
     for c in first:
         for r in sorted(first[c], key=float):
             p = ref.get(c, {}).get(r)
-            pt = f"{p['mean_N']:4.1f} ({p['std_N']:4.1f})" if p else "    -      "
+            pt = _ms(p, 4) if p else "    -      "
             cells = []
             for n in names:
                 v = tables[n].get(c, {}).get(r)
-                cells.append(f"{v['mean_N']:5.1f} ({v['std_N']:5.1f}) {v.get('reversals_per_s', 0):6.1f}"
+                cells.append(f"{_ms(v, 5)} {fixed(v.get('reversals_per_s', 0), 1):>6}"
                              if v else f"{'-':^24}")
             lines.append(f"{c:>5} {r:>4} | {pt} | " + " | ".join(f"{x:^24}" for x in cells))
     return "\n".join(lines)
@@ -146,7 +153,7 @@ def format_interval(ci: tuple[float, float] | None) -> str:
     -------
     str
     """
-    return "-" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
+    return interval(ci, 4)
 
 
 def describe_protocol(doc: dict[str, Any]) -> str:
@@ -167,11 +174,11 @@ def describe_protocol(doc: dict[str, Any]) -> str:
     if not ev:
         return ""
     cycles = ev["cycles"]
-    lengths = ", ".join(f"{v:g} s at {k}" for k, v in ev["duration_s"].items())
+    lengths = ", ".join(f"{sig(v)} s at {k}" for k, v in ev["duration_s"].items())
     return (f"Ran: the {proto.get('bench', 'full')} bench protocols; {ev['runs']} evaluation runs "
             f"({len(ev['controllers'])} controllers x {len(ev['curves'])} curves x "
             f"{len(ev['rates_mm_s'])} rates), each {cycles} compression cycle{'s' if cycles != 1 else ''}"
-            f" of {ev['depth_mm']:g} mm with {ev['hold_s']:g} s holds ({lengths} mm/s).")
+            f" of {sig(ev['depth_mm'])} mm with {sig(ev['hold_s'])} s holds ({lengths} mm/s).")
 
 
 def format_summary(doc: dict[str, Any]) -> str:
@@ -188,9 +195,9 @@ def format_summary(doc: dict[str, Any]) -> str:
     """
     lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  95 % interval (twin)"]
     for name, ours, paper, ci in summary_rows(doc):
-        diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
-        ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
-        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}  {format_interval(ci)}")
+        diff = fixed((ours - paper) / abs(paper) * 100, 1, sign=True) + "%" if paper else ""
+        ptxt = f"{sig(paper):>10}" if paper is not None else f"{'-':>10}"
+        lines.append(f"{name:<34} {sig(ours):>10} {ptxt} {diff:>8}  {format_interval(ci)}")
     lines.append("")
     ran = describe_protocol(doc)
     if ran:
