@@ -46,7 +46,7 @@ def test_plot_workspace_and_tracking():
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["workspace (0-10 psi)", "C3"]
     ax = Figure().subplots()
     assert plots.plot_tracking(ax, ws, None, curve="C3", rate_mm_s=2.0, xlabel=False) is ax
-    assert ax.get_xlabel() == "" and ax.get_ylabel() == "F [N]" and not ax.lines
+    assert ax.get_xlabel() == "" and ax.get_ylabel() == "force F [N]" and not ax.lines
 
 
 def test_save_figure_writes_png_and_svg(tmp_path):
@@ -108,9 +108,15 @@ def test_table1_colours_are_explained():
     doc = {"table1": {"C1": {"2": cell, "4": cell}, "mine": {"2": cell}},
            "paper": {"table1": {"C1": {"2": {"mean_N": 1.0, "std_N": 0.5},
                                        "4": {"mean_N": 8.0, "std_N": 1.0}}}}}
+    doc["table1"]["C1"]["8"] = {"mean_N": 9.0, "std_N": 1.0}
+    doc["paper"]["table1"]["C1"]["8"] = {"mean_N": 3.0, "std_N": 1.0}
     page = table1_html(doc)
-    assert "<span class='swatch ok'>green</span> within a factor of two" in page
-    assert "<td class='ok' " in page and "<td class='bad' " in page  # 2.00 and 0.25
+    assert "<span class='swatch better'>green</span> at or below 1" in page
+    assert "within a factor of two" in page and "<span class='swatch bad'>red</span>" in page
+    # coloured by which side tracks more closely: the twin 4x better is green, not red
+    assert "<td class='better' title='the twin tracks at least as closely as the paper'>0.25" in page
+    assert "<td class='worse' " in page and ">2.00<" in page  # twice the paper's error
+    assert "<td class='bad' " in page and ">3.00<" in page  # three times
     assert "nan" not in page and page.count("<td>-</td>") >= 4  # no paper value, no PD run
 
 
@@ -186,3 +192,61 @@ def test_identified_models_predict_held_out_logs(reproduced):
     assert not rows["eq. 8 at 40 Hz PWM"]["held_out"]  # labelled a consistency check
     text = holdout_html(doc)
     assert "held out (not fitted)" in text and "consistency check" in text
+
+
+def test_numbers_read_as_numbers():
+    from pneuhaptic.report.numbers import equation, fixed, interval, sig, too_precise
+
+    assert sig(5.8500000000000005) == "5.85" and sig(-1e-9, 2) == "-1e-09" and sig(-0.0) == "0"
+    assert fixed(-0.04, 1) == "0.0" and fixed(-0.4, 0) == "0" and fixed(0.0, 1, sign=True) == "0.0"
+    assert fixed(2.5, 1, sign=True) == "+2.5" and sig(None) == "-" and sig(float("nan")) == "-"
+    # signs folded into the equation, never "+ -"
+    assert equation([(21.52, "z"), (-2.3834, "z2"), (0.0, "zP")], times="*") == \
+        "21.52*z - 2.383*z2 + 0*zP"
+    assert equation([(-1.0, "z")]) == "-1 z" and interval((0.1, 2.0), words=True) == "0.1 to 2"
+    assert too_precise(sig(1 / 3, 12)) == []  # capped at six digits
+
+
+def test_fig8_shows_gain_and_phase_with_the_fit_and_its_band():
+    from pneuhaptic.models.second_order import ResponsePoint, SecondOrderModel
+    from pneuhaptic.report.bode import fit_curves, plot_bode
+
+    # a complex fit with a 5 ms delay: the phase falls 360 * f * tau degrees below eq. 8's
+    f = np.array([0.5, 1.0, 2.0, 5.0, 10.0])
+    m = SecondOrderModel(0.8, 50.0, 7.0, fit="complex", delay_s=0.005, gain=1.0,
+                         ci95={"zeta": (0.7, 0.9), "wn_rad_s": (45.0, 55.0)},
+                         points=tuple(ResponsePoint(x, 0.0, -60.0 * x, 1.0) for x in f))
+    c = fit_curves(m, f)
+    s = 2j * np.pi * f
+    eq8 = np.degrees(np.unwrap(np.angle(50.0**2 / (s**2 + 2 * 0.8 * 50.0 * s + 50.0**2))))
+    assert c["phase_deg"] == pytest.approx(eq8 - 360.0 * f * 0.005, abs=1e-9)
+    assert np.all(c["phase_lo_deg"] <= c["phase_deg"]) and np.all(c["phase_deg"] <= c["phase_hi_deg"])
+    assert np.all(c["gain_hi_db"] - c["gain_lo_db"] > 0)  # the intervals give a band
+    mag, ph = Figure().subplots(2, 1)
+    plot_bode(mag, ph, {"40 Hz PWM": m})
+    assert mag.get_ylabel() == "gain [dB]" and ph.get_ylabel() == "phase [degrees]"
+    assert len(ph.collections) == 1 and ph.get_xscale() == "log"  # the band; log frequency
+
+
+def test_calibrate_lists_each_parameter_once_and_flags_bounds(tmp_path):
+    from pneuhaptic.report.calibrate import write_report
+    from pneuhaptic.sim.params import TwinParams
+    from pneuhaptic.workflows.calibrate import Calibration
+    from pneuhaptic.workflows.calibrate_fit import StageResult
+
+    v0 = "bladder.volume_uncompressed_m3"
+    # V0 fitted by the volume stage, then again by the sweep stage with the line length,
+    # which ends on its lower bound (0 m)
+    stages = [StageResult("volume", values={v0: 70.2e-6}, start={v0: 70e-6}, std={v0: 1e-8},
+                          identified={v0: True}),
+              StageResult("sweep", values={v0: 70.4e-6, "line.length_m": 1e-11},
+                          start={v0: 70.2e-6, "line.length_m": 0.3},
+                          std={v0: 2e-8, "line.length_m": 0.2},
+                          identified={v0: True, "line.length_m": False})]
+    cal = Calibration(TwinParams(), stages=stages, residuals={"volume": 0.0102})
+    page = write_report(cal, tmp_path).read_text()
+    assert page.count(f"<td class='l'>{v0}</td>") == 1  # once, with the sweep's value
+    assert "7.04e-05" in page and "volume stage gave 7.02e-05" in page
+    assert "ON ITS LOWER BOUND (0)" in page and "1e-11" in page
+    assert "not</i> the 95 % interval" in page and "<th>unit</th>" in page
+    assert (tmp_path / "calibration.json").exists() and "<pre" not in page

@@ -100,10 +100,15 @@ def calibrate_page(tmp_path_factory) -> Path:
     return write_report(cal, tmp_path_factory.mktemp("calibrate"))
 
 
-@pytest.fixture(scope="module")
-def pages(quick_report, shoe_page, design_page, calibrate_page) -> dict[str, Path]:
-    return {"reproduce": quick_report, "shoe": shoe_page, "design": design_page,
-            "calibrate": calibrate_page}
+SLOW = {"shoe", "calibrate"}
+"""Pages whose inputs cost more than the default suite's budget (a walk, a calibration:
+about 30 s each warm) and run with ``-m slow``; the reproduction's page is the shared quick
+run the other report tests read as well."""
+PAGE_PARAMS = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in PAGES]
+
+
+def _page(request, name: str) -> Path:
+    return request.getfixturevalue("quick_report" if name == "reproduce" else f"{name}_page")
 
 
 def visible_text(page: str) -> str:
@@ -128,9 +133,9 @@ def test_the_number_check_finds_what_it_should():
     assert number_faults("-0.5 mm, 10.0 psi, 2026-12-22, 0.1 to 0.25, 123456.7 N") == {}
 
 
-@pytest.mark.parametrize("name", PAGES)
-def test_numbers_on_every_page(pages, name):
-    text = visible_text(pages[name].read_text())
+@pytest.mark.parametrize("name", PAGE_PARAMS)
+def test_numbers_on_every_page(request, name):
+    text = visible_text(_page(request, name).read_text())
     assert number_faults(text) == {}, f"{name}: {number_faults(text)}"
 
 
@@ -185,47 +190,46 @@ _PAGE_JS = """(() => {
 
 
 @pytest.mark.parametrize("screen", WIDTHS)
-def test_every_page_in_a_browser(pages, screen):
+@pytest.mark.parametrize("name", PAGE_PARAMS)
+def test_every_page_in_a_browser(request, name, screen):
     """Layout, images, console, no dumps: each page at each width (what it measured is
     printed, for the record)."""
     from playwright.sync_api import sync_playwright
 
     exe = _chromium()
+    path = _page(request, name)
     width, height = WIDTHS[screen]
-    found = {}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--headless=new"])
         try:
-            for name in PAGES:
-                page = browser.new_page(viewport={"width": width, "height": height})
-                errors: list[str] = []
-                page.on("console", lambda m, e=errors: e.append(m.text) if m.type == "error" else None)
-                page.on("pageerror", lambda x, e=errors: e.append(str(x)))
-                page.goto(pages[name].as_uri())
-                page.wait_for_load_state("load")
-                page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
-                found[name] = {**page.evaluate(_PAGE_JS), "errors": errors}
-                page.close()
+            page = browser.new_page(viewport={"width": width, "height": height})
+            errors: list[str] = []
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda x: errors.append(str(x)))
+            page.goto(path.as_uri())
+            page.wait_for_load_state("load")
+            page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
+            m = {**page.evaluate(_PAGE_JS), "errors": errors}
         finally:
             browser.close()
-    for name, m in found.items():
-        print(f"{screen} {name}: sideways {m['overflow']} px, {len(m['tables'])} tables "
-              f"({sum(t['scrolls'] for t in m['tables'])} scroll inside their box, widest "
-              f"{max([t['width'] for t in m['tables']] or [0])} px), {len(m['images'])} images")
-        assert m["errors"] == [], f"{name}: console errors at {width} px: {m['errors']}"
-        assert m["overflow"] <= 1, f"{name} scrolls sideways by {m['overflow']} px at {width} px"
-        assert m["hidden"] == [], f"{name}: overflow-x hidden on html/body hides an overflow"
-        bad = [t for t in m["tables"] if not ((t["fits"] or t["scrolls"]) and t["inside"])]
-        assert bad == [], f"{name}: tables neither fitting nor scrolling in their box: {bad}"
-        assert m["images"], f"{name}: no figure"
-        broken = [i["alt"] for i in m["images"] if not i["ok"]]
-        assert broken == [], f"{name}: images that did not load: {broken}"
-        wide = [i["alt"] for i in m["images"] if not i["fits"]]
-        assert wide == [], f"{name}: images wider than their column at {width} px: {wide}"
-        assert m["json"] == [], f"{name}: elements showing JSON: {m['json']}"
-        assert m["raw"] == [], f"{name}: raw text over {RAW_TEXT_MAX} characters: {m['raw']}"
-    fig8 = [c for c in found["reproduce"]["captions"] if c["alt"] == "Fig. 8"]
-    assert fig8 and "phase [degrees]" in fig8[0]["caption"], "Fig. 8 must show the phase in degrees"
+    print(f"{screen} {name}: sideways {m['overflow']} px, {len(m['tables'])} tables "
+          f"({sum(t['scrolls'] for t in m['tables'])} scroll inside their box, widest "
+          f"{max([t['width'] for t in m['tables']] or [0])} px), {len(m['images'])} images")
+    assert m["errors"] == [], f"{name}: console errors at {width} px: {m['errors']}"
+    assert m["overflow"] <= 1, f"{name} scrolls sideways by {m['overflow']} px at {width} px"
+    assert m["hidden"] == [], f"{name}: overflow-x hidden on html/body hides an overflow"
+    bad = [t for t in m["tables"] if not ((t["fits"] or t["scrolls"]) and t["inside"])]
+    assert bad == [], f"{name}: tables neither fitting nor scrolling in their box: {bad}"
+    assert m["images"], f"{name}: no figure"
+    broken = [i["alt"] for i in m["images"] if not i["ok"]]
+    assert broken == [], f"{name}: images that did not load: {broken}"
+    wide = [i["alt"] for i in m["images"] if not i["fits"]]
+    assert wide == [], f"{name}: images wider than their column at {width} px: {wide}"
+    assert m["json"] == [], f"{name}: elements showing JSON: {m['json']}"
+    assert m["raw"] == [], f"{name}: raw text over {RAW_TEXT_MAX} characters: {m['raw']}"
+    if name == "reproduce":
+        fig8 = [c for c in m["captions"] if c["alt"] == "Fig. 8"]
+        assert fig8 and "phase [degrees]" in fig8[0]["caption"], "Fig. 8 must show its phase in degrees"
 
 
 _FIGURES_JS = """Array.from(document.images).map(i => {
