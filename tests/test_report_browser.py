@@ -130,7 +130,7 @@ def test_the_number_check_finds_what_it_should():
     # the check itself: each fault it must see, and plain numbers it must leave alone
     assert number_faults("to_mm: 5.8500000000000005") == {"digits": ["5.8500000000000005"]}
     assert set(number_faults("at -0 psi, F = 21 z + -2.38 z2")) == {"-0", "+ -"}
-    assert number_faults("-0.5 mm, 10.0 psi, 2026-12-22, 0.1 to 0.25, 123456.7 N") == {}
+    assert number_faults("-0.5 mm, 10.0 psi, 2026-12-22, 0.1 to 0.25, 12345.6 N") == {}
 
 
 @pytest.mark.parametrize("name", PAGE_PARAMS)
@@ -213,8 +213,9 @@ def test_every_page_in_a_browser(request, name, screen):
         finally:
             browser.close()
     print(f"{screen} {name}: sideways {m['overflow']} px, {len(m['tables'])} tables "
-          f"({sum(t['scrolls'] for t in m['tables'])} scroll inside their box, widest "
-          f"{max([t['width'] for t in m['tables']] or [0])} px), {len(m['images'])} images")
+          f"({sum(t['fits'] for t in m['tables'])} fit their column, the others scroll inside "
+          f"their box; widest {max([t['width'] for t in m['tables']] or [0])} px), "
+          f"{len(m['images'])} images")
     assert m["errors"] == [], f"{name}: console errors at {width} px: {m['errors']}"
     assert m["overflow"] <= 1, f"{name} scrolls sideways by {m['overflow']} px at {width} px"
     assert m["hidden"] == [], f"{name}: overflow-x hidden on html/body hides an overflow"

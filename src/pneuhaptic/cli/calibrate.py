@@ -129,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
     for exp, rmse in cal.residuals.items():
         unit = {"force": "N", "holdout": "N"}.get(exp, "L/min" if exp.startswith("flow") else "psi")
         print(f"  residual {exp}: {rmse:.4g} {unit}")
+    print("  (+- : one standard deviation, a lower bound from the fit; not a 95 % interval)")
     for s in cal.stages:
         for k, v in s.values.items():
             sd = s.std[k]

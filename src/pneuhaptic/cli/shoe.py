@@ -158,7 +158,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"  pitch error mean {m['pitch_err_deg']['mean']:.2f} deg max {m['pitch_err_deg']['max']:.2f};"
           f" roll error mean {m['roll_err_deg']['mean']:.2f} deg max {m['roll_err_deg']['max']:.2f}")
     for z, d in m["stone_depth_mm"].items():
-        print(f"  stone at {z}: depth {d:.2f} mm (reference {m['stone_depth_ref_mm'][z]:.2f} mm) "
+        from ..report.numbers import fixed
+
+        print(f"  stone at {z}: depth {fixed(d, 2)} mm (reference {fixed(m['stone_depth_ref_mm'][z], 2)} mm) "
               f"-> {'rendered' if m['stone_rendered'] else 'NOT rendered'}")
     print(f"  vGRF power below {m['bandwidth_hz']:g} Hz: {m['spectrum_below_bw_pct']:.2f} %; "
           f"air {m['air_std_l_per_step']:.3f} std L/step")
