@@ -155,7 +155,7 @@ def _table_html(rows: pd.DataFrame, levers: list[str]) -> str:
     head = ["levers changed", *[f"{lv} [{LEVERS[lv].unit}]" for lv in levers], *(m[1] for m in _METRICS)]
     body = [[str(int(r["n_changes"])), *[_cell(r[lv], 4) for lv in levers],
              *[_cell(r[c], d) for c, _, d in _METRICS]] for _, r in rows.iterrows()]
-    return html_table(head, body, left=0)
+    return html_table(head, body, left=0, cls="compact")
 
 
 GLOSSARY = ("<p class='legend'><b>levers changed</b>: how many levers differ from the starting "

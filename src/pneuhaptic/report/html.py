@@ -3,7 +3,11 @@
 The page reads on any screen: the viewport follows the device, wide tables scroll inside
 their box (Table 1 keeps its rate column in view), figures scale to the width (Fig. 12 has
 a two-column layout for phones) and link to their SVG, colours are explained where they
-are used, and the run's provenance is shown at the top and in full at the end.
+are used, and the run's provenance is shown at the top and in full at the end. Beside the
+paper's figures: Fig. 8 as a Bode plot (gain and phase, the fit and its band), Table 1 as
+grouped bars per controller, and the identified values against the paper as a forest
+plot. Numbers are written by :mod:`pneuhaptic.report.numbers`; no data dump is shown (the
+twin's parameters and ``results.json`` are linked files).
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ th[colspan]{{text-align:center}}
 .prov{{font-size:.9em;color:#444}}code{{overflow-wrap:anywhere}}
 details{{margin:.6em 0}}summary{{cursor:pointer;font-weight:600}}
 .verdict{{padding:.6em;font-size:1.15em}}.better{{color:#0a5d0a;background:#e2f3df}}
-.worse{{color:#8a4b00;background:#fdf0dc}}small.cost{{white-space:nowrap}}
+.worse{{color:#8a4b00;background:#fdf0dc}}small.cost{{white-space:nowrap}}table.compact{{font-size:.82em}}
 @media (max-width:{NARROW_PX}px){{body{{margin:1em auto;padding:0 .7em}}h1{{font-size:1.35em}}
 th,td{{padding:.2em .35em}}table{{font-size:.85em}}}}
 """
