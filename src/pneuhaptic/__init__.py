@@ -9,3 +9,14 @@ the code cache of :mod:`pneuhaptic.codecache` first).
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["BenchLog", "__version__"]
+
+
+def __getattr__(name: str) -> object:
+    """``pneuhaptic.BenchLog``, imported on first use (importing the package stays free)."""
+    if name == "BenchLog":
+        from .io.benchlog import BenchLog
+
+        return BenchLog
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -58,8 +58,6 @@ def add_models(ident: Any) -> None:
                    help="polynomial order in z")
     p.add_argument("--p-order", type=number(lo=1, hi=3, integer=True), default=1,
                    help="polynomial order in P")
-    p.add_argument("--subtract-tare", action="store_true",
-                   help="estimate the load cell's offset from a rest segment and remove it")
     _degenerate_flag(p)
     p.add_argument("--allow-poor-fit", action="store_true",
                    help="keep a fit explaining under 80 percent of the data's variance, or predicting "
@@ -129,6 +127,21 @@ def _degenerate_flag(p: argparse.ArgumentParser) -> None:
                         "(marked degenerate, with a warning) instead of refusing it")
 
 
+def _save(model: Any, args: argparse.Namespace) -> None:
+    """Write the model's JSON with the logs it was fitted on (``fitted_logs``: name, path,
+    SHA-256), from which ``compare`` tells a consistency check from a validation."""
+    from ..ident.compare_checks import fitted_logs
+    from ..io.atomic import write_json_atomic
+
+    write_json_atomic(args.save, {**model.to_json_dict(), "fitted_logs": fitted_logs(args.logs)})
+
+
+def _no_tare(args: argparse.Namespace, what: str) -> None:
+    if args.tare:
+        raise PneuhapticError(f"--tare: identify {what} reads no force; the tare is the load cell's "
+                              "(identify force, compare and calibrate with a force log)")
+
+
 def check_outputs(args: argparse.Namespace) -> None:
     """Check that ``--save`` and ``--plot`` can be written, before the fit.
 
@@ -174,11 +187,11 @@ def run_force(args: argparse.Namespace) -> int:
     from ..ident.force import PolynomialForceModel  # after the logs: a bad one is refused fast
 
     model = PolynomialForceModel(args.z_order, args.p_order, allow_degenerate=args.allow_degenerate,
-                                 subtract_tare=args.subtract_tare,
+                                 subtract_tare=args.tare,
                                  allow_poor_fit=args.allow_poor_fit).fit(
         frame["z_mm"], frame["pressure_psi"], frame["force_N"], source=source(args))
     if args.save:
-        model.save(args.save)
+        _save(model, args)
     if args.plot:
         from ..report.figures import force_figure
 
@@ -191,7 +204,7 @@ def run_force(args: argparse.Namespace) -> int:
               f"bounds f_u/f_l = fit x (1 +- {model.bound_fraction_:.3f})")
         tare = model.tare_
         print(f"tare: the load cell reads {tare.offset:.3g} N at rest (noise {tare.noise:.2g} N, "
-              f"{tare.n_samples} samples; {'subtracted' if args.subtract_tare else 'not subtracted'})"
+              f"{tare.n_samples} samples; {'subtracted' if args.tare else 'not subtracted'})"
               if math.isfinite(tare.offset) else
               f"tare: not estimated ({tare.n_samples} samples at rest, z <= 0; 20 needed)")
         if model.poor_fit_:
@@ -212,6 +225,7 @@ def run_flow(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    _no_tare(args, "flow")
     frame = read_logs(args, FLOW_COLUMNS[args.valve], experiment="flow", supply_psi=args.supply_psi)
     from ..ident.flow import PowerFlowModel  # after the logs: a bad one is refused fast
     from ..models.flow import PAPER_INLET_MAP, PAPER_OUTLET_MAP
@@ -223,7 +237,7 @@ def run_flow(args: argparse.Namespace) -> int:
                            allow_degenerate=args.allow_degenerate)
     model.fit(frame, source=source(args))
     if args.save:
-        model.save(args.save)
+        _save(model, args)
     if args.plot:
         from ..report.figures import flow_figure
 
@@ -251,6 +265,7 @@ def run_bandwidth(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    _no_tare(args, "bandwidth")
     frame = read_logs(args, ["time_s", "pressure_des_psi", "pressure_psi"], experiment="sweep")
     if frame["source"].nunique() > 1:
         raise PneuhapticError("identify bandwidth: give one sweep log (each is one experiment)")
@@ -267,7 +282,7 @@ def run_bandwidth(args: argparse.Namespace) -> int:
 
         bandwidth_figure({Path(args.logs[0]).stem: fit}, args.plot)
     if args.save:
-        fit.save(args.save)
+        _save(fit, args)
     if args.json:
         emit_json(fit.to_json_dict())
     else:
@@ -291,6 +306,7 @@ def run_volume(args: argparse.Namespace) -> int:
     """
     from ..models.force import ForceModel
 
+    _no_tare(args, "volume")
     fm = load_model("--force-model", args.force_model, ForceModel.load)
     model: SealedChamberModel | VolumeModel
     if args.polytropic_exponent is None:
@@ -307,7 +323,7 @@ def run_volume(args: argparse.Namespace) -> int:
                             atmosphere_psia=args.p_atm_psia, force_model=fm).fit(
             frame["z_mm"], frame["pressure_psi"], source=source(args))
     if args.save:
-        model.save(args.save)
+        _save(model, args)
     if args.json:
         emit_json(model.to_json_dict())
     else:

@@ -1,5 +1,6 @@
 """Flag blocks that several commands share, and the reading behind them: bench logs
-(``LOG...``, ``--columns``, ``--resample-hz``, ``--sensor-range``, ``--p-atm-psia``), the
+(``LOG...`` and the reading options ``identify``, ``compare`` and ``calibrate`` share:
+``--columns``, ``--resample-hz``, ``--tare``, ``--sensor-range``, ``--p-atm-psia``), the
 identified model files (``--force-model``, ``--flow-in``, ``--flow-out``,
 ``--volume-model``) and the controller built from them, the evaluation profile's ``--rate-mm-s``, the twin's
 parameters (``--params``, ``--pwm-hz``; read by :func:`.common.load_params`), ``--seed``,
@@ -7,6 +8,9 @@ parameters (``--params``, ``--pwm-hz``; read by :func:`.common.load_params`), ``
 
 The parser class, the argument types and the output helpers are in :mod:`.common`; checks
 that need several flags in :mod:`.checks`.
+
+Long module: every flag block several commands share, with the reading behind the log
+flags, is written once here so that the commands cannot drift apart.
 """
 
 from __future__ import annotations
@@ -68,13 +72,31 @@ def add_log_args(p: argparse.ArgumentParser, *, many: bool = True) -> None:
     p.add_argument("logs", nargs="+" if many else 1, metavar="LOG",
                    help=f"{what}; columns with unit suffixes (time_s, z_mm, pressure_psi gauge, "
                         "force_N, flow_lpm, duty_in_pct, ...)")
+    add_reading_args(p)
+    add_json_arg(p, "print the result as JSON on stdout")
+
+
+def add_reading_args(p: argparse.ArgumentParser) -> None:
+    """Add the options every log-reading command shares (``identify``, ``compare``,
+    ``calibrate``): ``--columns``, ``--resample-hz``, ``--tare``, ``--sensor-range``,
+    ``--p-atm-psia``.
+
+    Read by :func:`read_paths` (``--tare`` by :func:`subtract_tare`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
     p.add_argument("--columns", metavar="OLD=NEW,...", help="rename columns before reading units")
     p.add_argument("--resample-hz", type=number(unit="Hz", lo=0.0, lo_open=True, hi=MAX_RATE_HZ),
                    metavar="HZ",
                    help="align channels recorded at different rates onto one clock [Hz]")
+    p.add_argument("--tare", "--subtract-tare", dest="tare", action="store_true",
+                   help="subtract the load cell's offset, its median reading at rest (z <= 0), from "
+                        "force_N (each force log's own)")
     add_sensor_range_arg(p)
     add_atmosphere_arg(p)
-    add_json_arg(p, "print the result as JSON on stdout")
 
 
 def add_sensor_range_arg(p: argparse.ArgumentParser) -> None:
@@ -116,6 +138,33 @@ def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Expe
     -------
     pandas.DataFrame
     """
+    return read_paths(args, args.logs, required, experiment=experiment, supply_psi=supply_psi)
+
+
+def read_paths(args: argparse.Namespace, paths: list[Any], required: list[str], *,
+               experiment: Experiment | None = None, supply_psi: float | None = None) -> pd.DataFrame:
+    """Read log files with the reading options of :func:`add_reading_args` (pooled).
+
+    ``--tare`` is not applied here: the force estimator subtracts its own estimate
+    (``identify force``), and ``compare`` and ``calibrate`` call :func:`subtract_tare`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_reading_args`.
+    paths : list of str or Path
+        The files.
+    required : list of str
+        Columns that must be present.
+    experiment : {"force", "flow", "sweep", "volume"}, optional
+        The experiment the logs record (range checks).
+    supply_psi : float, optional
+        Supply gauge pressure [psi] when the logs have no ``supply_psi`` column.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
     from ..io.logs import parse_column_map, read_log
     from ..io.readings import parse_sensor_ranges
     from .checks import check_memory
@@ -123,16 +172,60 @@ def read_logs(args: argparse.Namespace, required: list[str], *, experiment: Expe
     columns = parse_column_map(args.columns)
     ranges = parse_sensor_ranges(getattr(args, "sensor_range", None))
     if args.resample_hz is not None:
-        raw = read_log(args.logs, required=[*required, "time_s"], columns=columns,
+        raw = read_log(paths, required=[*required, "time_s"], columns=columns,
                        atmosphere_psia=args.p_atm_psia, experiment=experiment,
                        supply_psi=supply_psi, sensor_ranges=ranges)
         span = raw.groupby("source")["time_s"].agg(lambda t: float(t.max() - t.min()))
         rows = float((span * args.resample_hz + 1).sum())
         check_memory(args, "--resample-hz", rows * (raw.shape[1] + 1) * 8.0 * 3,
                      f"--resample-hz {args.resample_hz:g} makes {rows:.3g} samples")
-    return read_log(args.logs, required=required, columns=columns,
+    return read_log(paths, required=required, columns=columns,
                     resample_hz=args.resample_hz, atmosphere_psia=args.p_atm_psia,
                     experiment=experiment, supply_psi=supply_psi, sensor_ranges=ranges)
+
+
+def subtract_tare(args: argparse.Namespace, frame: pd.DataFrame, where: str) -> pd.DataFrame:
+    """With ``--tare``, ``force_N`` less the load cell's offset at rest (z <= 0), per file.
+
+    The offset is :func:`pneuhaptic.ident.tare.estimate_tare`'s, as ``identify force
+    --tare`` subtracts it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of a command with :func:`add_reading_args`.
+    frame : pandas.DataFrame
+        Log(s) read by :func:`read_paths` (a ``source`` column per file).
+    where : str
+        The file(s), for the message.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``frame`` unchanged without ``--tare``.
+
+    Raises
+    ------
+    PneuhapticError
+        ``--tare`` on a log without ``force_N`` and ``z_mm``, or with too few rest samples.
+    """
+    if not getattr(args, "tare", False):
+        return frame
+    from ..errors import PneuhapticError
+    from ..ident.tare import MIN_REST_SAMPLES, estimate_tare
+
+    if not {"force_N", "z_mm"} <= set(frame.columns):
+        raise PneuhapticError(f"--tare: {where} has no force_N and z_mm columns to tare")
+    frame = frame.copy()
+    for _, rows in frame.groupby("source").groups.items():
+        part = frame.loc[rows]
+        z = part["z_mm"].to_numpy(float)
+        tare = estimate_tare(part["force_N"].to_numpy(float), z <= 0, channel="force_N")
+        if tare.n_samples < MIN_REST_SAMPLES or tare.offset != tare.offset:
+            raise PneuhapticError(f"--tare: {where} has {tare.n_samples} samples at rest (z <= 0); "
+                                  f"{MIN_REST_SAMPLES} are needed to estimate the load cell's offset")
+        frame.loc[rows, "force_N"] = part["force_N"] - tare.offset
+    return frame
 
 
 def source(args: argparse.Namespace) -> str:

@@ -2,7 +2,9 @@
 
 The model file says what it is (the keys of its JSON):
 
-* a force model (eq. 4, ``coefficients``) on a force log: the force [N] from z and P;
+* a force model (eq. 4, ``coefficients``) on a force log: the force [N] from z and P on
+  the samples in contact (z > 0), the samples ``identify force`` fits, so that its R^2 and
+  this fit describe the same samples;
 * a flow map (eqs. 6-7, ``valve``, ``a``, ``b``, ``c``) on a flow log: the valve's duty [%]
   from the effective resistance of the measured flow at the measured pressures (the
   samples the flow estimator would use), clipped to 0-100 %;
@@ -13,7 +15,8 @@ The model file says what it is (the keys of its JSON):
 
 The scores are MATLAB ``compare``'s ``fit_pct = 100 (1 - ||y - y_hat|| / ||y - mean(y)||)``
 (100 is perfect, 0 no better than the mean, negative worse) and the RMSE in the channel's
-unit.
+unit. Whether the log is one the model was fitted on, and whether it lies within the
+model's fitted ranges, is :mod:`pneuhaptic.ident.compare_checks`.
 """
 
 from __future__ import annotations
@@ -31,10 +34,12 @@ from ..models.flow import FlowMap
 from ..models.force import ForceModel
 from ..models.second_order import SecondOrderModel
 from ..units import STANDARD_ATMOSPHERE_PSIA
+from .base import LogInput, as_frame
 from .flow import PowerFlowModel
 
 __all__ = ["Comparison", "ModelKind", "compare", "compare_flow", "compare_force", "compare_sweep",
-           "fit_percent", "load_model", "required_columns"]
+           "contact_mask", "fit_percent", "load_model", "required_columns"]
+
 
 ModelKind = Literal["force", "flow", "sweep"]
 """What a model file holds: eq. 4, a flow map (eqs. 6-7) or eq. 8."""
@@ -174,7 +179,7 @@ def required_columns(kind: ModelKind, raw: dict[str, Any]) -> list[str]:
 
 
 def compare_force(model: ForceModel, frame: pd.DataFrame) -> Comparison:
-    """Force [N] of a force log predicted from its z and P (finite rows).
+    """Force [N] of a force log predicted from its z and P (finite rows in contact, z > 0).
 
     Parameters
     ----------
@@ -188,8 +193,25 @@ def compare_force(model: ForceModel, frame: pd.DataFrame) -> Comparison:
     Comparison
     """
     z, p, f = (frame[c].to_numpy(float) for c in ("z_mm", "pressure_psi", "force_N"))
-    ok = np.isfinite(z) & np.isfinite(p) & np.isfinite(f)
+    ok = contact_mask(frame)
     return Comparison.of("force", "force_N", "N", _x(frame, ok), f[ok], model.predict(z[ok], p[ok]))
+
+
+def contact_mask(frame: pd.DataFrame) -> np.ndarray:
+    """The samples a force model is fitted on and compared with: finite and in contact (z > 0).
+
+    Parameters
+    ----------
+    frame : DataFrame, shape (n, ...)
+        Log with ``z_mm``, ``pressure_psi``, ``force_N``.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        As :meth:`pneuhaptic.ident.force.PolynomialForceModel.fit` selects them.
+    """
+    z, p, f = (frame[c].to_numpy(float) for c in ("z_mm", "pressure_psi", "force_N"))
+    return np.isfinite(z) & np.isfinite(p) & np.isfinite(f) & (z > 0)
 
 
 def compare_flow(fmap: FlowMap, frame: pd.DataFrame, *, valve: Literal["in", "out"],
@@ -250,7 +272,7 @@ def compare_sweep(model: SecondOrderModel, frame: pd.DataFrame) -> Comparison:
     return Comparison.of("sweep", "pressure_psi", "psi", t, y, y_hat)
 
 
-def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: pd.DataFrame, *,
+def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: LogInput, *,
             atmosphere_psia: float | None = None) -> Comparison:
     """Dispatch to :func:`compare_force`, :func:`compare_flow` or :func:`compare_sweep`.
 
@@ -262,8 +284,8 @@ def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: pd.DataFram
         From :func:`load_model`.
     raw : dict
         The model's JSON object (the flow map's atmosphere, supply, K and f_T).
-    frame : DataFrame
-        The held-out log in canonical columns.
+    frame : DataFrame, BenchLog or path
+        The log in canonical columns (read by :func:`pneuhaptic.ident.base.as_frame`).
     atmosphere_psia : float, optional
         Overrides the flow map's recorded atmosphere [psia].
 
@@ -271,6 +293,7 @@ def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: pd.DataFram
     -------
     Comparison
     """
+    frame, _ = as_frame(frame, required_columns(kind, raw))
     if kind == "force":
         return compare_force(model, frame)
     if kind == "flow":
@@ -279,3 +302,4 @@ def compare(kind: ModelKind, model: Any, raw: dict[str, Any], frame: pd.DataFram
                             supply_psig=float(raw.get("supply_psi") or 10.0),
                             lee_k=float(raw.get("K") or 271.0), f_t=float(raw.get("f_T") or 1.0))
     return compare_sweep(model, frame)
+

@@ -33,7 +33,7 @@ from ..errors import IdentificationError, NotFittedError, PneuhapticWarning
 from ..models.flow import FlowMap, FlowSelection
 from ..physics.lee import K_AIR, lohm_from_flow, temperature_factor
 from ..units import STANDARD_ATMOSPHERE_PSIA
-from .base import Estimator
+from .base import DEFAULT_SOURCE, Estimator, LogInput, as_frame
 from .bootstrap import DEFAULT_RESAMPLES
 from .flow_support import duty_band, fit_power, flow_blocks, flow_guards, flow_intervals, settling_mask
 from .force_support import check_range
@@ -197,12 +197,12 @@ class PowerFlowModel(Estimator[FlowMap]):
             out += (use,)
         return out
 
-    def fit(self, frame: pd.DataFrame, *, source: str = "log") -> PowerFlowModel:
+    def fit(self, frame: LogInput, *, source: str = DEFAULT_SOURCE) -> PowerFlowModel:
         """Fit the power model to a bench flow log.
 
         Parameters
         ----------
-        frame : DataFrame, shape (n, ...)
+        frame : DataFrame, shape (n, ...), BenchLog or path
             Flow log in canonical columns (:meth:`required_columns`).
         source : str
             Name of the data in error messages.
@@ -212,6 +212,7 @@ class PowerFlowModel(Estimator[FlowMap]):
         PowerFlowModel
             self, fitted.
         """
+        frame, source = as_frame(frame, source=source)
         check_range(source, "pressure_psi", frame["pressure_psi"].to_numpy(float), 500.0, "psi")
         check_range(source, "flow_lpm", frame["flow_lpm"].to_numpy(float), 1e4, "L/min")
         duty, lohm, sel, blocks = self.lohm_samples(frame, source=source, with_blocks=True)

@@ -132,6 +132,8 @@ class PolynomialForceModel(Estimator[ForceModel]):
         state = repr(self.model_) if hasattr(self, "model_") else "not fitted"
         return f"PolynomialForceModel(z_order={self.z_order}, p_order={self.p_order}): {state}"
 
+    fit_columns = ("z_mm", "pressure_psi", "force_N")
+
     def fit(self, z_mm: Any, p_psi: Any, f_n: Any, *, groups: Any = None,
             source: str = "data") -> PolynomialForceModel:
         """Least-squares fit on the samples in contact (z > 0).

@@ -38,7 +38,7 @@ from ..errors import IdentificationError, NotFittedError, ParameterError, Pneuha
 from ..models.force import PAPER_EQ4, ForceModel
 from ..models.volume import AIR_HEAT_CAPACITY_RATIO, VolumeFit
 from ..units import PA_PER_PSI, STANDARD_ATMOSPHERE_PSIA
-from .base import Estimator
+from .base import DEFAULT_SOURCE, Estimator, LogInput, as_frame
 from .force_support import check_range
 from .sealed_ode import theta_from_pressure, theta_from_volume
 
@@ -167,12 +167,12 @@ class SealedChamberModel(Estimator[VolumeFit]):
         return out
 
     # --------------------------------------------------------------------- fit
-    def fit(self, frame: pd.DataFrame, *, source: str = "log") -> SealedChamberModel:
+    def fit(self, frame: LogInput, *, source: str = DEFAULT_SOURCE) -> SealedChamberModel:
         """Fit V0 and the heat-transfer time to a sealed-compression log.
 
         Parameters
         ----------
-        frame : pandas.DataFrame
+        frame : pandas.DataFrame, BenchLog or path
             Columns ``time_s`` [s], ``z_mm`` [mm], ``pressure_psi`` [psi gauge]; optional
             ``segment`` (one sealed compression each, each starting at rest at z = 0) and
             ``duty_in_pct``/``duty_out_pct`` [%] (must be 0: sealed).
@@ -184,6 +184,7 @@ class SealedChamberModel(Estimator[VolumeFit]):
         SealedChamberModel
             self, fitted.
         """
+        frame, source = as_frame(frame, source=source)
         z_all = frame["z_mm"].to_numpy(float) if "z_mm" in frame.columns else np.zeros(0)
         z_meas = float(np.nanmax(z_all)) if z_all.size else 0.0
         z_ws = max(z_meas, float(self.force_model.z_range_mm[1]))

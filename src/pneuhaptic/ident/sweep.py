@@ -198,6 +198,8 @@ class SecondOrderFit(Estimator[SecondOrderModel]):
             raise IdentificationError(f"{source}: the fitted eq. 8 is not usable ({exc})") from None
         return self
 
+    fit_columns = ("time_s", "pressure_des_psi", "pressure_psi")
+
     def fit(self, t: Any, ref: Any, out: Any, *, method: SweepMethod | None = None,
             source: str = "sweep") -> SecondOrderFit:
         """Estimate the response from time series and fit eq. 8.

@@ -33,7 +33,7 @@ from scipy import optimize
 
 from ..errors import IdentificationError, NotFittedError
 from ..models.valve import ValveDelay
-from .base import Estimator
+from .base import DEFAULT_SOURCE, Estimator, LogInput, as_frame
 
 
 def _ramp_shape(tt: np.ndarray, td: np.ndarray, t_open: np.ndarray) -> np.ndarray:
@@ -161,12 +161,12 @@ class ValveDelayModel(Estimator[ValveDelay]):
         td, t_open = _ramp_onset(t[k:k + ke + 1] - t_step, y[:ke + 1], crossing)
         return td, crossing, band, t_open
 
-    def fit(self, frame: pd.DataFrame, *, source: str = "log") -> ValveDelayModel:
+    def fit(self, frame: LogInput, *, source: str = DEFAULT_SOURCE) -> ValveDelayModel:
         """Measure the dead time of every step in a step-test log.
 
         Parameters
         ----------
-        frame : pandas.DataFrame
+        frame : pandas.DataFrame, BenchLog or path
             Columns ``time_s`` [s], ``pressure_psi`` [psi gauge] and ``duty_in_pct`` or
             ``duty_out_pct`` [%]; optional ``segment`` (one step each).
         source : str
@@ -177,6 +177,7 @@ class ValveDelayModel(Estimator[ValveDelay]):
         ValveDelayModel
             self, fitted.
         """
+        frame, source = as_frame(frame, source=source)
         missing = [c for c in self.required_columns() if c not in frame.columns]
         if missing:
             raise IdentificationError(f"{source}: missing column(s) {', '.join(missing)}; a step "

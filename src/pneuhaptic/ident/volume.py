@@ -92,6 +92,8 @@ class VolumeModel(Estimator[VolumeFit]):
                 f"atmosphere_psia={self.atmosphere_psia:g}, area_margin={self.area_margin:g}, "
                 f"force_model={self.force_model!r}): {state}")
 
+    fit_columns = ("z_mm", "pressure_psi")
+
     def fit(self, z_mm: Any, p_psi: Any, *, source: str = "log") -> VolumeModel:
         """Fit from the samples of a sealed compression.
 

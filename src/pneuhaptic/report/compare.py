@@ -1,11 +1,21 @@
-"""The ``compare`` figure: a held-out log's channel and a model's prediction of it."""
+"""The ``compare`` figure: a log's channel and a model's prediction of it, with the residual.
+
+The upper panel draws the prediction first and the measurement on top of it; the lower one
+the residual (measured - predicted). The title names the model, what the log is to the
+model (:data:`pneuhaptic.ident.compare_checks.ROLE_WORDS`: the fitted log, a consistency
+check, or a held-out log, a validation) and the fit.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
+
+from ..ident.compare_checks import ROLE_WORDS
+from ..io.benchlog import ColumnUnit
 
 MEASURED_COLOR = "#ff8c1a"
 PREDICTED_COLOR = "#222222"
@@ -13,8 +23,32 @@ PREDICTED_COLOR = "#222222"
 _KIND_TITLE = {"force": "eq. 4 force model", "flow": "flow map (eqs. 6-7)", "sweep": "eq. 8 pressure loop"}
 
 
-def plot_compare(ax: Axes, comparison: Any, *, title: str | None = None, max_points: int = 20000) -> Axes:
-    """Draw the measured channel and its prediction over time, with the fit in the legend.
+def compare_title(comparison: Any, role: str = "unknown") -> str:
+    """``"eq. 4 force model on the held-out log (validation): fit 91.3 %"``.
+
+    Parameters
+    ----------
+    comparison : pneuhaptic.ident.compare.Comparison
+        The scored prediction.
+    role : {"fitted", "held-out", "unknown"}
+        What the log is to the model (:func:`pneuhaptic.ident.compare_checks.provenance`).
+
+    Returns
+    -------
+    str
+    """
+    c = comparison
+    return (f"{_KIND_TITLE.get(c.kind, c.kind)} on the {ROLE_WORDS.get(role, role)}: "
+            f"fit {c.fit_pct:.1f} %")
+
+
+def _thin(n: int, max_points: int) -> int:
+    return max(1, int(np.ceil(n / max_points)))
+
+
+def plot_compare(ax: Axes, comparison: Any, *, title: str | None = None, role: str = "unknown",
+                 max_points: int = 20000) -> Axes:
+    """Draw the prediction and, on top of it, the measured channel over time.
 
     Parameters
     ----------
@@ -24,7 +58,9 @@ def plot_compare(ax: Axes, comparison: Any, *, title: str | None = None, max_poi
         ``x`` (time [s] or sample), ``measured`` and ``predicted`` (in ``unit``),
         ``channel``, ``kind``, ``fit_pct`` [%], ``rmse``.
     title : str, optional
-        Axes title (default: the model and its fit).
+        Axes title (default: :func:`compare_title`).
+    role : {"fitted", "held-out", "unknown"}
+        What the log is to the model, for the default title.
     max_points : int
         At most this many samples are drawn (evenly thinned).
 
@@ -34,14 +70,71 @@ def plot_compare(ax: Axes, comparison: Any, *, title: str | None = None, max_poi
         ``ax``.
     """
     c = comparison
-    step = max(1, int(np.ceil(c.measured.size / max_points)))
+    step = _thin(c.measured.size, max_points)
     x = c.x[::step]
-    ax.plot(x, c.measured[::step], ".", ms=1.5, color=MEASURED_COLOR, label=f"measured {c.channel}")
-    ax.plot(x, c.predicted[::step], "-", lw=1.0, color=PREDICTED_COLOR,
-            label=f"predicted: fit {c.fit_pct:.1f} %, RMSE {c.rmse:.3g} {c.unit}")
+    ax.plot(x, c.predicted[::step], "-", lw=1.0, color=PREDICTED_COLOR, zorder=2,
+            label=f"predicted (RMSE {c.rmse:.3g} {c.unit})")
+    ax.plot(x, c.measured[::step], ".", ms=1.5, color=MEASURED_COLOR, zorder=3, label="measured")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel(f"{c.channel} [{c.unit}]")
-    ax.set_title(title or f"{_KIND_TITLE.get(c.kind, c.kind)} on a held-out log")
-    ax.legend(loc="best", fontsize="small")
+    ax.set_ylabel(ColumnUnit.of(c.channel).label or f"{c.channel} [{c.unit}]")
+    ax.set_title(title or compare_title(c, role), fontsize="medium")
+    ax.legend(loc="best", fontsize="small", markerscale=6)
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def plot_residual(ax: Axes, comparison: Any, *, max_points: int = 20000) -> Axes:
+    """Draw the residual (measured - predicted) over time.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    comparison : pneuhaptic.ident.compare.Comparison
+        The scored prediction.
+    max_points : int
+        At most this many samples are drawn.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
+    c = comparison
+    step = _thin(c.measured.size, max_points)
+    ax.axhline(0.0, color=PREDICTED_COLOR, lw=0.8)
+    ax.plot(c.x[::step], (c.measured - c.predicted)[::step], ".", ms=1.5, color=MEASURED_COLOR)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"residual [{c.unit}]")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def compare_figure(comparison: Any, path: str | Path, *, role: str = "unknown") -> Path:
+    """Write the overlay and residual panels (PNG or SVG, by the suffix).
+
+    Parameters
+    ----------
+    comparison : pneuhaptic.ident.compare.Comparison
+        The scored prediction.
+    path : str or Path
+        The figure file.
+    role : {"fitted", "held-out", "unknown"}
+        What the log is to the model (the title).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from matplotlib.figure import Figure
+
+    from .figures import save_figure
+
+    fig = Figure(figsize=(8, 5.5), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    plot_compare(top, comparison, role=role)
+    top.set_xlabel("")
+    plot_residual(bottom, comparison)
+    save_figure(fig, path, layout=False)
+    return Path(path)
