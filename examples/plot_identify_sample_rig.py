@@ -10,6 +10,9 @@ the models a force controller uses.
 """
 
 # %%
+from pathlib import Path
+
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -81,3 +84,9 @@ for level in (0, 4, 8):
     ax.plot(force_log["z_mm"][rows], force_log["force_N"][rows], ".", ms=1, alpha=0.3)
     ax.plot(z, force.predict(z, np.full_like(z, level)), "k-", lw=1)
 ax.set(xlabel="compression z [mm]", ylabel="force F [N]", title="Sample rig: eq. 4 fit")
+
+out = Path("plot_identify_sample_rig.png")
+fig.savefig(out, dpi=120, bbox_inches="tight")
+print(f"figure -> {out.resolve()}")
+if matplotlib.get_backend().lower() not in ("agg", "pdf", "ps", "svg", "cairo", "template"):
+    plt.show()

@@ -13,6 +13,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -57,3 +58,9 @@ ax.plot(gravel.z_mm, gravel.force_n, "k-", label="gravel (desired)")
 ax.plot(frame["z_mm"], frame["force_N"], color="tab:orange", lw=0.8, label=f"twin at {rate:g} mm/s")
 ax.set(xlabel="compression z [mm]", ylabel="force F [N]")
 ax.legend()
+
+out = Path("plot_new_terrain_curve.png")
+fig.savefig(out, dpi=120, bbox_inches="tight")
+print(f"figure -> {out.resolve()}")
+if matplotlib.get_backend().lower() not in ("agg", "pdf", "ps", "svg", "cairo", "template"):
+    plt.show()

@@ -124,5 +124,8 @@ def test_plot_compare_returns_its_axes():
     ax = Figure().add_subplot()
     c = Comparison.of("force", "force_N", "N", np.arange(5.0), np.arange(5.0), np.arange(5.0) + 0.1)
     assert plot_compare(ax, c) is ax
-    assert "fit" in ax.get_legend().get_texts()[1].get_text()
+    assert "fit" in ax.get_title()
+    # the measurement is drawn on top of the prediction
+    predicted, measured = ax.lines  # drawn in this order
+    assert measured.get_label() == "measured" and measured.get_zorder() > predicted.get_zorder()
     assert PAPER_EQ4.predict(1.0, 1.0) > 0

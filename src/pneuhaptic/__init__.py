@@ -15,8 +15,8 @@ __all__ = ["BenchLog", "__version__"]
 
 def __getattr__(name: str) -> object:
     """``pneuhaptic.BenchLog``, imported on first use (importing the package stays free)."""
-    if name == "BenchLog":
-        from .io.benchlog import BenchLog
+    if name == "BenchLog":  # by name, so that the package root stays below every layer
+        from importlib import import_module
 
-        return BenchLog
+        return import_module(".io.benchlog", __name__).BenchLog
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

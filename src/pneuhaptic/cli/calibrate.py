@@ -12,8 +12,8 @@ from typing import Any
 
 from ..errors import PneuhapticError
 from .checks import check_out
-from .common import emit_json, info, load_params
-from .options import add_atmosphere_arg, add_json_arg, add_params_arg, add_sensor_range_arg
+from .common import emit_json, info, load_params, number
+from .options import add_json_arg, add_params_arg, add_reading_args, read_paths, subtract_tare
 
 #: Experiment -> (flag, columns it needs, experiment name of the range checks).
 LOG_FLAGS: dict[str, tuple[str, list[str], Any]] = {
@@ -26,6 +26,9 @@ LOG_FLAGS: dict[str, tuple[str, list[str], Any]] = {
     "holdout": ("--holdout", ["time_s", "z_mm", "force_N", "pressure_psi", "duty_in_pct",
                               "duty_out_pct"], None),
 }
+
+
+FLAG_OF = {name: flag for name, (flag, _, _) in LOG_FLAGS.items()}
 
 
 def add_parser(sub: Any) -> None:
@@ -58,8 +61,10 @@ def add_parser(sub: Any) -> None:
                    help="a tracking log not fitted: the calibrated twin predicts its force")
     add_params_arg(p, "starting twin (default: the paper's bench); sets sample rate and meter range",
                    metavar="START.toml")
-    add_sensor_range_arg(p)
-    add_atmosphere_arg(p)
+    add_reading_args(p)
+    p.add_argument("--supply-psi", type=number(unit="psi", lo=0.0, lo_open=True, hi=150.0), default=10.0,
+                   help="supply gauge pressure [psi] of the regulated tests (force, flow, sweep) "
+                        "when a log has no supply_psi column; a log reading above it is refused")
     p.add_argument("--out", required=True, metavar="twin.toml",
                    help="calibrated twin (TOML that --params accepts)")
     p.add_argument("--report", metavar="DIR", help="write the overlay figures and index.html here")
@@ -83,18 +88,39 @@ def check(args: argparse.Namespace) -> None:
 
 
 def _read(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, str]]:
-    from ..io.logs import read_log
-    from ..io.readings import parse_sensor_ranges
-
-    ranges = parse_sensor_ranges(args.sensor_range)
+    """Every log read with the shared reading options (the same rules as identify and compare)."""
     logs, sources = {}, {}
     for name, (_, required, experiment) in LOG_FLAGS.items():
         path = getattr(args, name)
         if path:
-            logs[name] = read_log(path, required=required, atmosphere_psia=args.p_atm_psia,
-                                  experiment=experiment, sensor_ranges=ranges)
+            frame = read_paths(args, [path], required, experiment=experiment, supply_psi=args.supply_psi)
+            if "force_N" in required:
+                frame = subtract_tare(args, frame, str(path))
+            logs[name] = frame.drop(columns=["source"])
             sources[name] = str(path)
     return logs, sources
+
+
+def precheck(logs: dict[str, Any], sources: dict[str, str]) -> None:
+    """Checks of each log that take seconds, before the fit that takes minutes.
+
+    The force log must give a usable eq. 4 (:class:`~pneuhaptic.ident.force.PolynomialForceModel`'s
+    degenerate and poor-fit gates, no bootstrap); every log must cut into replays at the
+    starting twin's sample rate (done by the calibration's first step, which names the file).
+
+    Parameters
+    ----------
+    logs : dict
+        Experiment -> log frame.
+    sources : dict
+        Experiment -> file.
+    """
+    if "force" in logs:
+        from ..ident.force import PolynomialForceModel
+
+        f = logs["force"]
+        PolynomialForceModel(n_resamples=0).fit(f["z_mm"], f["pressure_psi"], f["force_N"],
+                                                source=f"{sources['force']} (--force)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -110,9 +136,17 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    import time
+
+    t0 = time.perf_counter()
     logs, sources = _read(args)  # a bad log is refused before the twin's libraries load
+    precheck(logs, sources)
     start = load_params(args.params)
-    from ..workflows.calibrate import calibrate
+    from ..workflows.calibrate import calibrate, replays_of
+
+    replays_of(logs, start, sources)  # the sample rate of every log, named by file
+    info(f"checked {len(logs)} log(s) in {time.perf_counter() - t0:.1f} s: "
+         + ", ".join(f"{FLAG_OF[k]} {sources[k]}" for k in logs))
 
     cal = calibrate(logs, start=start, sources=sources, progress=info)
     cal.params.save(args.out)
