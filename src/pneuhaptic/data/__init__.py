@@ -16,6 +16,14 @@ SAMPLE_RIG_FILES: tuple[str, ...] = ("force.csv", "flow_out.csv", "flow_in.csv",
 """The sample rig's logs: quasi-static force tests, outlet and inlet flow tests, a sealed
 compression and a 40 Hz PWM pressure sweep."""
 
+CALIBRATE_FILES: dict[str, str] = {"--force": "calibrate_force.parquet",
+                                   "--volume": "calibrate_volume.parquet",
+                                   "--flow-in": "calibrate_flow_in.parquet",
+                                   "--flow-out": "calibrate_flow_out.parquet",
+                                   "--sweep": "calibrate_sweep.parquet"}
+"""The logs ``pneuhaptic calibrate`` reads, by flag: the same twin's quick protocols at its
+1 kHz with the columns calibrate replays (regulated levels, segments, duty commands)."""
+
 
 def sample_rig_dir() -> Path:
     """Folder with the sample rig's logs (:data:`SAMPLE_RIG_FILES`).
