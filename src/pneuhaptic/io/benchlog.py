@@ -8,13 +8,16 @@ rule applies: unit suffixes, ``--columns``, sensor ranges, gauge or absolute at 
 DataFrame (:meth:`BenchLog.from_frame`) or arrays (:meth:`BenchLog.from_arrays`);
 :meth:`~BenchLog.resample`, :meth:`~BenchLog.select` and :meth:`~BenchLog.plot` keep the
 units. Estimators of :mod:`pneuhaptic.ident` and ``compare`` accept a BenchLog wherever
-they accept a path or a DataFrame (:func:`pneuhaptic.ident.base.as_frame`).
+they accept a path or a DataFrame (:func:`pneuhaptic.ident.base.as_frame`). Each column's
+unit is a :class:`~pneuhaptic.io.column_units.ColumnUnit`.
+
+Long module: one class, with its three constructors, its access at the edge and in SI, and
+its resampling, selection and plot, which share the SI columns and their units.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
@@ -22,13 +25,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import LogFormatError
-from ..units import PA_PER_PSI
-from .columns import DEFAULT_ATMOSPHERE_PSIA, Experiment, canonical_name, unit_suffix
+from .column_units import ColumnUnit
+from .columns import DEFAULT_ATMOSPHERE_PSIA, Experiment, canonical_name
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["BenchLog", "ColumnUnit", "ExperimentType"]
+__all__ = ["BenchLog", "ColumnUnit", "ExperimentType"]  # ColumnUnit: from .column_units
 
 ExperimentType = Literal["force", "flow", "sealed", "step", "sweep", "closed-loop", "open-loop"]
 """What a log records: quasi-static force tests, valve flow tests, a sealed compression,
@@ -38,83 +41,6 @@ valve step responses, a pressure sweep, a closed-loop (controller) run or an ope
 _CHECKED: dict[str, Experiment | None] = {"force": "force", "flow": "flow", "sweep": "sweep",
                                           "sealed": "volume", "step": None, "closed-loop": None,
                                           "open-loop": None}
-
-# canonical suffix -> (unit at the edge, SI unit, factor edge -> SI, SI suffix)
-_SI: dict[str, tuple[str, str, float, str]] = {
-    "_s": ("s", "s", 1.0, "_s"),
-    "_mm": ("mm", "m", 1e-3, "_m"),
-    "_psi": ("psi", "Pa", PA_PER_PSI, "_Pa"),
-    "_N": ("N", "N", 1.0, "_N"),
-    "_lpm": ("L/min", "m^3/s", 1e-3 / 60.0, "_m3_s"),
-    "_pct": ("%", "1", 1e-2, "_frac"),
-}
-
-#: Quantities in words for axis labels, by column base.
-_WORDS: dict[str, str] = {
-    "time": "time", "z": "compression", "z_des": "desired compression",
-    "pressure": "bladder pressure (gauge)", "pressure_des": "desired pressure (gauge)",
-    "supply": "supply pressure (gauge)", "force": "force", "force_des": "desired force",
-    "flow": "flow (standard)", "duty_in": "inlet valve duty", "duty_out": "outlet valve duty",
-}
-
-
-@dataclass(frozen=True)
-class ColumnUnit:
-    """A column's unit at the edge and in SI.
-
-    Attributes
-    ----------
-    column : str
-        The column in the log convention (``"z_mm"``).
-    unit : str
-        Its unit at the edge (``"mm"``; ``""`` for a label such as ``source``).
-    si_unit : str
-        The SI unit it is held in (``"m"``; ``"1"`` for a fraction).
-    to_si : float
-        Factor from ``unit`` to ``si_unit`` [-].
-    """
-
-    column: str
-    unit: str
-    si_unit: str
-    to_si: float
-
-    @classmethod
-    def of(cls, column: str) -> ColumnUnit:
-        """The unit of a column in the log convention (read from its suffix).
-
-        Parameters
-        ----------
-        column : str
-            Canonical column name (``"pressure_psi"``); a name without an understood unit
-            suffix is a label (unit ``""``, held as it is).
-
-        Returns
-        -------
-        ColumnUnit
-        """
-        suffix = unit_suffix(column)
-        if suffix in _SI and canonical_name(column)[0] == column:
-            unit, si, factor, _ = _SI[suffix]
-            return cls(column, unit, si, factor)
-        return cls(column, "", "", 1.0)
-
-    @property
-    def base(self) -> str:
-        """The column without its unit suffix (``"duty_in"``)."""
-        return self.column[: -len(unit_suffix(self.column))] if self.unit else self.column
-
-    @property
-    def si_column(self) -> str:
-        """The column's name in SI (``"z_m"``, ``"pressure_Pa"``, ``"flow_m3_s"``)."""
-        return self.base + _SI[unit_suffix(self.column)][3] if self.unit else self.column
-
-    @property
-    def label(self) -> str:
-        """An axis label in words with the unit (``"compression [mm]"``)."""
-        words = _WORDS.get(self.base, self.base.replace("_", " "))
-        return f"{words} [{self.unit}]" if self.unit else words
-
 
 def _experiment(value: str | None) -> ExperimentType | None:
     if value is not None and value not in get_args(ExperimentType):

@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from ..ident.compare_checks import ROLE_WORDS
-from ..io.benchlog import ColumnUnit
+from ..io.column_units import ColumnUnit
 
 MEASURED_COLOR = "#ff8c1a"
 PREDICTED_COLOR = "#222222"
