@@ -68,7 +68,7 @@ class BenchLog:
     Examples
     --------
     >>> log = BenchLog.from_arrays({"time_s": [0.0, 0.01, 0.02], "z_mm": [0.0, 1.0, 2.0]})
-    >>> log.sample_rate_hz, log.si("z_mm")[-1], log.units["z_mm"].label
+    >>> log.sample_rate_hz, float(log.si("z_mm")[-1]), log.units["z_mm"].label
     (100.0, 0.002, 'compression [mm]')
     """
 
