@@ -16,7 +16,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pneuhaptic import paper
+from pneuhaptic import BenchLog, paper
 from pneuhaptic.data import sample_rig_dir
 from pneuhaptic.ident.flow import PowerFlowModel
 from pneuhaptic.ident.force import PolynomialForceModel
@@ -32,12 +32,14 @@ rig = sample_rig_dir()
 # Force model (eq. 4)
 # -------------------
 # Quasi-static compressions at regulated pressures: columns ``z_mm``, ``pressure_psi``
-# (gauge), ``force_N``.
+# (gauge), ``force_N``. A :class:`~pneuhaptic.io.benchlog.BenchLog` keeps the log's units,
+# sample rate, experiment and file; every estimator's ``fit_log`` takes it (or a path, or a
+# DataFrame).
 
 # %%
-force_log = read_log(rig / "force.csv", required=["z_mm", "pressure_psi", "force_N"])
-force = PolynomialForceModel().fit(force_log["z_mm"], force_log["pressure_psi"],
-                                   force_log["force_N"]).model_
+force_log = BenchLog.read(rig / "force.csv", experiment="force")
+print(force_log)
+force = PolynomialForceModel().fit_log(force_log).model_
 for name, value in force.coefficients.items():
     print(f"{name:>4}: {value:9.4g}   (paper {paper.EQ4_COEFFICIENTS[name]:9.4g})")
 print(f"R^2 = {force.r2:.4f} (paper {paper.EQ4_R2})")
@@ -47,10 +49,8 @@ print(f"R^2 = {force.r2:.4f} (paper {paper.EQ4_R2})")
 # -------------------------------
 
 # %%
-outlet = PowerFlowModel("out").fit(read_log(rig / "flow_out.csv",
-                                            required=["pressure_psi", "flow_lpm", "duty_out_pct"]))
-inlet = PowerFlowModel("in").fit(read_log(rig / "flow_in.csv",
-                                          required=["pressure_psi", "flow_lpm", "duty_in_pct"]))
+outlet = PowerFlowModel("out").fit(BenchLog.read(rig / "flow_out.csv", experiment="flow"))
+inlet = PowerFlowModel("in").fit(BenchLog.read(rig / "flow_in.csv", experiment="flow"))
 print(f"outlet: DC = {outlet.a_:.0f} L^-{outlet.b_:.3f} + {outlet.c_:.1f} %")
 print(f"inlet:  DC = {inlet.a_:.0f} L^-{inlet.b_:.3f} + {inlet.c_:.1f} %")
 sealed = read_log(rig / "volume.csv", required=["z_mm", "pressure_psi"])
