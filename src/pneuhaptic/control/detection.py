@@ -337,6 +337,8 @@ DETECTION_TIMES: dict[str, tuple[float | None, str]] = {
     "leak": (None, "mass balance, once the leak exceeds the uncertainty of the commanded "
              "flow (holds, inflation: 0.1-0.7 s for 1000-3000 Lohm); while venting it is "
              "an extra outflow within the uncertainty, and the force loop compensates it"),
+    "relief_stuck_closed": (None, "latent: the software cannot see the relief valve"),
+    "relief_reduced": (None, "latent: the software cannot see the relief valve's capacity"),
     "force_noise": (None, "not a fault to the controller: the 40 Hz filter and the dead zone "
                     "absorb it"),
     "pressure_noise": (None, "not a fault to the controller: within the mass balance's "

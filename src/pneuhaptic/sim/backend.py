@@ -238,7 +238,7 @@ class TwinBackend:
         if person_on_device:  # every loop on the twin (Python, emulated device, C in the loop)
             from .protection import check_run
 
-            check_run(params, profile, float(self.aprm[ACT_P_HARD]) / PA_PER_PSI)
+            check_run(params, profile, float(self.aprm[ACT_P_HARD]) / PA_PER_PSI, setup.faults)
         self.prm, self.setup, self.y, self.vs, self.pwm, self.n_ticks = prepare(
             params, profile, setup, duration_s)
         self.kt, self.kz = profile.t_s, profile.z_m
@@ -298,6 +298,9 @@ class TwinBackend:
     def run(self, controller: PythonController) -> np.ndarray:
         """Run all ticks with a Python controller through the one tick function.
 
+        The controller gets a copy of the readings each tick; the actuator layer and the log
+        use the tick's own.
+
         Parameters
         ----------
         controller : callable
@@ -308,9 +311,14 @@ class TwinBackend:
         ndarray, shape (n_ticks, LOG.size)
             The log.
         """
+        # the controller reads its own copy: what it writes into it changes neither what the
+        # actuator layer acts on nor what the log records (both keep the tick's readings)
+        view = MEAS.zeros()
+
         def step(t: float, meas: np.ndarray, cparams: np.ndarray, cstate: np.ndarray,
                  out: np.ndarray) -> None:
-            controller(t, meas, out)
+            view[:] = meas
+            controller(t, view, out)
 
         empty = np.zeros(0)
         tick.py_func(self.k, self.n_ticks - self.k, self.prm, self.setup, self.aprm, self.kt,

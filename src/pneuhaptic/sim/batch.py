@@ -178,7 +178,7 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
         n_ticks = nt
         act = bench_actuator(p) if actuators is None else np.asarray(actuators[i], float)
         if person_on_device:  # as simulate: against this bladder's own hard limit
-            check_run(p, profile, float(act[_P_HARD]) / PA_PER_PSI)
+            check_run(p, profile, float(act[_P_HARD]) / PA_PER_PSI, setup.faults)
         prms.append(prm)
         sts.append(st)
         y0s.append(y)

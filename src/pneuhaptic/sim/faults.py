@@ -56,7 +56,14 @@ KINDS: dict[str, tuple[int, str, float, float, str]] = {
     "leak": (K.F_LEAK, "Lohm", 3000.0, 1.0, "a leak from the bladder to atmosphere"),
     "power_loss": (K.F_POWER_LOSS, "-", 0.0, 1.0,
                    "valve power lost: every valve de-energised (normally closed: sealed)"),
+    "relief_stuck_closed": (K.F_RELIEF_CLOSED, "-", 0.0, 1.0,
+                            "relief valve stuck shut: passes nothing (latent until needed)"),
+    "relief_reduced": (K.F_RELIEF_REDUCED, "fraction", 0.25, 1.0,
+                       "relief valve clogged: passes this fraction (0-1) of its rated flow"),
 }
+RELIEF_FAULTS = {"relief_stuck_closed", "relief_reduced"}
+"""Faults of the relief valve itself (the protection gate counts them,
+:func:`pneuhaptic.sim.protection.assess`)."""
 SENSOR_FAULTS = {"force_dropout", "pressure_dropout", "force_stuck", "pressure_stuck",
                  "force_drift", "pressure_drift", "stale"}
 
@@ -93,6 +100,9 @@ class Fault:
             raise ParameterError(f"fault {self.kind}: value {self.value!r} must be finite")
         if self.kind == "leak" and self.value is not None and self.value <= 0:
             raise ParameterError(f"fault leak: {self.value!r} Lohm must be > 0")
+        if self.kind == "relief_reduced" and self.value is not None and not 0 <= self.value < 1:
+            raise ParameterError(f"fault relief_reduced: {self.value!r} is the fraction of the "
+                                 "rated flow the relief valve still passes: expected 0 <= value < 1")
 
     @property
     def end_s(self) -> float:
@@ -175,6 +185,7 @@ DETECTED_BY = {
     "inlet_stuck_open": ST_MASS_BALANCE, "inlet_stuck_closed": ST_MASS_BALANCE,
     "outlets_stuck_open": ST_MASS_BALANCE, "outlets_stuck_closed": ST_MASS_BALANCE,
     "supply_loss": ST_MASS_BALANCE, "leak": ST_MASS_BALANCE, "power_loss": ST_MASS_BALANCE,
+    "relief_stuck_closed": 0, "relief_reduced": 0,
 }
 """The check expected to detect each kind (``expected`` in :func:`events`)."""
 
@@ -202,15 +213,19 @@ def events(time_s: np.ndarray, status: np.ndarray, faults: Sequence[Fault]) -> l
     """
     out = []
     st = status.astype(np.int64)
+    # a detection is a fault bit that rises: a bit already set when a fault starts (an
+    # earlier fault's detection) is not credited to it
+    flags = st & FAULT_BITS
+    rising = flags & ~np.concatenate([np.zeros(1, dtype=np.int64), flags[:-1]])
     for f in faults:
         ev = f.to_dict()
         ev["onset_s"] = f.start_s
         after = time_s >= f.start_s - 1e-9
-        hit = np.flatnonzero(after & ((st & FAULT_BITS) != 0))
+        hit = np.flatnonzero(after & (rising != 0))
         ev["detected_s"] = float(time_s[hit[0]]) if hit.size else None
         ev["latency_s"] = (ev["detected_s"] - f.start_s) if hit.size else None
-        first = int(st[hit[0]]) if hit.size else 0
-        ev["detected_by"] = [n for n, b in STATUS_BITS.items() if first & FAULT_BITS & b]
+        first = int(rising[hit[0]]) if hit.size else 0
+        ev["detected_by"] = [n for n, b in STATUS_BITS.items() if first & b]
         ev["expected"] = bool(first & DETECTED_BY.get(f.kind, 0))
         safe = np.flatnonzero(after & ((st & ST_SAFE) != 0))
         ev["safe_state_s"] = float(time_s[safe[0]]) if safe.size else None
@@ -222,5 +237,10 @@ def events(time_s: np.ndarray, status: np.ndarray, faults: Sequence[Fault]) -> l
         if not hit.size:
             ev["note"] = DETECTION_TIMES[f.kind][1] if f.kind in DETECTION_TIMES else \
                 "not detected (see pneuhaptic.control.detection)"
+            held = int(flags[np.flatnonzero(after)[0]]) if after.any() else 0
+            if held:
+                ev["note"] += ("; the status already flagged " + ", ".join(
+                    n for n, b in STATUS_BITS.items() if held & b) + " when it started (an "
+                    "earlier detection), so no detection is credited to this fault")
         out.append(ev)
     return out

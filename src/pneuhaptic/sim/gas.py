@@ -54,8 +54,8 @@ GasConstants = namedtuple("GasConstants", [
     "dump_open", "reg_psia", "reg_lee", "meter_port"])
 """The plant and setup values the right-hand side reads, as one tuple of floats.
 
-Fields are the ``PLANT`` fields of the same (lower-case) name, the supply, leak and dump
-valve as active plant faults leave them, and the setup's regulator port and flow meter.
+Fields are the ``PLANT`` fields of the same (lower-case) name, the supply, leak, dump and
+relief valve as active plant faults leave them, and the setup's regulator port and flow meter.
 The kernels take this tuple rather than the arrays: an array passed to an inlined helper
 costs numba a reference-count increment and decrement per call, more than the helper's
 arithmetic in the integrator's inner loop (:func:`gas_constants` builds it).
@@ -63,7 +63,7 @@ arithmetic in the integrator's inner loop (:func:`gas_constants` builds it).
 
 
 @njit(cache=True, inline="always")
-def gas_constants(prm, setup, p_sup_psia, lee_leak, dump_open):
+def gas_constants(prm, setup, p_sup_psia, lee_leak, dump_open, lee_relief):
     """The :data:`GasConstants` of a plant and setup.
 
     Parameters
@@ -72,9 +72,10 @@ def gas_constants(prm, setup, p_sup_psia, lee_leak, dump_open):
         Plant parameters.
     setup : ndarray
         Setup array (layout ``SETUP``).
-    p_sup_psia, lee_leak, dump_open : float
-        Supply [psia], leak ``2 K f_T / L`` [SLPM/psi] and dump valve state (1 open) as
-        the active plant faults leave them (``prm``'s own values without faults).
+    p_sup_psia, lee_leak, dump_open, lee_relief : float
+        Supply [psia], leak ``2 K f_T / L`` [SLPM/psi], dump valve state (1 open) and
+        relief valve ``2 K f_T / L`` [SLPM/psi] as the active plant faults leave them
+        (``prm``'s own values without faults).
     """
     return GasConstants(
         p_atm=prm[P.P_ATM], t_amb=prm[P.T_AMB], n_poly=prm[P.N_POLY],
@@ -85,7 +86,7 @@ def gas_constants(prm, setup, p_sup_psia, lee_leak, dump_open):
         lee_in=prm[P.LEE_IN], lee_out1=prm[P.LEE_OUT1], lee_out2=prm[P.LEE_OUT2],
         p_exh_psia=prm[P.P_EXH_PSIA], p_atm_psia=prm[P.P_ATM_PSIA],
         relief_crack_psia=prm[P.RELIEF_CRACK_PSIA], relief_span_inv=prm[P.RELIEF_SPAN_INV],
-        lee_relief=prm[P.LEE_RELIEF], lee_dump=prm[P.LEE_DUMP], sup_on=prm[P.SUP_ON],
+        lee_relief=lee_relief, lee_dump=prm[P.LEE_DUMP], sup_on=prm[P.SUP_ON],
         sup_lin=prm[P.SUP_LIN], sup_quad=prm[P.SUP_QUAD], visco_k=prm[P.VISCO_K],
         visco_tau_inv=prm[P.VISCO_TAU_INV], robot_on=prm[P.ROBOT_ON], robot_k=prm[P.ROBOT_K],
         robot_cb_inv=prm[P.ROBOT_CB_INV], p_sup_psia=p_sup_psia, lee_leak=lee_leak,
@@ -103,7 +104,8 @@ def plant_constants(prm, setup):
     setup : ndarray
         Setup array (layout ``SETUP``).
     """
-    return gas_constants(prm, setup, prm[P.P_SUP_PSIA], prm[P.LEE_LEAK], prm[P.DUMP_OPEN])
+    return gas_constants(prm, setup, prm[P.P_SUP_PSIA], prm[P.LEE_LEAK], prm[P.DUMP_OPEN],
+                         prm[P.LEE_RELIEF])
 
 
 @njit(cache=True, inline="always")

@@ -5,7 +5,8 @@ ends and all knots of the compression profile are events, and the integrator (cl
 RK4 or Heun, steps of at most ``P.H_MAX``) lands exactly on each. Between events the
 right-hand side is smooth, so large steps stay accurate. Plant faults (valves stuck, supply
 loss, a leak, a power loss that de-energises every valve: the normally closed ones seal
-the bladder and an optional normally-open dump valve opens) act here; sensor faults in
+the bladder and an optional normally-open dump valve opens, the relief valve stuck shut or
+passing a fraction of its flow) act here; sensor faults in
 :mod:`pneuhaptic.sim.sensors`.
 
 With the compression as a plant state (planned, see :mod:`pneuhaptic.sim.layouts`),
@@ -34,6 +35,8 @@ from .layouts import (
     F_OUTLETS_CLOSED,
     F_OUTLETS_OPEN,
     F_POWER_LOSS,
+    F_RELIEF_CLOSED,
+    F_RELIEF_REDUCED,
     F_SUPPLY_LOSS,
     N_VALVES,
     STATE,
@@ -113,6 +116,7 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
             p_sup = prm[P.P_SUP_PSIA]
             lee_leak = prm[P.LEE_LEAK]
             dump_open = 0.0
+            lee_relief = prm[P.LEE_RELIEF]
             for i in range(n_fault):
                 b = S.SIZE + F.SIZE * i
                 t0 = setup[b + F.START_S]
@@ -142,7 +146,11 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                     p_sup = prm[P.P_ATM_PSIA]
                 elif kind == F_LEAK:
                     lee_leak = lee_coefficient(setup[b + F.VALUE], prm[P.K_GAS], prm[P.F_T])
-            g = gas_constants(prm, setup, p_sup, lee_leak, dump_open)
+                elif kind == F_RELIEF_CLOSED:
+                    lee_relief = 0.0
+                elif kind == F_RELIEF_REDUCED:  # VALUE: the fraction of its flow it passes
+                    lee_relief = min(lee_relief, prm[P.LEE_RELIEF] * setup[b + F.VALUE])
+            g = gas_constants(prm, setup, p_sup, lee_leak, dump_open, lee_relief)
         t_due = pwm[W.NEXT_START_S]
         for i in range(N_VALVES):
             for j in (VS.FALL_S, VS.PULL_S, VS.RELEASE_S, VS.RISE_S):

@@ -178,6 +178,7 @@ F_FORCE_NOISE, F_PRESSURE_NOISE, F_FORCE_DROPOUT, F_PRESSURE_DROPOUT = 1, 2, 3, 
 F_FORCE_STUCK, F_PRESSURE_STUCK, F_FORCE_DRIFT, F_PRESSURE_DRIFT, F_STALE = 5, 6, 7, 8, 9
 F_INLET_OPEN, F_INLET_CLOSED, F_OUTLETS_OPEN, F_OUTLETS_CLOSED = 10, 11, 12, 13
 F_SUPPLY_LOSS, F_LEAK, F_POWER_LOSS = 14, 15, 16
+F_RELIEF_CLOSED, F_RELIEF_REDUCED = 17, 18  # the relief valve stuck shut / passing a fraction
 
 METER_PORTS: dict[str, float] = {"none": 0.0, "inlet": 1.0, "outlet": 2.0}
 """``BenchSetup.flow_meter`` -> ``S.METER_PORT`` code."""

@@ -39,6 +39,18 @@ What must remove it, at ``P_lim``:
   alone passes it), and the software's vent, both outlets fully open (their Lee
   conductances added, to the exhaust), must pass ``Q_comp``.
 
+**A declared fault of the relief valve** (``relief_stuck_closed``, ``relief_reduced`` in
+the run's fault list): the relief valve counts only at the capacity the fault leaves it
+(0 or the declared fraction). If that alone no longer holds the worst case, the run is
+judged as a twin without one: the supply at or below the limit, and what is left must pass
+``Q_comp`` at the limit: the reduced relief valve, the software vent unless another
+declared fault disables it (outlets stuck closed, a power loss, or a pressure reading that
+is frozen, drifting or stale, which the overpressure vent trusts), and a normally-open
+dump valve (``dump_valve_lohm``) under a declared power loss. The double fault relief
+failed + inlet stuck open is therefore held by the regulator (the supply at or below the
+limit, so the inlet cannot push past it) and the software vent against the compression;
+on a supply above the limit it is refused.
+
 The fastest rate a twin accepts is the available flow less the inlet's, divided by the
 compression flow per mm/s. Default twin, 10 psig supply: 128 mm/s with its relief valve
 (40.0 SLPM), 81 mm/s on its outlets alone (25.3 SLPM); on a 30 psig supply with its relief
@@ -51,6 +63,7 @@ Bench procedures with no person on the device (the sealed volume test) skip the 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -255,8 +268,58 @@ def outlets_slpm(params: TwinParams, hard_limit_psig: float) -> float:
                                         e.atmosphere_psia + e.exhaust_psig, c2)))
 
 
+VENT_DISABLED_BY = frozenset({"outlets_stuck_closed", "power_loss", "pressure_stuck",
+                              "pressure_drift", "stale"})
+"""Declared faults after which the software vent is not counted (the outlets cannot open,
+or the overpressure check reads a frozen, drifting or stale pressure)."""
+
+
+def relief_fraction(faults: Sequence[Any] = ()) -> float:
+    """The fraction of the relief valve's rated flow that the declared faults leave it.
+
+    Parameters
+    ----------
+    faults : sequence of Fault
+        The run's faults (:class:`pneuhaptic.sim.faults.Fault`).
+
+    Returns
+    -------
+    float
+        1 without a relief fault, 0 stuck closed, the smallest declared fraction reduced.
+    """
+    frac = 1.0
+    for f in faults:
+        if f.kind == "relief_stuck_closed":
+            frac = 0.0
+        elif f.kind == "relief_reduced":
+            frac = min(frac, f.si_value)
+    return frac
+
+
+def dump_slpm(params: TwinParams, hard_limit_psig: float) -> float:
+    """The normally-open dump valve's flow at the limit, to atmosphere, when open [SLPM]
+    (0 without one).
+
+    Parameters
+    ----------
+    params : TwinParams
+    hard_limit_psig : float
+        [psi gauge].
+
+    Returns
+    -------
+    float
+    """
+    e = params.environment
+    if not math.isfinite(params.dump_valve_lohm):
+        return 0.0
+    return max(0.0, float(lee_flow_slpm(e.atmosphere_psia + hard_limit_psig, e.atmosphere_psia,
+                                        params.dump_valve_lohm, e.lee_k,
+                                        temperature_factor(e.temperature_f))))
+
+
 def assess(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
-           z_max_mm: float = AREA_RANGE_MM) -> Protection:
+           z_max_mm: float = AREA_RANGE_MM, faults: Sequence[Any] = ()) -> Protection:
     """The gate's figures, without refusing (:func:`check_protection` refuses).
 
     Parameters
@@ -270,6 +333,9 @@ def assess(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
     z_max_mm : float
         Deepest compression of the run [mm] (the contact area is the largest over
         ``0..max(z_max_mm, 20 mm)``).
+    faults : sequence of Fault
+        The run's declared faults; a fault of the relief valve reduces what it counts
+        (module docstring).
 
     Returns
     -------
@@ -286,6 +352,10 @@ def assess(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
     q_in = inlet_stuck_open_slpm(params, lim)
     need = q_in + q_comp
     at = f"at {rate_mm_s:.4g} mm/s"
+    frac = relief_fraction(faults) if r.fitted else 1.0
+    if r.fitted and frac < 1.0:
+        return _assess_failed_relief(params, lim, rate_mm_s, z_max_mm, faults, frac, per,
+                                     q_in, q_comp)
     if r.fitted:
         path, avail = "relief valve", relief_slpm(params, lim)
         max_rate = max(0.0, (avail - q_in) / per) if r.cracking_psig <= lim else 0.0
@@ -324,8 +394,54 @@ def assess(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
                       max_rate_mm_s=float(max_rate), ok=not reason, reason=reason)
 
 
+def _assess_failed_relief(params: TwinParams, lim: float, rate_mm_s: float, z_max_mm: float,
+                          faults: Sequence[Any], frac: float, per: float, q_in: float,
+                          q_comp: float) -> Protection:
+    """:func:`assess` under a declared fault of the relief valve (module docstring)."""
+    supply = params.environment.supply_psig
+    kinds = {f.kind for f in faults}
+    q_rel = frac * relief_slpm(params, lim)
+    fault = "stuck closed" if frac == 0 else f"reduced to {frac:g} of its flow"
+    at = f"at {rate_mm_s:.4g} mm/s"
+    need = q_in + q_comp
+    if q_rel >= need and params.relief_valve.cracking_psig <= lim:
+        path, avail, max_rate, reason = (f"relief valve ({fault})", q_rel,
+                                         max(0.0, (q_rel - q_in) / per), "")
+    else:
+        vent_off = sorted(kinds & VENT_DISABLED_BY)
+        q_vent = 0.0 if vent_off else outlets_slpm(params, lim)
+        q_dump = dump_slpm(params, lim) if "power_loss" in kinds else 0.0
+        avail = q_rel + q_vent + q_dump
+        parts = [f"relief valve ({fault}) {q_rel:.3g}",
+                 f"software vent {q_vent:.3g}" + (f" (disabled by {', '.join(vent_off)})"
+                                                  if vent_off else "")]
+        if "power_loss" in kinds:
+            parts.append(f"dump valve {q_dump:.3g}")
+        held = [n for n, q in (("relief valve", q_rel), ("software vent", q_vent),
+                               ("dump valve", q_dump)) if q > 0]
+        path = "failed relief valve: " + (" + ".join(held) if held else "nothing")
+        max_rate = avail / per if supply <= lim else 0.0
+        if supply > lim:
+            reason = (f"the relief valve is declared {fault} and the supply {supply:g} psig "
+                      f"exceeds the hard limit {lim:g} psig: an inlet stuck open passes "
+                      f"{q_in:.3g} SLPM at the limit, which only a working relief valve holds "
+                      f"(it now passes {q_rel:.3g} SLPM); expected a supply <= {lim:g} psig")
+        elif avail < q_comp:
+            reason = (f"the relief valve is declared {fault}: at the hard limit {lim:g} psig "
+                      f"{' + '.join(parts)} = {avail:.3g} SLPM; the compression {at} requires "
+                      f"{q_comp:.3g} SLPM: they hold at most {max_rate:.3g} mm/s")
+        else:
+            reason = ""
+        need = q_comp
+    return Protection(hard_limit_psig=float(lim), rate_mm_s=float(rate_mm_s),
+                      supply_psig=float(supply), path=path,
+                      area_max_mm2=area_max_m2(params, z_max_mm) * 1e6, inlet_slpm=q_in,
+                      compression_slpm=q_comp, required_slpm=need, available_slpm=avail,
+                      max_rate_mm_s=float(max_rate), ok=not reason, reason=reason)
+
+
 def check_protection(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
-                     z_max_mm: float = AREA_RANGE_MM) -> Protection:
+                     z_max_mm: float = AREA_RANGE_MM, faults: Sequence[Any] = ()) -> Protection:
     """The protection gate: refuse a run whose worst case the twin cannot hold.
 
     Parameters
@@ -338,6 +454,8 @@ def check_protection(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: f
         The run's fastest compression rate [mm/s].
     z_max_mm : float
         Deepest compression of the run [mm].
+    faults : sequence of Fault
+        The run's declared faults (:func:`assess`).
 
     Returns
     -------
@@ -349,13 +467,15 @@ def check_protection(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: f
     ParameterError
         One line naming the required and available flows, the rate and the pressures.
     """
-    p = assess(params, hard_limit_psig=hard_limit_psig, rate_mm_s=rate_mm_s, z_max_mm=z_max_mm)
+    p = assess(params, hard_limit_psig=hard_limit_psig, rate_mm_s=rate_mm_s, z_max_mm=z_max_mm,
+               faults=faults)
     if not p.ok:
         raise ParameterError(p.reason)
     return p
 
 
-def check_run(params: TwinParams, profile: Profile, hard_limit_psig: float) -> Protection:
+def check_run(params: TwinParams, profile: Profile, hard_limit_psig: float,
+              faults: Sequence[Any] = ()) -> Protection:
     """:func:`check_protection` for a run along ``profile`` (its fastest compression and
     its deepest point).
 
@@ -365,6 +485,8 @@ def check_run(params: TwinParams, profile: Profile, hard_limit_psig: float) -> P
     profile : Profile
     hard_limit_psig : float
         [psi gauge].
+    faults : sequence of Fault
+        The run's declared faults (:func:`assess`).
 
     Returns
     -------
@@ -372,9 +494,10 @@ def check_run(params: TwinParams, profile: Profile, hard_limit_psig: float) -> P
     """
     return check_protection(params, hard_limit_psig=hard_limit_psig,
                             rate_mm_s=fastest_compression_mm_s(profile),
-                            z_max_mm=float(profile.z_m.max()) * 1e3)
+                            z_max_mm=float(profile.z_m.max()) * 1e3, faults=faults)
 
 
 __all__ = ["AREA_RANGE_MM", "Protection", "area_max_m2", "assess", "check_protection",
-           "check_run", "compression_slpm_per_mm_s", "fastest_compression_mm_s",
-           "inlet_stuck_open_slpm", "outlets_slpm", "relief_slpm"]
+           "check_run", "compression_slpm_per_mm_s", "dump_slpm", "fastest_compression_mm_s",
+           "inlet_stuck_open_slpm", "outlets_slpm", "relief_fraction", "relief_slpm",
+           "VENT_DISABLED_BY"]

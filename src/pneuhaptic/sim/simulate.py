@@ -112,7 +112,8 @@ def simulate(profile: Profile, controller: CompiledController, *,
     params = TwinParams() if params is None else params
     aprm = bench_actuator(params) if actuator is None else np.asarray(actuator, dtype=float)
     if person_on_device:
-        check_run(params, profile, float(ACTUATOR.unpack(aprm)["p_hard_pa"]) / PA_PER_PSI)
+        check_run(params, profile, float(ACTUATOR.unpack(aprm)["p_hard_pa"]) / PA_PER_PSI,
+                  () if setup is None else setup.faults)
     setup = BenchSetup() if setup is None else setup
     prm, st, y, vs, pwm, n_ticks = prepare(params, profile, setup, duration_s)
     meta = run_metadata(params, controller.metadata, setup, seed, profile, metadata)
