@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from ..errors import PneuhapticError
-from .checks import check_out, check_pressure
+from .checks import check_log_out, check_pressure
 from .common import info, load_params, number
 from .options import add_params_arg, add_pwm_arg
 
@@ -66,7 +66,7 @@ def check(args: argparse.Namespace) -> None:
             raise PneuhapticError(
                 f"--offset-psi/--amplitude-psi: the sweep reaches {args.offset_psi + args.amplitude_psi:g} "
                 f"psi; expected below the supply of {supply:g} psig")
-    check_out("--out", args.out)
+    check_log_out("--out", args.out)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -29,6 +29,13 @@ BYTES_PER_CSV_ROW = 16 * 12
 PRESSURE_RANGE_PSIG = (-14.0, 60.0)
 #: Lowest controller sample rate [Hz]: the stale-reading timeout is 10 ms.
 MIN_SAMPLE_RATE_HZ = 100.0
+#: Largest bladder volume a parameter file may give [m^3] (10 L, 140x the paper's 70 mL).
+MAX_VOLUME_M3 = 1e-2
+#: Largest supply a parameter file may give [psi gauge] (compressed shop air).
+MAX_SUPPLY_PSIG = 150.0
+#: Figure formats ``--plot`` writes (matplotlib's, by suffix).
+FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff",
+                  "webp", "gif")
 
 
 def budget_bytes(args: argparse.Namespace) -> float:
@@ -124,6 +131,9 @@ def check_out(flag: str, path: str | Path | None, *, folder: bool = False) -> Pa
     if path is None:
         return None
     p = Path(path)
+    if flag == "--plot" and p.suffix.lower().lstrip(".") not in FIGURE_FORMATS:
+        raise PneuhapticError(f"--plot {p}: unknown figure format {p.suffix or '(none)'!r}; "
+                              f"expected one of {', '.join('.' + f for f in FIGURE_FORMATS)}")
     where = p if folder else p.parent
     if p.exists() and (p.is_dir() != folder):
         raise PneuhapticError(f"{flag} {p}: expected a {'folder' if folder else 'file'}, found a "
@@ -265,6 +275,29 @@ def check_relief(source: str, params: Any, *, rate_mm_s: float = 20.0) -> None:
         check_protection(params, hard_limit_psig=12.0, rate_mm_s=rate_mm_s)
     except PneuhapticError as exc:
         raise PneuhapticError(f"{source}: {exc}") from None
+
+
+def check_plausible(source: str, params: Any) -> None:
+    """Refuse twin parameters outside any bladder a person wears (unit mistakes, e.g. a
+    volume in mL written as m^3, or a supply in Pa written as psig).
+
+    Parameters
+    ----------
+    source : str
+        Where the parameters come from (the parameter file).
+    params : pneuhaptic.sim.params.TwinParams
+        The twin.
+    """
+    v = params.bladder.volume_uncompressed_m3
+    if not MAX_VOLUME_M3 >= v:
+        raise PneuhapticError(
+            f"{source}: [bladder] volume_uncompressed_m3 = {v:g}: expected at most "
+            f"{MAX_VOLUME_M3:g} m^3 (10 L; the paper's bladder holds 70 mL = 7e-05 m^3)")
+    sup = params.environment.supply_psig
+    if not MAX_SUPPLY_PSIG >= sup:
+        raise PneuhapticError(
+            f"{source}: [environment] supply_psig = {sup:g}: expected at most "
+            f"{MAX_SUPPLY_PSIG:g} psig (a shop-air supply; the paper's is 10 psig)")
 
 
 def check_sample_rate(source: str, rate_hz: float) -> None:

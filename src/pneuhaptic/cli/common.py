@@ -214,10 +214,11 @@ def load_params(path: str | None, pwm_hz: float | None = None) -> TwinParams:
     """
     from ..errors import ParameterError
     from ..sim.params import TwinParams
-    from .checks import check_sample_rate
+    from .checks import check_plausible, check_sample_rate
 
     params = TwinParams() if path is None else TwinParams.load(path)
     check_sample_rate(str(path or "the default parameters"), params.sensors.sample_rate_hz)
+    check_plausible(str(path or "the default parameters"), params)
     if pwm_hz is None:
         return params
     try:

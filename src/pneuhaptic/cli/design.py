@@ -35,7 +35,10 @@ def add_parser(sub: Any) -> None:
                                     "subset with the force controller tuned from the design's "
                                     "identified models (default law: smc). Results are appended to "
                                     "OUT/designs/*.parquet as they finish; a rerun resumes. Writes "
-                                    "OUT/design_report.html with its figures.")
+                                    "OUT/design_report.html with its figures. Before any design runs "
+                                    "the sweep's memory and time are estimated (2.5 kB per design "
+                                    "plus 0.5 GB; 1.1 CPU-s per design and tracked case) and a "
+                                    "sweep beyond --max-memory-gb is refused.")
     s.add_argument("spec", metavar="SPEC.toml", help="sweep file (see examples/design_10hz.toml)")
     add_params_arg(s, "starting twin parameters (default: the calibrated bench)")
     s.add_argument("--out", metavar="DIR", default="design_results", help="output folder")
@@ -59,9 +62,19 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments.
     """
+    from ..studies.budget import estimate
     from ..studies.spec import load_spec
+    from .checks import check_memory
 
     args.spec_obj = load_spec(args.spec)
+    cost = estimate(args.spec_obj, 1 if args.scheduler else jobs(args))
+    check_memory(args, args.spec, cost.memory_bytes,
+                 f"{cost.n_designs:,} designs ({args.spec_obj.sampling})",
+                 "sweep fewer designs: smaller lists or num, or fewer lhs samples")
+    info(f"{cost.n_designs:,} designs: about {cost.memory_bytes / 1e9:.2g} GB and "
+         f"{cost.cpu_s / 3600:.3g} CPU-hours" + ("" if args.scheduler else
+                                                 f" ({cost.wall_s / 3600:.3g} h on {jobs(args)} "
+                                                 "workers)"))
     args.params_obj = load_params(args.params)
     check_out("--out", args.out, folder=True)
 

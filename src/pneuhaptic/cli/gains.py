@@ -104,4 +104,19 @@ def load_config(args: argparse.Namespace) -> dict[str, Any] | None:
 
     if not getattr(args, "controller_config", None):
         return None
-    return read_config(args.controller_config)
+    path = args.controller_config
+    doc = read_config(path)
+    for cname, c in doc["curves"].items():  # the gains' values, before any run uses them
+        gains = c.get("gains") if isinstance(c, dict) else None
+        if not isinstance(gains, dict) or not gains:
+            raise PneuhapticError(f"--controller-config {path}: curves.{cname}: expected a "
+                                  "[curves.<name>.gains.<law>] table (written by pneuhaptic tune "
+                                  "--out)")
+        for law, table in gains.items():
+            for name, v in (table.items() if isinstance(table, dict) else [("", table)]):
+                if isinstance(v, bool) or not isinstance(v, (int, float, str)) or (
+                        not isinstance(v, str) and not math.isfinite(v)):
+                    raise PneuhapticError(f"--controller-config {path}: curves.{cname}.gains."
+                                          f"{law}{'.' + name if name else ''} = {v!r}: expected a "
+                                          "finite number")
+    return doc

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..errors import PneuhapticError
 from .checks import (
     BYTES_PER_CSV_ROW,
     BYTES_PER_SAMPLE_IN_MEMORY,
@@ -93,6 +94,9 @@ def check(args: argparse.Namespace) -> None:
         Parsed arguments.
     """
     params = load_params(args.params, args.pwm_hz)
+    if (args.profile_file is not None) != (args.profile == "file"):
+        raise PneuhapticError("--profile-file and --profile file go together: found "
+                              f"--profile {args.profile} with --profile-file {args.profile_file}")
     check_duration("--duration-s/--rate-mm-s/--cycles/--hold-s", _duration(args))
     supply = params.environment.supply_psig
     check_pressure("--initial-psi", args.initial_psi, lo=0.0, hi=supply,

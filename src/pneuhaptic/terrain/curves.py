@@ -42,6 +42,8 @@ from ..errors import PneuhapticError
 from ..io.readers import read_curve_table
 
 SAND_EXPONENT = 1.1
+MAX_CURVE_FORCE_N = 1e5
+"""Largest force a curve file may give [N] (10 t: beyond it the file is in another unit)."""
 SAND_FORCE_AT_20MM_N = 250.0
 
 
@@ -230,6 +232,10 @@ class TerrainCurve:
         if not p.exists():
             raise PneuhapticError(f"{p}: curve file not found")
         z, f = read_curve_table(p, columns=columns)
+        if np.abs(f).max(initial=0.0) > MAX_CURVE_FORCE_N:
+            raise PneuhapticError(f"{p}: force_N reaches {np.abs(f).max():.3g} N: expected at most "
+                                  f"{MAX_CURVE_FORCE_N:g} N (a foot on a bladder; kN or mN "
+                                  "written as N?)")
         desc = ""
         if p.suffix.lower() == ".csv":
             lines = p.read_text(errors="replace").splitlines()
