@@ -160,6 +160,11 @@ def write_log(frame: pd.DataFrame, path: str | Path, *,
     return path
 
 
+PARQUET_ROW_GROUP_ROWS = 131072
+"""Rows buffered per Parquet row group of a :class:`StreamingLog` (19 float64 channels:
+20 MB at most; one simulated hour at 1 kHz is 28 groups)."""
+
+
 class StreamingLog:
     """A log that grows on disk while it is recorded (readable after a crash).
 
@@ -168,7 +173,8 @@ class StreamingLog:
     written at the start with ``"status": "recording"`` and the writer's process id.
     :meth:`finish` makes the final log from the stream, never from memory: a CSV log is the
     partial file renamed; a Parquet log is written row group by row group alongside (a
-    hidden temporary file) and renamed. Then the sidecar ``<path>.json`` is written with
+    hidden temporary file, :data:`PARQUET_ROW_GROUP_ROWS` rows per group, so the memory
+    stays bounded however long the log) and renamed. Then the sidecar ``<path>.json`` is written with
     ``"status": "complete"`` and the partial files are removed.
     :func:`~pneuhaptic.io.readers.read_log` reads a partial file and warns that it was
     truncated. Starting a log removes what a killed run left for it (:func:`remove_stale`).
@@ -215,6 +221,8 @@ class StreamingLog:
             raise write_error(self.path, exc) from None
         self._tmp = self.final.with_name(f".{self.final.name}.tmp{os.getpid()}")
         self._pq: Any = None
+        self._buf: list[np.ndarray] = []  # rows not yet in a Parquet row group
+        self._buf_rows = 0
 
     def _write_sidecar(self) -> None:
         write_json_atomic(self.path.with_name(self.path.name + ".json"), self.metadata)
@@ -240,16 +248,28 @@ class StreamingLog:
             self._fh.write((line * rows.shape[0]) % tuple(rows.ravel().tolist()))
             self._flush()
             if self._suffix == ".parquet":
-                import pyarrow as pa
-                import pyarrow.parquet as pq
-
-                table = pa.table({c: rows[:, i] for i, c in enumerate(self.channels)})
-                if self._pq is None:
-                    self._pq = pq.ParquetWriter(self._tmp, table.schema)
-                self._pq.write_table(table)
+                self._buf.append(rows.copy())
+                self._buf_rows += rows.shape[0]
+                if self._buf_rows >= PARQUET_ROW_GROUP_ROWS:
+                    self._write_row_group()
         except OSError as exc:  # the partial log keeps the rows flushed before
             raise write_error(self.path, exc) from None
         self.n_rows += rows.shape[0]
+
+    def _write_row_group(self) -> None:
+        """Write the buffered rows as one Parquet row group (a writer keeps every row
+        group's metadata in memory until it closes: few large groups keep it flat)."""
+        if not self._buf:
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        rows = np.concatenate(self._buf)
+        self._buf, self._buf_rows = [], 0
+        table = pa.table({c: rows[:, i] for i, c in enumerate(self.channels)})
+        if self._pq is None:
+            self._pq = pq.ParquetWriter(self._tmp, table.schema)
+        self._pq.write_table(table, row_group_size=max(1, rows.shape[0]))
 
     def append_frame(self, frame: pd.DataFrame) -> None:
         """Append a frame's rows (its columns in the header's order).
@@ -293,8 +313,11 @@ class StreamingLog:
         if not self._fh.closed:
             self._flush()
             self._fh.close()
+        if self._buf:
+            self._write_row_group()
         if self._pq is not None:
             self._pq.close()
+            self._pq = None
 
     def close(self, *, complete: bool) -> None:
         """Close the files and record the outcome in the partial sidecar.

@@ -176,15 +176,21 @@ class Protection:
     Attributes
     ----------
     compression_rate_mm_s : float
-        Fastest zone compression the gate must hold [mm/s] (the walker's heel strike with a
-        margin); a walk that compresses faster warns after the run.
+        Least zone compression rate the gate checks [mm/s]. The rate checked per zone is
+        the larger of this and ``rate_margin`` times the zone's fastest compression on a
+        probe walk of this walker (:func:`pneuhaptic.shoe.run.walker_rates_mm_s`: its body
+        weight, cadence and gait, before the run); a walk that compresses faster than the
+        rate checked warns after the run.
     relief_lohm : float
         Each bladder's relief valve fully open [Lohm] (cracking and accumulation: the
         twin's); a twin whose relief valve passes more keeps its own.
+    rate_margin : float
+        Factor on the probe walk's rates (a person's strides vary about the model gait's).
     """
 
     compression_rate_mm_s: float = 750.0
     relief_lohm: float = 25.0
+    rate_margin: float = 1.25
 
 
 @dataclass(frozen=True)

@@ -47,10 +47,10 @@ def _check(cfg: ShoeConfig, where: str) -> None:
     if bad:
         raise ParameterError(f"{where}: [pulse] zones {bad} are not zones of the shoe {names}")
     pr = cfg.protection
-    if not (pr.compression_rate_mm_s > 0 and pr.relief_lohm > 0):
+    if not (pr.compression_rate_mm_s > 0 and pr.relief_lohm > 0 and 1 <= pr.rate_margin <= 10):
         raise ParameterError(f"{where}: [protection] compression_rate_mm_s = "
-                             f"{pr.compression_rate_mm_s} and relief_lohm = {pr.relief_lohm}: "
-                             "expected > 0")
+                             f"{pr.compression_rate_mm_s}, relief_lohm = {pr.relief_lohm} and "
+                             f"rate_margin = {pr.rate_margin}: expected > 0, > 0 and 1-10")
     if not 0.0 <= p.duty <= 1.0 or not p.duration_s > 0:
         raise ParameterError(f"{where}: [pulse] duty {p.duty} must be 0-1 and duration_s > 0")
 

@@ -1,5 +1,8 @@
 """One walk of the shoe: build the bladders' twins and controllers, run the lockstep loop.
 
+Long module: the walk and its protection gate (the probe walk that measures the walker's
+zone compression rates, and the per-zone check) share the walk's setup.
+
 Variants (:data:`VARIANTS`): ``shoe`` (force estimated from pressure and compression,
 heel pulse), ``no_pulse`` (the same without the pulse), ``load_cell`` (the idealised shoe:
 controllers read a load cell, with the pulse) and ``reference`` (the same foot on the real
@@ -146,18 +149,103 @@ def check_shoe(cfg: ShoeConfig, params: TwinParams, hard_limit_psig: float = 12.
         raise ParameterError(f"shoe [protection]: {exc}") from None
 
 
-def _check_walk_rate(cfg: ShoeConfig, zone_z_m: np.ndarray, dt: float) -> None:
-    """Warn when the walk compressed a zone faster than the gate held (in contact)."""
+def _zone_rates_mm_s(zone_z_m: np.ndarray, dt: float) -> np.ndarray:
+    """Each zone's fastest compression in contact [mm/s], shape (n_zones,)."""
     if zone_z_m.shape[0] < 2:
-        return
+        return np.zeros(zone_z_m.shape[1])
     rate = np.diff(zone_z_m, axis=0) / dt * 1e3
     rate[0.5 * (zone_z_m[1:] + zone_z_m[:-1]) <= 0.0] = 0.0
-    top = float(rate.max())
-    if top > cfg.protection.compression_rate_mm_s:
+    return np.maximum(rate.max(axis=0), 0.0)
+
+
+def _check_walk_rate(cfg: ShoeConfig, zone_z_m: np.ndarray, dt: float,
+                     checked_mm_s: float) -> None:
+    """Warn when the walk compressed a zone faster than the gate held (in contact)."""
+    top = float(_zone_rates_mm_s(zone_z_m, dt).max(initial=0.0))
+    if top > checked_mm_s:
         warnings.warn(f"the walk compressed a zone at {top:.4g} mm/s, faster than the "
-                      f"{cfg.protection.compression_rate_mm_s:g} mm/s the protection gate "
-                      "checked ([protection] compression_rate_mm_s): raise it and size the "
-                      "relief valve for it", PneuhapticWarning, stacklevel=3)
+                      f"{checked_mm_s:g} mm/s the protection gate checked ([protection] "
+                      "compression_rate_mm_s, rate_margin): raise them and size the relief "
+                      "valve for it", PneuhapticWarning, stacklevel=3)
+
+
+def walker_rates_mm_s(cfg: ShoeConfig, terrain: ZoneTerrain, params: TwinParams,
+                      models: ControllerModels, variant: str = "shoe", *, n_steps: int = 10,
+                      seed: int = 0, load: WalkingLoad | None = None) -> dict[str, float]:
+    """Each zone's fastest compression under this walker [mm/s], from a probe walk.
+
+    The walker (``cfg.gait``: body weight, cadence, the GRF series and the heel-strike
+    transient) walks the run's steps on the twin of the shoe, without the gate (0.14 s for
+    10 steps); the zones' compression rates in contact are what the relief valves must
+    hold. The first stances alone under-read them (default walker, lateral heel: 356 mm/s
+    over 4 steps, 616 over 10: the later landings come from a full swing).
+
+    Parameters
+    ----------
+    cfg : ShoeConfig
+    terrain : ZoneTerrain
+    params : TwinParams
+        The bladders' twin (:func:`shoe_twin` applied).
+    models : ControllerModels
+    variant : str
+        The controllers' variant (:data:`VARIANTS`, not ``"reference"``).
+    n_steps : int
+        Steps of the walk (the run's).
+    seed : int
+        Sensor noise seed.
+    load : WalkingLoad, optional
+        A load to use instead of the gait's.
+
+    Returns
+    -------
+    dict
+        Zone name -> rate [mm/s].
+    """
+    probe = simulate_shoe(cfg, terrain, n_steps=n_steps, variant=variant, params=params,
+                          models=models, seed=seed, load=load, _gate=False)
+    dt = 1.0 / params.sensors.sample_rate_hz
+    return dict(zip(cfg.names, (float(r) for r in _zone_rates_mm_s(probe.zone_z_m, dt)),
+                    strict=True))
+
+
+def check_walker(cfg: ShoeConfig, params: TwinParams, rates_mm_s: dict[str, float],
+                 hard_limit_psig: float = 12.0) -> dict[str, Protection]:
+    """The protection gate per zone at the walker's rate: the larger of ``[protection]
+    compression_rate_mm_s`` and ``rate_margin`` times the zone's probe rate.
+
+    Parameters
+    ----------
+    cfg : ShoeConfig
+    params : TwinParams
+        The twin as given (before :func:`shoe_twin`).
+    rates_mm_s : dict
+        Zone name -> fastest compression (:func:`walker_rates_mm_s`) [mm/s].
+    hard_limit_psig : float
+        [psi gauge].
+
+    Returns
+    -------
+    dict
+        Zone name -> :class:`~pneuhaptic.sim.protection.Protection`.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the zone, the walker and the gate's figures.
+    """
+    pr, g = cfg.protection, cfg.gait
+    out = {}
+    for name, rate in rates_mm_s.items():
+        checked = max(pr.compression_rate_mm_s, pr.rate_margin * rate)
+        try:
+            out[name] = check_protection(shoe_twin(cfg, params), hard_limit_psig=hard_limit_psig,
+                                         rate_mm_s=checked, z_max_mm=cfg.foot.bladder_stop_mm)
+        except ParameterError as exc:
+            raise ParameterError(
+                f"shoe [protection] zone {name}: the walker ({g.body_weight_n:g} N, "
+                f"{g.cadence_steps_per_min:g} steps/min) compresses it at {rate:.4g} mm/s, "
+                f"checked at {checked:.4g} mm/s (x{pr.rate_margin:g}): {exc}") from None
+    return out
 
 
 def _plant(params: TwinParams) -> np.ndarray:
@@ -184,7 +272,8 @@ def _foot_arrays(cfg: ShoeConfig, dt: float) -> tuple[np.ndarray, np.ndarray, np
 def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
                   variant: str = "shoe", params: TwinParams | None = None,
                   models: ControllerModels | None = None, supply: SupplyParams | None = None,
-                  seed: int = 0, load: WalkingLoad | None = None) -> ShoeRun:
+                  seed: int = 0, load: WalkingLoad | None = None,
+                  _gate: bool = True) -> ShoeRun:
     """Walk ``n_steps`` steps on ``terrain`` with the shoe (or the reference foot).
 
     Parameters
@@ -225,9 +314,15 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     if not 1 <= int(n_steps) <= 1000:
         raise ParameterError(f"--steps {n_steps}: expected 1-1000 steps")
     params = TwinParams() if params is None else params
+    checked = cfg.protection.compression_rate_mm_s
     if variant != "reference":  # bladders on a foot: the shoe's relief valves, the gate
         params = shoe_twin(cfg, params)
         check_shoe(cfg, params)
+        if _gate and models is not None:  # each zone at this walker's own rate
+            rates = walker_rates_mm_s(cfg, terrain, params, models, variant, n_steps=n_steps,
+                                      seed=seed, load=load)
+            check_walker(cfg, params, rates)
+            checked = max(checked, cfg.protection.rate_margin * max(rates.values()))
     dt = 1.0 / params.sensors.sample_rate_hz
     load = walking_load(cfg.gait, n_steps, dt, cfg.foot.length_m) if load is None else load
     n = load.t_s.size
@@ -264,8 +359,8 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     run_lockstep(mode, n, fprm, fs, lever, cfg.bladders(), c_tissue, Z_GRID_MM, ref_f, load.force_n, cop,
                  load.stance.astype(float), sup_arr, prm2, setup, aprm, y2, vs3, pwm2, cparams2,
                  cstate2, rng2, logs, zone_z, zone_f, foot_log)
-    if mode == 0:
-        _check_walk_rate(cfg, zone_z, dt)
+    if mode == 0 and _gate:
+        _check_walk_rate(cfg, zone_z, dt, checked)
     frames = ({} if mode else
               {name: pd.DataFrame(logs[i], columns=list(CHANNELS)) for i, name in enumerate(cfg.names)})
     return ShoeRun(variant, cfg.names, load, zone_z, zone_f, foot_log[:, FL.THETA],
@@ -298,5 +393,6 @@ def _controllers(cfg: ShoeConfig, terrain: ZoneTerrain, params: TwinParams,
     return np.array(rows_p), np.array(rows_s), bench_actuator(params, hard_limit_psig=hard)
 
 
-__all__ = ["GAINS_CURVE", "GAINS_RATE_MM_S", "VARIANTS", "ShoeRun", "Variant", "check_shoe",
-           "shoe_supply", "shoe_twin", "simulate_shoe"]
+__all__ = ["GAINS_CURVE", "GAINS_RATE_MM_S", "VARIANTS", "ShoeRun", "Variant",
+           "check_shoe", "check_walker", "shoe_supply", "shoe_twin", "simulate_shoe",
+           "walker_rates_mm_s"]

@@ -23,8 +23,9 @@ BYTES_PER_DESIGN = 2500.0
 BASE_BYTES = 0.5e9
 """Memory of the process before any design [bytes]."""
 CPU_S_PER_DESIGN = 1.1
-"""CPU time of one design on the short protocol with one tracked case [s]
-(``examples/design_10hz.toml``: 192 designs in about 2 minutes on 2 cores)."""
+"""CPU time of one design on the short protocol with one tracked case [s] (measured
+0.98-1.14 CPU-s per design over 1,001 designs of ``examples/design_lhs.toml``,
+``docs/design.md``; 398 MB peak RSS there, within :data:`BASE_BYTES`)."""
 
 
 @dataclass(frozen=True)
