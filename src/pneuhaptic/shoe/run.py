@@ -298,6 +298,9 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
         Sensor noise seed (bladder ``i`` gets ``seed + i``).
     load : WalkingLoad, optional
         A load to use instead of the configured gait's.
+    _gate : bool
+        Pass the walker's protection gate first (:func:`check_walker`); False only for the
+        gate's own probe walk (:func:`walker_rates_mm_s`).
 
     Returns
     -------
