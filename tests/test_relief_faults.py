@@ -23,6 +23,7 @@ from pneuhaptic.sim.faults import KINDS, Fault
 from pneuhaptic.sim.params import TwinParams
 from pneuhaptic.sim.profiles import Profile
 from pneuhaptic.sim.protection import assess, relief_fraction
+from pneuhaptic.sim.relief import without_relief
 from pneuhaptic.sim.simulate import BenchSetup, simulate
 from pneuhaptic.terrain.curves import get_curve
 
@@ -82,6 +83,16 @@ def test_the_gate_counts_a_declared_relief_failure(supply, others, dump, accepte
     assert p.path.startswith("failed relief valve")
     if not accepted:
         assert "declared stuck closed" in p.reason
+
+
+@pytest.mark.parametrize("kind", ["outlets_stuck_closed", "pressure_drift", "power_loss"])
+def test_no_relief_valve_and_a_fault_that_disables_the_vent_is_refused(kind):
+    # issue 24: without a relief valve on a 10 psig supply, outlets stuck closed reached
+    # 45 psig and a -0.3 psi/s pressure drift 13.4 psig, both accepted
+    bare = without_relief(twin(10.0))
+    assert assess(bare, hard_limit_psig=HARD, rate_mm_s=20.0).ok
+    p = assess(bare, hard_limit_psig=HARD, rate_mm_s=20.0, faults=(Fault(kind, 1.0),))
+    assert not p.ok and "no relief valve" in p.reason and kind in p.reason
 
 
 def test_a_reduced_relief_valve_that_still_holds_is_accepted_on_its_own():

@@ -101,10 +101,12 @@ def test_relief_failure_plus_one_fault(other, curve, rate):
         r = simulate(prof, ctrl, params=TwinParams(), setup=setup, seed=2)
     except ParameterError as exc:
         WORST[(other, curve, rate)] = "refused"
+        print(f"relief stuck closed + {other}, {curve} at {rate:g} mm/s: refused")
         assert "declared stuck closed" in str(exc)
         return
     worst = float(r["pressure_true_psi"].max())
     WORST[(other, curve, rate)] = worst
+    print(f"relief stuck closed + {other}, {curve} at {rate:g} mm/s: {worst:.2f} psig")
     assert worst <= HARD + TOL, (other, curve, rate)
 
 

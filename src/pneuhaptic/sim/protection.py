@@ -49,7 +49,8 @@ is frozen, drifting or stale, which the overpressure vent trusts), and a normall
 dump valve (``dump_valve_lohm``) under a declared power loss. The double fault relief
 failed + inlet stuck open is therefore held by the regulator (the supply at or below the
 limit, so the inlet cannot push past it) and the software vent against the compression;
-on a supply above the limit it is refused.
+on a supply above the limit it is refused. A twin without a relief valve is judged the
+same way when the run declares a fault that disables the software vent.
 
 The fastest rate a twin accepts is the available flow less the inlet's, divided by the
 compression flow per mm/s. Default twin, 10 psig supply: 128 mm/s with its relief valve
@@ -352,8 +353,9 @@ def assess(params: TwinParams, *, hard_limit_psig: float, rate_mm_s: float,
     q_in = inlet_stuck_open_slpm(params, lim)
     need = q_in + q_comp
     at = f"at {rate_mm_s:.4g} mm/s"
-    frac = relief_fraction(faults) if r.fitted else 1.0
-    if r.fitted and frac < 1.0:
+    frac = relief_fraction(faults) if r.fitted else 0.0
+    blind = {f.kind for f in faults} & VENT_DISABLED_BY
+    if (r.fitted and frac < 1.0) or (not r.fitted and blind):
         return _assess_failed_relief(params, lim, rate_mm_s, z_max_mm, faults, frac, per,
                                      q_in, q_comp)
     if r.fitted:
@@ -402,6 +404,8 @@ def _assess_failed_relief(params: TwinParams, lim: float, rate_mm_s: float, z_ma
     kinds = {f.kind for f in faults}
     q_rel = frac * relief_slpm(params, lim)
     fault = "stuck closed" if frac == 0 else f"reduced to {frac:g} of its flow"
+    what = (f"the relief valve is declared {fault}" if params.relief_valve.fitted else
+            "the twin has no relief valve ([relief_valve] lohm = inf)")
     at = f"at {rate_mm_s:.4g} mm/s"
     need = q_in + q_comp
     if q_rel >= need and params.relief_valve.cracking_psig <= lim:
@@ -412,22 +416,24 @@ def _assess_failed_relief(params: TwinParams, lim: float, rate_mm_s: float, z_ma
         q_vent = 0.0 if vent_off else outlets_slpm(params, lim)
         q_dump = dump_slpm(params, lim) if "power_loss" in kinds else 0.0
         avail = q_rel + q_vent + q_dump
-        parts = [f"relief valve ({fault}) {q_rel:.3g}",
+        parts = [f"relief valve ({fault}) {q_rel:.3g}" if params.relief_valve.fitted else
+                 "no relief valve 0",
                  f"software vent {q_vent:.3g}" + (f" (disabled by {', '.join(vent_off)})"
                                                   if vent_off else "")]
         if "power_loss" in kinds:
             parts.append(f"dump valve {q_dump:.3g}")
         held = [n for n, q in (("relief valve", q_rel), ("software vent", q_vent),
                                ("dump valve", q_dump)) if q > 0]
-        path = "failed relief valve: " + (" + ".join(held) if held else "nothing")
+        path = ("failed relief valve: " if params.relief_valve.fitted else "no relief valve: ") + (
+            " + ".join(held) if held else "nothing")
         max_rate = avail / per if supply <= lim else 0.0
         if supply > lim:
-            reason = (f"the relief valve is declared {fault} and the supply {supply:g} psig "
+            reason = (f"{what} and the supply {supply:g} psig "
                       f"exceeds the hard limit {lim:g} psig: an inlet stuck open passes "
                       f"{q_in:.3g} SLPM at the limit, which only a working relief valve holds "
                       f"(it now passes {q_rel:.3g} SLPM); expected a supply <= {lim:g} psig")
         elif avail < q_comp:
-            reason = (f"the relief valve is declared {fault}: at the hard limit {lim:g} psig "
+            reason = (f"{what}: at the hard limit {lim:g} psig "
                       f"{' + '.join(parts)} = {avail:.3g} SLPM; the compression {at} requires "
                       f"{q_comp:.3g} SLPM: they hold at most {max_rate:.3g} mm/s")
         else:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import Any
 
 from .params import TwinParams
@@ -19,7 +20,8 @@ from .protection import Protection, assess, check_protection, relief_slpm
 
 
 def check_protected(params: TwinParams, hard_limit_psig: float = 12.0, *,
-                    rate_mm_s: float = 20.0, z_max_mm: float = 20.0) -> Protection:
+                    rate_mm_s: float = 20.0, z_max_mm: float = 20.0,
+                    faults: Sequence[Any] = ()) -> Protection:
     """The protection gate (:func:`pneuhaptic.sim.protection.check_protection`) at a rate.
 
     The default rate is the paper's fastest (20 mm/s, Table 1); a run along a profile passes
@@ -35,6 +37,10 @@ def check_protected(params: TwinParams, hard_limit_psig: float = 12.0, *,
         Fastest compression rate of the run [mm/s].
     z_max_mm : float
         Deepest compression of the run [mm].
+    faults : sequence of Fault
+        The run's declared faults; a fault of the relief valve (``relief_stuck_closed``,
+        ``relief_reduced``) reduces what it counts
+        (:func:`pneuhaptic.sim.protection.assess`).
 
     Returns
     -------
@@ -47,7 +53,7 @@ def check_protected(params: TwinParams, hard_limit_psig: float = 12.0, *,
         supply above the limit without a relief valve: both pressures).
     """
     return check_protection(params, hard_limit_psig=hard_limit_psig, rate_mm_s=rate_mm_s,
-                            z_max_mm=z_max_mm)
+                            z_max_mm=z_max_mm, faults=faults)
 
 
 def without_relief(params: TwinParams) -> TwinParams:
