@@ -43,11 +43,12 @@ at 8 and 20 mm/s; drifts at 200 N/s and 10 psi/s)::
     power_loss           mass balance                   (C3 0.35) C3 0.23-0.33, C1 no
     inlet_stuck_open     mass balance, below supply     (C3 0.35) C3 0.15-0.3, C1 no
     inlet_stuck_closed   mass balance, when inflating   (0.7 s)   release 0.15-0.63
-    leak                 mass balance, beyond the flow  --        holds 0.1-0.7 s
-                         uncertainty
+    leak                 mass balance, past uncertainty --        holds 0.1-0.7 s
     force_noise          not a fault (filter, dead      --        never
                          zone)
     pressure_noise       not a fault (allowance)        --        never in compression
+    relief_stuck_closed  latent: no software check      --        never
+    relief_reduced       latent: no software check      --        never
     ==================== ============================== ========= ==================
 
 The mass-balance time of a drift at rate r [Pa/s] with the valves agreeing (e.g. a hold):
