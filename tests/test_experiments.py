@@ -90,10 +90,10 @@ def test_reproduce_names_every_stage_and_what_it_ran(reproduced):
                   "identify eqs. 4, 6, 7, 8, V0 and the dead times from 12 logs",
                   "tune the controllers for C1-C4", "evaluate: smc-paper, smc, pd, cascade",
                   "evaluate 4 controllers x 16 cells:", "compare the models with the held-out logs",
-                  "report: 17 figures:", "report: the page"):
+                  "report: 18 figures:", "report: the page"):
         assert any(ln.startswith(start) for ln in lines), (start, err)
     assert any("64/64" in ln for ln in lines if ln.startswith("evaluate 4 controllers"))
-    assert any("17/17" in ln for ln in lines if ln.startswith("report: 17 figures"))
+    assert any("18/18" in ln for ln in lines if ln.startswith("report: 18 figures"))
     assert "1 compression cycle of 20 mm per run (23 s at 2 mm/s" in err
     ev_proto = doc["protocol"]["evaluation"]
     assert ev_proto["cycles"] == 1 and ev_proto["runs"] == 64

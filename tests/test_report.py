@@ -191,7 +191,8 @@ def test_identified_models_predict_held_out_logs(reproduced):
         assert rows[name]["fit_pct"] > 60.0 and rows[name]["rmse"] < 8.0  # duty points
     assert not rows["eq. 8 at 40 Hz PWM"]["held_out"]  # labelled a consistency check
     text = holdout_html(doc)
-    assert "held out (not fitted)" in text and "consistency check" in text
+    assert "another noise seed (noise check)" in text and "consistency check" in text
+    assert "held out" not in text  # a repeat with another seed is not a hold-out (issue #26)
 
 
 def test_numbers_read_as_numbers():

@@ -138,3 +138,32 @@ def compare_figure(comparison: Any, path: str | Path, *, role: str = "unknown") 
     plot_residual(bottom, comparison)
     save_figure(fig, path, layout=False)
     return Path(path)
+
+
+def comparisons_figure(items: list[tuple[Any, str]], path: str | Path) -> Path:
+    """Several comparisons in one figure: a row each, the overlay beside its residual.
+
+    Parameters
+    ----------
+    items : list of (pneuhaptic.ident.compare.Comparison, str)
+        Each scored prediction and its panel's title.
+    path : str or Path
+        The figure file (PNG or SVG, by the suffix).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from matplotlib.figure import Figure
+
+    from .figures import save_figure
+
+    fig = Figure(figsize=(9, 2.6 * max(len(items), 1)), layout="constrained")
+    axes = fig.subplots(max(len(items), 1), 2, squeeze=False, width_ratios=(3, 1))
+    for (c, title), (left, right) in zip(items, axes, strict=False):
+        plot_compare(left, c, title=title, max_points=12000)
+        plot_residual(right, c, max_points=12000)
+        right.set_title("measured - predicted", fontsize="medium")
+    save_figure(fig, path, layout=False)
+    return Path(path)

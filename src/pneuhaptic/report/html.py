@@ -75,6 +75,11 @@ def _figure_jobs(result: ReproduceResult) -> list[_FigureJob]:
          "Identified models against the paper: each quantity's twin value over the paper's "
          "(dot; 1: the paper's value, log scale) with the twin's 95 % interval (bar; an arrow: "
          "the interval reaches past the axis; grey dot: no interval reported)."),
+        ("cmp", partial(_compare_panels, result, figs / "compare_models.png"),
+         "The models predicting logs (MATLAB compare): each model's prediction (black line) "
+         "and the measured channel drawn over it (orange dots), and the residual beside it. Noise "
+         "check: the procedure repeated with another noise seed, not fitted; consistency "
+         "check: the log the model was fitted to."),
         *evaluation_jobs(ws, result.results["smc"], figs),
     ]
 
@@ -144,6 +149,23 @@ def _time_responses(made: dict[str, tuple[Path, str]]) -> list[str]:
     return parts
 
 
+REPEAT_WORDS = "not fitted: the procedure repeated, another noise seed (noise check)"
+"""How the page names a comparison on a held-out log (the same procedure, another seed)."""
+FITTED_WORDS = "its own fit (consistency check)"
+"""How the page names a comparison on the log the model was fitted to."""
+
+
+def _compare_panels(result: ReproduceResult, path: Path) -> Path:
+    """The models predicting logs, overlay and residual (the table's comparisons drawn)."""
+    from ..workflows.identify import holdout_series
+    from .compare import comparisons_figure
+
+    items = [(c, f"{name} on {log} ({'noise check' if held else 'consistency check'}): "
+                 f"fit {fixed(c.fit_pct, 1)} %")
+             for name, (c, log, held) in holdout_series(result.ident).items()]
+    return comparisons_figure(items, path)
+
+
 def holdout_html(doc: dict) -> str:
     """The table of each identified model predicting a log (``doc["holdout"]``).
 
@@ -164,15 +186,16 @@ def holdout_html(doc: dict) -> str:
              "<div class='wide'><table><tr><th class='l'>model</th><th class='l'>log</th>"
              "<th class='l'>channel</th><th>fit [%]</th><th>RMSE</th><th class='l'>data</th></tr>"]
     for name, c in rows.items():
-        kind = "held out (not fitted)" if c.get("held_out") else "its own fit (consistency check)"
+        kind = REPEAT_WORDS if c.get("held_out") else FITTED_WORDS
         parts.append(f"<tr><td class='l'>{html.escape(name)}</td><td class='l'>"
                      f"{html.escape(str(c.get('log', '')))}</td><td class='l'>"
                      f"{html.escape(str(c['channel']))}</td><td>{fixed(c['fit_pct'], 1)}</td>"
                      f"<td>{sig(c['rmse'], 3)} {html.escape(str(c['unit']))}</td>"
                      f"<td class='l'>{kind}</td></tr>")
     parts.append("</table></div><p class='prov'>fit = 100 (1 - |y - y_hat| / |y - mean(y)|); "
-                 "the held-out logs are the quick force and flow procedures run again with "
-                 "another noise seed.</p>")
+                 "the logs not fitted are the quick force and flow procedures run again with "
+                 "another noise seed: they check the fits against noise, not against another "
+                 "procedure or plant.</p>")
     return "".join(parts)
 
 
@@ -224,6 +247,7 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
     parts.append("</table></div><p class='prov'>Intervals: block bootstrap over the experiment's "
                  "compression cycles, duty steps or sweep frequencies (95 %).</p>")
     parts.append(holdout_html(doc))
+    parts.append(_fig(made, "cmp", "The models predicting logs"))
     vm = doc["volume_model"]
     parts.append(_fig(made, "forest", "Identified models against the paper"))
     parts.append(f"<p>Volume from the sealed compression: V0 = {fixed(vm['V0_mL'], 2)} mL, "

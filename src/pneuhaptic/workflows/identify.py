@@ -212,12 +212,18 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
     return ident
 
 
-def holdout_comparisons(ident: IdentifiedModels) -> dict[str, dict[str, Any]]:
-    """Each identified model predicting a log it was not fitted to (MATLAB ``compare``).
+_HoldoutComparison = tuple[Any, str, bool]
+"""One model predicting one log: (the :class:`pneuhaptic.ident.compare.Comparison`, the log's
+file name, whether the log was left out of the fit)."""
+
+
+def holdout_series(ident: IdentifiedModels) -> dict[str, _HoldoutComparison]:
+    """Each identified model predicting a log, with the measured and predicted series.
 
     The force model and both flow maps predict the held-out logs (:data:`HOLDOUT_JOBS`:
-    the same procedures with another noise seed); the 40 Hz eq. 8 model is compared with
-    its own sweep, which is a consistency check, not a validation, and is labelled so.
+    the same procedures with another noise seed, so a check of noise, not of another
+    procedure); the 40 Hz eq. 8 model is compared with its own sweep, which is a
+    consistency check, not a validation, and is labelled so.
 
     Parameters
     ----------
@@ -228,19 +234,17 @@ def holdout_comparisons(ident: IdentifiedModels) -> dict[str, dict[str, Any]]:
     Returns
     -------
     dict
-        Model name -> ``{"model", "channel", "unit", "fit_pct", "rmse", "n_samples",
-        "log", "held_out"}``.
+        Model name -> (comparison, log file name, held out).
     """
     from ..ident.compare import compare_flow, compare_force, compare_sweep
 
     atm = ident.settings.atmosphere_psia
-    out: dict[str, dict[str, Any]] = {}
+    out: dict[str, _HoldoutComparison] = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
         path = ident.paths["holdout_force"]
         frame = read_log(path, required=["z_mm", "pressure_psi", "force_N"], atmosphere_psia=atm)
-        out["eq. 4 force model"] = {**compare_force(ident.force.model_, frame).to_json_dict(),
-                                    "log": path.name, "held_out": True}
+        out["eq. 4 force model"] = (compare_force(ident.force.model_, frame), path.name, True)
         valves: tuple[tuple[Literal["in", "out"], int], ...] = (("out", 6), ("in", 7))
         for valve, eq in valves:
             path = ident.paths[f"holdout_flow_{valve}"]
@@ -248,15 +252,34 @@ def holdout_comparisons(ident: IdentifiedModels) -> dict[str, dict[str, Any]]:
             frame = read_log(path, required=m.required_columns(), atmosphere_psia=atm)
             c = compare_flow(m.model_, frame, valve=valve, atmosphere_psia=atm,
                              supply_psig=ident.supply_psig)
-            out[f"eq. {eq} {valve}let map"] = {**c.to_json_dict(), "log": path.name, "held_out": True}
+            out[f"eq. {eq} {valve}let map"] = (c, path.name, True)
         key = f"{SWEEP_PWM_HZ[-1]:g}"
         path = ident.paths[f"sweep_{key}hz"]
         frame = read_log(path, required=["time_s", "pressure_des_psi", "pressure_psi"])
-        c = compare_sweep(ident.sweeps[key].model_, frame)
-        out[f"eq. 8 at {key} Hz PWM"] = {**c.to_json_dict(), "log": path.name, "held_out": False}
+        out[f"eq. 8 at {key} Hz PWM"] = (compare_sweep(ident.sweeps[key].model_, frame),
+                                         path.name, False)
     return out
 
 
+def holdout_comparisons(ident: IdentifiedModels) -> dict[str, dict[str, Any]]:
+    """The scores of :func:`holdout_series` (MATLAB ``compare``'s fit), as results.json has them.
+
+    Parameters
+    ----------
+    ident : IdentifiedModels
+        As for :func:`holdout_series`.
+
+    Returns
+    -------
+    dict
+        Model name -> ``{"model", "channel", "unit", "fit_pct", "rmse", "n_samples",
+        "log", "held_out"}``.
+    """
+    return {name: {**c.to_json_dict(), "log": log, "held_out": held}
+            for name, (c, log, held) in holdout_series(ident).items()}
+
+
 __all__ = ["HOLDOUT_JOBS", "HOLDOUT_SEED", "IdentifiedModels", "MODEL_FILES", "PlantFits",
-           "SWEEP_PWM_HZ", "bench_and_plant", "bench_jobs", "fit_plant", "holdout_comparisons",
+           "SWEEP_PWM_HZ", "bench_and_plant", "bench_jobs", "fit_plant",
+           "holdout_comparisons", "holdout_series",
            "identify_logs", "run", "run_bench", "supply_from_log", "sweep_jobs"]
