@@ -179,6 +179,26 @@ def test_interrupted_sweep_keeps_finished_designs_and_resumes(tmp_path, referenc
     assert len(table) == 2 and _same(table, ref)
 
 
+def test_the_progress_bar_counts_designs_not_tasks(tmp_path, monkeypatch):
+    # issue #29: the bar says "designs", so it advances once per design, whatever the
+    # task size (the evaluation is stubbed: this is about counting, not the twin)
+    import pneuhaptic.studies.runner as runner
+
+    monkeypatch.setattr(runner, "_warm_up", lambda: None)
+    monkeypatch.setattr(runner, "evaluate_task", lambda items, *a: [
+        {"design_id": did, **values, "status": "ok"} for did, values in items])
+    seen: list[int] = []
+
+    def bar(it, total):
+        seen.append(total)
+        for item in it:
+            seen.append(item)
+            yield item
+
+    run_sweep(load_spec(_spec(tmp_path)), tmp_path / "out", jobs=1, progress=bar, task_designs=3)
+    assert seen[0] == 4 and len(seen) == 1 + 4  # 4 designs in tasks of 3 and 1
+
+
 @pytest.mark.slow
 def test_killed_sweep_resumes_to_the_same_table(tmp_path, reference):
     spec, ref, _ = reference

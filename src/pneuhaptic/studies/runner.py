@@ -38,7 +38,7 @@ from .levers import apply_levers, lever_values
 from .spec import SweepSpec, design_id
 from .store import DesignStore, select
 
-#: ``progress(iterable, total=n)`` wrapping the finished tasks (a progress bar).
+#: ``progress(iterable, total=n)`` wrapping the finished designs (a progress bar).
 Progress = Callable[..., Any]
 
 
@@ -182,7 +182,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, base: TwinParams | None = Non
     scheduler : str or distributed.Client, optional
         A Dask scheduler address or client: run the tasks on that cluster.
     progress : callable, optional
-        ``progress(iterable, total=n)`` around the finished tasks.
+        ``progress(iterable, total=n)`` around the finished designs (one item per design).
     task_designs : int, optional
         Designs per task (default: ``spec.task_designs`` on Dask, 4 locally).
 
@@ -208,8 +208,15 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, base: TwinParams | None = Non
             it = _local(tasks, args, jobs)
         else:
             it = _dask(tasks, args, scheduler)
-        for rows in (progress(it, total=len(tasks)) if progress else it):
-            store.append(rows)
+        def stored(finished: Iterator[list[dict[str, Any]]]) -> Iterator[int]:
+            # one item per design (a task returns one row per design), so the bar that
+            # says "designs" counts designs, not tasks of several
+            for rows in finished:
+                store.append(rows)
+                yield from range(len(rows))
+
+        for _ in (progress(stored(it), total=len(todo)) if progress else stored(it)):
+            pass
         store.compact()
     return select(store.table(), [d[0] for d in designs])
 
