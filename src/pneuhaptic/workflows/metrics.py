@@ -10,6 +10,12 @@ Measured on a run's log (unit-suffixed columns of :class:`pneuhaptic.sim.result.
   the run, skipping the samples at exactly 0 (the dead zone, where the valves stay shut):
   an inflate command followed, after any number of shut samples, by a vent command is one
   reversal;
+* ``valve_reversals_per_s``: the same count on what the valves actually did: sign changes of
+  the twin's true net flow into the bladder, ``flow_in_lpm - flow_out_lpm`` (true mean flows
+  over each sample, SLPM), skipping the samples where it is within
+  :data:`VALVE_FLOW_FLOOR_SLPM` of 0 (valves shut). A command reversal that the valves do not
+  follow (a pulse shorter than the pull-in time, the dead band) is not counted here, and a
+  valve that keeps passing air after its command reversed is counted when its flow does;
 * ``air_std_l``: air drawn from the supply per compression cycle [standard L], the true
   inlet flow ``flow_in_lpm`` [SLPM] integrated over the run and divided by the cycles;
 * ``peak_psi``: the largest true bladder pressure ``pressure_true_psi`` [psi gauge];
@@ -25,6 +31,11 @@ import pandas as pd
 
 from ..control.signals import ST_RHO_CLIPPED
 from ..models.workspace import Workspace
+
+VALVE_FLOW_FLOOR_SLPM = 0.05
+"""Net true flow below which the valves count as shut for :func:`valve_reversals_per_s`
+[SLPM]: the flow meter's noise (0.05 L/min), 1 % of a 5 SLPM pulse, so the closing tail of a
+valve is not counted as a direction."""
 
 
 def tracking_stats(frame: pd.DataFrame, workspace: Workspace) -> tuple[float, float, int]:
@@ -82,13 +93,44 @@ def reversals_per_s(frame: pd.DataFrame) -> float:
     float
         Reversals per second of the run (0 for a run shorter than two samples).
     """
-    t = frame["time_s"].to_numpy()
-    q = frame["q_des_lpm"].to_numpy()
-    s = np.sign(q[np.isfinite(q) & (q != 0.0)])
+    return _sign_changes_per_s(frame["time_s"].to_numpy(), frame["q_des_lpm"].to_numpy(), 0.0)
+
+
+def _sign_changes_per_s(t: np.ndarray, q: np.ndarray, floor: float) -> float:
+    s = np.sign(q[np.isfinite(q) & (np.abs(q) > floor)])
     duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
     if duration <= 0 or s.size < 2:
         return 0.0
     return float(np.count_nonzero(s[1:] != s[:-1])) / duration
+
+
+def valve_reversals_per_s(frame: pd.DataFrame, floor_slpm: float = VALVE_FLOW_FLOOR_SLPM) -> float:
+    """Sign changes of the true net valve flow into the bladder per second [1/s].
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run log with ``time_s`` [s], ``flow_in_lpm`` and ``flow_out_lpm`` (the twin's true
+        mean flows per sample) [SLPM].
+    floor_slpm : float
+        Net flows within this of 0 count as valves shut and are skipped [SLPM].
+
+    Returns
+    -------
+    float
+        Reversals per second of the run (0 for a run shorter than two samples).
+
+    Examples
+    --------
+    >>> f = pd.DataFrame({"time_s": [0.0, 1.0, 2.0, 3.0, 4.0],
+    ...                   "flow_in_lpm": [2.0, 0.0, 0.0, 0.0, 2.0],
+    ...                   "flow_out_lpm": [0.0, 0.0, 3.0, 0.01, 0.0]})
+    >>> valve_reversals_per_s(f)  # in, shut, out, shut (0.01 < floor), in: 2 in 4 s
+    0.5
+    """
+    t = frame["time_s"].to_numpy()
+    net = frame["flow_in_lpm"].to_numpy() - frame["flow_out_lpm"].to_numpy()
+    return _sign_changes_per_s(t, net, floor_slpm)
 
 
 def air_std_l(frame: pd.DataFrame, cycles: int) -> float:
@@ -164,13 +206,16 @@ def run_metrics(frame: pd.DataFrame, cycles: int, counted: np.ndarray) -> dict[s
     Returns
     -------
     dict
-        ``reversals_per_s`` [1/s], ``air_std_l`` [standard L per cycle], ``peak_psi``
+        ``reversals_per_s`` (command) and ``valve_reversals_per_s`` (true valve flow) [1/s],
+        ``air_std_l`` [standard L per cycle], ``peak_psi``
         [psi gauge], ``rho_clipped_fraction`` [-].
     """
-    return {"reversals_per_s": reversals_per_s(frame), "air_std_l": air_std_l(frame, cycles),
+    return {"reversals_per_s": reversals_per_s(frame),
+            "valve_reversals_per_s": valve_reversals_per_s(frame),
+            "air_std_l": air_std_l(frame, cycles),
             "peak_psi": peak_psi(frame),
             "rho_clipped_fraction": rho_clipped_fraction(frame, counted)}
 
 
-__all__ = ["air_std_l", "counted_samples", "peak_psi", "reversals_per_s", "rho_clipped_fraction",
-           "run_metrics", "tracking_stats"]
+__all__ = ["VALVE_FLOW_FLOOR_SLPM", "air_std_l", "counted_samples", "peak_psi", "reversals_per_s",
+           "rho_clipped_fraction", "run_metrics", "tracking_stats", "valve_reversals_per_s"]
