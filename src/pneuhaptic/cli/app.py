@@ -47,6 +47,7 @@ from . import (
     simulate,
     tune,
     workspace,
+    zoo,
 )
 from .common import GLOBAL_DEFAULTS, Parser, global_options
 
@@ -87,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_parser(sub)
     shoe.add_parser(sub)
     design.add_parser(sub)
+    zoo.add_parser(sub)
     identify.add_models(models)
     return parser
 

@@ -22,6 +22,7 @@ from ..progress import progress, stage
 from ..sim.params import TwinParams
 from ..terrain.curves import get_curve
 from ..workflows.cases import CURVES
+from ..workflows.comparisons import kind_of
 from ..workflows.pool import process_pool
 from ..workflows.reproduce import ReproduceResult
 from . import figures as F
@@ -202,18 +203,21 @@ def _write_page(result: ReproduceResult, made: dict[str, tuple[Path, str]]) -> P
              + (f" {html.escape(describe_protocol(doc))}" if doc.get("protocol") else "") + "</p>",
              "<h2>Identified models against the paper</h2><div class='wide'><table><tr>"
              "<th class='l'>quantity</th><th>twin</th><th>paper</th><th>difference</th>"
-             "<th>twin 95 % interval</th></tr>"]
+             "<th>twin 95 % interval</th><th class='l'>kind</th></tr>"]
     for name, ours, theirs, ci in summary_rows(doc):
+        kind = kind_of(name) if theirs is not None else "-"
         parts.append(f"<tr><td class='l'>{html.escape(name)}</td>{_diff_cell(ours, theirs)}"
-                     f"<td>{html.escape(format_interval(ci))}</td></tr>")
+                     f"<td>{html.escape(format_interval(ci))}</td><td class='l'>{kind}</td></tr>")
     parts.append("</table></div><p class='prov'>Intervals: block bootstrap over the experiment's "
-                 "compression cycles, duty steps or sweep frequencies (95 %).</p>")
+                 "compression cycles, duty steps or sweep frequencies (95 %). Kind: a calibration "
+                 "target agrees by construction (a twin parameter was fitted to give it); a "
+                 "validation is a number nothing was fitted to.</p>")
     parts.append(holdout_html(doc))
     vm = doc["volume_model"]
     parts.append(f"<p>Volume from the sealed compression: V0 = {vm['V0_mL']:.2f} mL, "
                  f"V_min = {vm['V_min_mL']:.2f} mL, A_b,u = {vm['A_max_mm2']:.0f} mm&sup2;.</p>")
     parts += [_fig(made, k) for k in ("5", "6", "7", "8")]
-    parts.append("<h2>Table 1: tracking error [N], mean (std)</h2>")
+    parts.append("<h2>Table 1 (validation: held out): tracking error [N], mean (std)</h2>")
     parts.append(table1_html(doc))
     parts.append(controllers_html(doc))
     parts += [_fig(made, "11"), _fig(made, "12")]

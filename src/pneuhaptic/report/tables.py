@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..paper import heldout
+from ..workflows.comparisons import kind_of
 
 
 def format_table1(ours: dict[str, Any], *, reference: dict[str, Any] | None = None) -> str:
@@ -186,17 +187,19 @@ def format_summary(doc: dict[str, Any]) -> str:
     -------
     str
     """
-    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  95 % interval (twin)"]
+    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  {'95 % interval (twin)':<22}"
+             " kind (calibration target: agrees by construction)"]
     for name, ours, paper, ci in summary_rows(doc):
         diff = f"{(ours - paper) / abs(paper) * 100:+.1f}%" if paper else ""
         ptxt = f"{paper:10.4g}" if paper is not None else f"{'-':>10}"
-        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}  {format_interval(ci)}")
+        kind = kind_of(name) if paper is not None else "-"
+        lines.append(f"{name:<34} {ours:10.4g} {ptxt} {diff:>8}  {format_interval(ci):<22} {kind}")
     lines.append("")
     ran = describe_protocol(doc)
     if ran:
         lines.append(ran)
         lines.append("")
-    lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
+    lines.append("Table 1 (validation: held out), mean (std) tracking error [N], sliding-mode control:")
     lines.append(format_table1(doc["table1"]))
     if doc.get("controllers"):
         lines.append("")

@@ -44,6 +44,7 @@ from ..terrain.curves import get_curve
 from . import evaluate as ev
 from .bench_stage import bench_and_plant
 from .cases import CaseResult, EvaluationCase, Law, duration_s, evaluate_laws
+from .comparisons import comparison_kinds
 from .controllers import tune_identified, write_config
 from .identify import SWEEP_PWM_HZ, IdentifiedModels, holdout_comparisons, identify_logs
 
@@ -237,6 +238,7 @@ def run(out: str | Path = "results", *, quick: bool = False, params: TwinParams 
         "controllers": {law: ev.table1(results[law]) for law in LAWS},
         "controller_config": config,
         "paper": {**PAPER_VALUES, "table1": heldout.table1_json()},
+        "comparison_kinds": comparison_kinds(),
         "params": params.to_dict(),
         "software": f"pneuhaptic {__version__}",
         "provenance": provenance(),

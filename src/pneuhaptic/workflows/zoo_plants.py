@@ -180,7 +180,7 @@ def effective_truth(params: TwinParams) -> dict[str, Any]:
         ``supply_droop_psi_at_20slpm``, ``force_law`` and ``sensors`` (where each sits).
     """
     b, line = params.bladder, params.line
-    valves = (params.inlet, *params.outlets)
+    valves: tuple[ValveParams, ...] = (params.inlet, *params.outlets)
     if params.valve_spread.enabled:
         valves = params.valve_spread.apply(valves)
     inlet, out1, out2 = valves
