@@ -58,6 +58,11 @@ docs: $(STAMP)
 	PNEUHAPTIC_QUICK=1 MPLBACKEND=Agg $(BIN)/sphinx-build -q -W --keep-going -b html docs docs/_build/html
 	@echo "docs: docs/_build/html/index.html"
 
+# the whole chain on every plant of the zoo (src/pneuhaptic/data/zoo/): results/zoo/zoo.html
+.PHONY: zoo
+zoo: $(STAMP)
+	$(BIN)/pneuhaptic zoo --quick --out results/zoo
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 

@@ -29,6 +29,7 @@ from typing import Any
 
 from ..errors import ParameterError, PneuhapticError
 from ..io.atomic import write_json_atomic
+from .bench_stage import SWEEP_PWM_HZ
 from .zoo_plants import Plant, effective_truth, plants
 
 REVERSAL_LIMIT_PER_S = 4.0
@@ -120,13 +121,15 @@ def stage_reached(folder: str | Path) -> str:
     Returns
     -------
     str
-        ``"bench"`` (the bench or the plant fits its sweeps need: no model saved),
-        ``"tune"`` (models, no ``ctrl.toml``), ``"evaluate"`` (no ``results.json``) or
-        ``"done"``.
+        ``"bench"`` (a pressure sweep's log missing: the bench procedures, or the plant
+        fits the sweeps' controller needs), ``"identify"`` (no model saved), ``"tune"``
+        (models, no ``ctrl.toml``), ``"evaluate"`` (no ``results.json``) or ``"done"``.
     """
     f = Path(folder)
-    if not (f / "force_model.json").exists():
+    if not all((f / "logs" / f"bench_sweep_{hz:g}hz.csv").exists() for hz in SWEEP_PWM_HZ):
         return "bench"
+    if not (f / "force_model.json").exists():
+        return "identify"
     if not (f / "ctrl.toml").exists():
         return "tune"
     return "evaluate" if not (f / "results.json").exists() else "done"
