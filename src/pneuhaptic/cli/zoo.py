@@ -37,6 +37,7 @@ def add_parser(sub: Any) -> None:
                    help="Dask scheduler address (tcp://host:8786): run the plants on that cluster "
                         "(--out on a file system the workers share)")
     add_jobs_arg(p)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_json_arg(p, "print zoo.json on stdout")
     p.set_defaults(func=run, check=check)
 
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     from ..report.zoo import format_zoo, write_zoo_page
     from ..workflows.zoo import run_zoo
 
-    show = not args.json
+    show = not (args.json or args.no_progress)
 
     def bar(it: Any, total: int) -> Any:
         return progress(it, label="zoo plants", total=total, enabled=show)
