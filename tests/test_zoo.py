@@ -179,3 +179,25 @@ def test_zoo_chain_on_two_plants(tmp_path) -> None:
     assert "default" in text and "supply-5psig" in text
     assert (tmp_path / "zoo.json").exists()
     assert "supply-5psig" in write_zoo_page(doc, tmp_path).read_text()
+
+
+@pytest.mark.slow  # CI runs the two-plant chain above; this one with -m slow
+def test_dask_cluster_runs_the_plants_and_records_their_refusal(tmp_path) -> None:
+    # the 5 psig plant stops in the bench (the sweep's fixed amplitude), a short chain: on a
+    # Dask cluster its row is the one the local pool writes (test_zoo_chain_on_two_plants)
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        doc = run_zoo(tmp_path, names=["supply-5psig"], quick=True, scheduler=client)
+    (row,) = doc["plants"]
+    assert doc["jobs"] is None and doc["scheduler"]
+    assert row["plant"] == "supply-5psig" and row["status"] in ("ok", "failed")
+    if row["status"] == "failed":
+        assert row["error"] and row["stage"] in ("bench", "identify", "tune", "evaluate")
+
+
+def test_bad_scheduler_is_a_one_line_error(tmp_path, capsys) -> None:
+    assert main(["zoo", "--plants", "default", "--out", str(tmp_path / "z"), "--scheduler",
+                 "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: --scheduler='tcp://127.0.0.1:9': cannot connect")
