@@ -120,12 +120,13 @@ def write_zoo_page(doc: dict[str, Any], out: str | Path) -> Path:
              "On each: the paper's bench procedures, identification, tuning, Table 1 for every "
              "law and the C export's replay, as <code>pneuhaptic reproduce</code> runs them"
              + (" (<b>quick</b> protocols)" if doc["quick"] else "") + ".</p>",
-             "<table><tr>" + "".join(f"<th>{html.escape(k)}</th>" for k in cols) + "</tr>"]
+             "<div class='wide'><table><tr>" + "".join(f"<th>{html.escape(k)}</th>" for k in cols)
+             + "</tr>"]
     for r in rows:
         cls = {"NO": "bad", "yes": "ok", "failed": "bad", "MISMATCH": "bad", "OK": "ok"}
         parts.append("<tr>" + "".join(
             f"<td class='{cls.get(r[k], '')}'>{html.escape(r[k])}</td>" for k in cols) + "</tr>")
-    parts.append("</table>")
+    parts.append("</table></div>")  # a wide table scrolls inside its box, not the page
     parts.append(f"<p class='prov'>{html.escape(format_zoo(doc).splitlines()[-1])}</p>")
     failed = [r for r in rows if r["error"]]
     if failed:
