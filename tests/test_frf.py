@@ -176,8 +176,8 @@ def test_second_order_closed_form_bandwidth_matches_python_control():
 
 def test_auto_fit_falls_back_to_the_magnitude_when_the_phase_leads():
     # a closed-loop zero leads the phase (as on the twin's 10 Hz PWM loop): eq. 8 with a
-    # delay would need a negative, non-causal delay, which the complex fit refuses; "auto"
-    # then fits the gain in dB, as the paper does
+    # delay would need a negative, non-causal delay; the complex fit sits on the delay's
+    # physical bound 0 and says why; "auto" then fits the gain in dB, as the paper does
     from pneuhaptic.models.second_order import ResponsePoint
 
     f = np.geomspace(0.5, 12.0, 14)
@@ -185,8 +185,9 @@ def test_auto_fit_falls_back_to_the_magnitude_when_the_phase_leads():
     h = WN**2 * (1 + s / 100.0) / (s**2 + 2 * ZETA * WN * s + WN**2) / (1 + s / 300.0)
     pts = [ResponsePoint(fi, 20 * np.log10(abs(hi)), np.degrees(np.angle(hi)), 0.99)
            for fi, hi in zip(f, h, strict=True)]
-    with pytest.raises(IdentificationError, match="non-causal"):
-        SecondOrderFit(fit="complex", n_resamples=0).fit_points(pts)
+    with pytest.warns(PneuhapticWarning, match="sits on its physical bound delay_s = 0"):
+        bounded = SecondOrderFit(fit="complex", n_resamples=0).fit_points(pts)
+    assert bounded.delay_s_ == pytest.approx(0.0, abs=1e-9)  # on the bound (1 ns: solver round-off)
     with pytest.warns(PneuhapticWarning, match="the phase leads eq. 8"):
         fit = SecondOrderFit(n_resamples=0).fit_points(pts)  # "auto" is the default
     assert fit.model_.fit == "magnitude" and fit.delay_s_ == 0.0

@@ -16,6 +16,10 @@ from ..physics.geometry import volume_m3
 from ..physics.lee import lohm_drive
 from ..units import M3S_PER_LPM, PA_PER_PSI, STD_PRESSURE_PA
 
+DFDZ_BOUND_MAX = 0.95
+"""Largest relative bound of dF/dz the design writes [-] (:func:`model_bounds` says why a
+bound at or above 1 is clipped)."""
+
 if TYPE_CHECKING:
     from .design import DesignInputs
 
@@ -36,7 +40,17 @@ def model_bounds(inp: DesignInputs) -> dict[str, float]:
     * V(z): the largest relative difference of the measured volume from V0 minus the
       model's swept volume;
     * dF/dz: the coefficient box (relative to the largest ``|dF/dz|``) plus the model's
-      relative residual bound (its form error);
+      relative residual bound (its form error), clipped to :data:`DFDZ_BOUND_MAX` (the
+      unclipped sum is returned as ``dfdz_bound_frac_raw``). Why the clip is physical: the
+      bound is used as ``|dF/dz| <= (1 + delta) |dF/dz_model|`` and, in the controller's
+      field, must be a fraction in [0, 1). A sum >= 1 says the fit's error is as large as
+      the stiffness itself, i.e. that the fit does not know even the sign of dF/dz. The
+      sign is known without a fit: a passive bladder pressed at fixed pressure gains
+      contact area (eq. 4's z-terms), and a compliant robot or load cell in series only
+      lowers the stiffness the bench sees (series springs), never raises or inverts it.
+      So the measured stiffness lies between 0 and the model's upper cover, and a
+      relative error beyond 1 carries no information the sign does not. What the clip
+      gives up: a true stiffness above 1.95 times the model's is not covered;
     * allocation: relative flow error ``2 rmse / (b (50 - c))`` of the worse map at half
       duty, and the additive flow ``beta0`` the map cannot resolve near its dead band (the
       flow at ``c + 2 rmse`` at half the supply; at least one duty percent when the
@@ -50,8 +64,9 @@ def model_bounds(inp: DesignInputs) -> dict[str, float]:
     Returns
     -------
     dict
-        ``dfdz_bound_frac``, ``dfdp_bound_frac``, ``volume_bound_frac``,
-        ``alloc_error_frac`` [-] and ``beta0_m3_s`` [m^3/s].
+        ``dfdz_bound_frac`` (clipped), ``dfdz_bound_frac_raw`` (before the clip),
+        ``dfdp_bound_frac``, ``volume_bound_frac``, ``alloc_error_frac`` [-] and
+        ``beta0_m3_s`` [m^3/s].
     """
     m = inp.models
     f = m.force
@@ -93,6 +108,7 @@ def model_bounds(inp: DesignInputs) -> dict[str, float]:
         lohm = float(mp.lohm(mp.c + max(2.0 * r, 1.0)))  # at least one duty percent
         q_std = lohm_drive(up, down, a.lee_k, a.f_t) / lohm * M3S_PER_LPM
         beta0 = min(beta0, q_std * STD_PRESSURE_PA / (p_mid * PA_PER_PSI))
-    return {"dfdz_bound_frac": float(d_z), "dfdp_bound_frac": float(d_p),
+    return {"dfdz_bound_frac": float(min(d_z, DFDZ_BOUND_MAX)), "dfdz_bound_frac_raw": float(d_z),
+            "dfdp_bound_frac": float(d_p),
             "volume_bound_frac": float(d_v), "alloc_error_frac": float(min(eps, 0.9)),
             "beta0_m3_s": float(beta0)}

@@ -1,5 +1,8 @@
 """Fitting eq. 8 to a measured frequency response.
 
+Long module: the two fits, their guards (with the delay's physical bound) and their
+bootstrap intervals share one fit's parameters, bounds and Jacobian.
+
 Two fits (``kind``):
 
 * ``"complex"`` (default): the complex response
@@ -32,17 +35,29 @@ from ..models.second_order import gain_db
 from .bootstrap import bootstrap_counts, percentile_intervals
 from .guards import at_bounds, rank_deficient
 
-__all__ = ["BOUNDS", "FitKind", "ResponseFit", "bandwidth_rad_s", "fit_response", "model_response",
-           "response_guards", "response_intervals"]
+__all__ = ["BOUNDS", "DELAY_ON_ZERO", "FitKind", "ResponseFit", "bandwidth_rad_s", "delay_on_zero",
+           "fit_response", "model_response", "response_guards", "response_intervals"]
 
 FitKind = Literal["complex", "magnitude", "auto"]
 """The eq. 8 fit: complex response with gain and delay, the paper's dB magnitude, or the
 complex fit unless the phase leads (then the magnitude fit, with a warning)."""
 
 BOUNDS: dict[str, tuple[float, float]] = {
-    "gain": (0.1, 10.0), "zeta": (0.02, 10.0), "wn_rad_s": (0.1, 1e4), "delay_s": (-0.05, 0.25)}
+    "gain": (0.1, 10.0), "zeta": (0.02, 10.0), "wn_rad_s": (0.1, 1e4), "delay_s": (0.0, 0.25)}
 """Bounds of the complex fit's parameters (DC gain [-], damping [-], wn [rad/s], delay [s]).
-The delay may go slightly negative so that a true delay of 0 is not on a bound."""
+The delay of eq. 8 is a dead time: 0 is its physical lower bound (:data:`DELAY_ON_ZERO`
+says what a fit on it means)."""
+
+DELAY_ON_ZERO = (
+    "the phase leads eq. 8: the fit sits on its physical bound delay_s = 0 (a dead time cannot be "
+    "negative) and fits gain, zeta and wn with no delay. A PWM pressure loop whose flow maps "
+    "jump from 0 to the dead band gives every error at least the valves' minimum air pulse: it "
+    "tracks like a high-gain relay, with little lag at low frequency, then its gain falls "
+    "steeply as the flow saturates, a phase curve no second order with a positive delay "
+    "follows (measured on the zoo's fast-valves 10 Hz sweep: -6 to +3 deg at 0.5-2 Hz where "
+    "the linear PI design with its 52 ms dead time lags 18-81 deg); fast valves add the least "
+    "lag of their own, so their loop leads most")
+"""Why an eq. 8 fit sits on ``delay_s = 0`` (a note, not a degeneracy)."""
 
 HINTS: dict[str, str] = {
     "gain": "record down to a frequency well below the bandwidth (the DC gain)",
@@ -255,8 +270,10 @@ def _grid_starts(f: np.ndarray, h: np.ndarray, wt: np.ndarray, hold_hz: float | 
 def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
     """Why an eq. 8 fit is degenerate (see :mod:`pneuhaptic.ident.guards`).
 
-    A parameter on its bound, a rank-deficient Jacobian, a natural frequency beyond three
-    times the highest measured frequency, or a delay below -2 ms.
+    A parameter on its bound, a rank-deficient Jacobian, or a natural frequency beyond three
+    times the highest measured frequency. The delay on its lower bound 0 is not a reason: it
+    is the physical bound of a dead time, and :data:`DELAY_ON_ZERO` says why a fit sits there
+    (:func:`delay_on_zero` tells).
 
     Parameters
     ----------
@@ -270,15 +287,30 @@ def response_guards(r: ResponseFit, freq_hz: np.ndarray) -> list[str]:
     list of str
         Empty when the fit is not degenerate.
     """
-    reasons = at_bounds(r.names, r.x, list(r.lower), list(r.upper), HINTS)
-    reasons += rank_deficient(r.names, r.jac, HINTS)
+    reasons = [x for x in at_bounds(r.names, r.x, list(r.lower), list(r.upper), HINTS)
+               if not x.startswith("delay_s sits on its lower bound")]
+    live = [k for k, n in enumerate(r.names) if not (n == "delay_s" and delay_on_zero(r))]
+    reasons += rank_deficient([r.names[k] for k in live], np.asarray(r.jac)[:, live], HINTS)
     if r.wn_rad_s > 3 * 2 * np.pi * float(np.max(freq_hz)):
         reasons.append(f"wn_rad_s = {r.wn_rad_s:.4g} rad/s lies beyond three times the highest "
                        f"measured frequency ({float(np.max(freq_hz)):.3g} Hz); {HINTS['wn_rad_s']}")
-    if r.delay_s < -0.002:
-        reasons.append(f"delay_s = {1e3 * r.delay_s:.3g} ms is negative (non-causal: the phase leads eq. 8, "
-                       "as a closed-loop zero makes it; fit='magnitude' or 'auto' fits the gain only)")
     return reasons
+
+
+def delay_on_zero(r: ResponseFit) -> bool:
+    """Whether a complex eq. 8 fit sits on its delay's physical bound 0 (:data:`DELAY_ON_ZERO`).
+
+    Parameters
+    ----------
+    r : ResponseFit
+        The fit.
+
+    Returns
+    -------
+    bool
+    """
+    k = list(r.names).index("delay_s") if "delay_s" in r.names else -1
+    return k >= 0 and bool(abs(r.x[k] - r.lower[k]) <= 1e-6 * (r.upper[k] - r.lower[k]))
 
 
 def _values(kind: FitKind, x: np.ndarray) -> np.ndarray:

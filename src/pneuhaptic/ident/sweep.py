@@ -36,7 +36,16 @@ from ..errors import IdentificationError, NotFittedError, ParameterError, Pneuha
 from ..models.second_order import ResponsePoint, SecondOrderModel, second_order
 from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
-from .frf_fit import FitKind, check_kind, fit_response, model_response, response_guards, response_intervals
+from .frf_fit import (
+    DELAY_ON_ZERO,
+    FitKind,
+    check_kind,
+    delay_on_zero,
+    fit_response,
+    model_response,
+    response_guards,
+    response_intervals,
+)
 from .guards import resolve
 from .response import (
     CHIRP_MIN_COHERENCE,
@@ -178,7 +187,8 @@ class SecondOrderFit(Estimator[SecondOrderModel]):
         kind: FitKind = "complex" if self.fit_kind == "auto" else self.fit_kind
         r = fit_response(f, h, coh, kind=kind, hold_hz=self._hold, start=start)
         reasons = response_guards(r, f)
-        if self.fit_kind == "auto" and reasons and all(x.startswith("delay_s") for x in reasons):
+        if self.fit_kind == "auto" and (delay_on_zero(r) or reasons) and all(
+                x.startswith("delay_s") for x in reasons):
             mag = fit_response(f, h, coh, kind="magnitude")
             if not response_guards(mag, f):
                 warnings.warn(f"{source}: the phase leads eq. 8 (delay {1e3 * r.delay_s:.3g} ms); fitted "
@@ -186,6 +196,8 @@ class SecondOrderFit(Estimator[SecondOrderModel]):
                 kind, r, reasons = "magnitude", mag, []
         degenerate = resolve(reasons, source=source, what="eq. 8 fit",
                              allow_degenerate=self.allow_degenerate, stacklevel=4)
+        if kind == "complex" and delay_on_zero(r):  # "auto" and the magnitude fit is degenerate
+            warnings.warn(f"{source}: {DELAY_ON_ZERO}", PneuhapticWarning, stacklevel=3)
         ci = response_intervals(f, r, kind=kind, n_resamples=self.n_resamples, seed=self.seed)
         try:
             bw = float(control.bandwidth(second_order(r.zeta, r.wn_rad_s)) / (2 * np.pi))

@@ -42,7 +42,7 @@ from .flow import inlet_flow_test, outlet_flow_test
 from .log import LOG_COLUMNS, BenchLog, Segments, Sink, log_frame
 from .sealed import sealed_test
 from .step import step_test
-from .sweep import identified_allocation, stepped_sine, sweep_test
+from .sweep import identified_allocation, stepped_sine, sweep_levels, sweep_test
 
 Procedure = Literal["force", "flow", "sweep", "volume", "sealed", "step"]
 PROCEDURES: tuple[str, ...] = ("force", "flow", "sweep", "volume", "sealed", "step")
@@ -188,4 +188,4 @@ def run_procedure(procedure: str, params: TwinParams | None = None, *, valve: st
 
 __all__ = ["LOG_COLUMNS", "PROCEDURES", "BenchLog", "Procedure", "force_test", "identified_allocation",
            "inlet_flow_test", "outlet_flow_test", "run_procedure", "sealed_test", "step_test",
-           "stepped_sine", "sweep_test", "volume_test"]
+           "stepped_sine", "sweep_levels", "sweep_test", "volume_test"]

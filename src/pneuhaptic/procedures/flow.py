@@ -15,7 +15,8 @@ from .log import BenchLog, Segments, Sink, log_frame
 
 def outlet_flow_test(params: TwinParams | None = None, *, ramp_s: float = 20.0,
                      levels_psi: Sequence[float] = tuple(range(10, 0, -1)), seed: int = 0,
-                     quick: bool = False, sink: Sink | None = None) -> BenchLog:
+                     quick: bool = False, duty_from_pct: float = 0.0,
+                     sink: Sink | None = None) -> BenchLog:
     """Outlet duty ramp 0 -> 100 -> 0 % at each regulated pressure, meter on the outlet (eq. 6).
 
     Parameters
@@ -30,6 +31,9 @@ def outlet_flow_test(params: TwinParams | None = None, *, ramp_s: float = 20.0,
         Sensor noise seed of the first level (then +1 per level).
     quick : bool
         Shortened protocol.
+    duty_from_pct : float
+        Duty the ramp starts from [%] (0: the paper's ramp; the recommended protocol
+        starts just below the valve's opening duty, :func:`opening_duty`).
     sink : callable, optional
         Receives each segment of the log as it finishes (:class:`~pneuhaptic.procedures.log.BenchStream`).
 
@@ -44,7 +48,7 @@ def outlet_flow_test(params: TwinParams | None = None, *, ramp_s: float = 20.0,
         levels_psi = tuple(levels_psi)[::3]
     fs = params.sensors.sample_rate_hz
     n = int(round(ramp_s * fs))
-    half = np.linspace(0.0, 100.0, n // 2)
+    half = np.linspace(float(duty_from_pct), 100.0, n // 2)
     duty = np.concatenate([half, half[::-1], np.zeros(n - 2 * (n // 2))])
     parts = Segments(1.0 / fs, sink)
     for i, lvl in enumerate(levels_psi):
@@ -56,6 +60,7 @@ def outlet_flow_test(params: TwinParams | None = None, *, ramp_s: float = 20.0,
         f["regulator_psi"] = float(lvl)
         parts.add(f)
     meta = {"procedure": "flow", "valve": "out", "pwm_hz": params.pwm_hz, "ramp_s": ramp_s,
+            "duty_from_pct": float(duty_from_pct),
             "levels_psi": list(map(float, levels_psi)), "params": params.to_dict()}
     return BenchLog(parts.frame(), meta)
 
@@ -106,4 +111,51 @@ def inlet_flow_test(params: TwinParams | None = None, *, fill_s: float = 3.0,
     return BenchLog(parts.frame(), meta)
 
 
-__all__ = ["inlet_flow_test", "outlet_flow_test"]
+def opening_duty(params: TwinParams, valve: str, *, step_pct: float = 5.0, probe_s: float = 0.4,
+                 floor_lpm: float = 0.4, seed: int = 0) -> float:
+    """Threshold search: the lowest duty [%] at which a valve passes measurable flow.
+
+    Short probes at duties rising by ``step_pct``: the inlet fills from atmospheric pressure
+    (meter in the supply line), the outlet vents the bladder held at half the supply
+    (meter on the outlet). The first duty whose median reading over the probe's second
+    half exceeds ``floor_lpm`` (the flow estimator's floor,
+    :class:`~pneuhaptic.ident.flow.PowerFlowModel`) is returned; 100 when none does.
+
+    Parameters
+    ----------
+    params : pneuhaptic.sim.params.TwinParams
+        Twin parameters (at the PWM frequency of the maps to measure).
+    valve : {"in", "out"}
+        The valve.
+    step_pct : float
+        Duty step of the search [%].
+    probe_s : float
+        Duration of each probe [s].
+    floor_lpm : float
+        Smallest reading counted as flow [L/min].
+    seed : int
+        Sensor noise seed.
+
+    Returns
+    -------
+    float
+        Opening duty [%], within ``step_pct`` above the true threshold.
+    """
+    fs = params.sensors.sample_rate_hz
+    n = int(round(probe_s * fs))
+    half_supply = 0.5 * params.environment.supply_psig  # a bench setting
+    for d in np.arange(step_pct, 100.0 + 1e-9, step_pct):
+        if valve == "in":
+            setup, law = BenchSetup(flow_meter="inlet"), OpenLoop(float(d), 0.0)
+        else:
+            setup = BenchSetup(regulator_psig=half_supply, initial_psig=half_supply,
+                               flow_meter="outlet")
+            law = OpenLoop(0.0, float(d))
+        r = simulate(Profile.hold(probe_s), law.build(fs, n), params=params, setup=setup, seed=seed)
+        q = log_frame(r)["flow_lpm"].to_numpy(float)
+        if float(np.median(q[q.size // 2:])) > floor_lpm:
+            return float(d)
+    return 100.0
+
+
+__all__ = ["inlet_flow_test", "opening_duty", "outlet_flow_test"]

@@ -22,7 +22,6 @@ import pandas as pd
 from ..control.base import CompiledController
 from ..control.pressure import PressureController, tune_crossover
 from ..errors import ParameterError, PneuhapticWarning
-from ..ident.flow import PowerFlowModel
 from ..ident.force import PolynomialForceModel
 from ..ident.sealed import SealedChamberModel
 from ..ident.valve_delay import ValveDelayModel
@@ -31,7 +30,7 @@ from ..sim.params import TwinParams
 from ..sim.profiles import Profile
 from ..sim.result import SimulationResult
 from ..sim.simulate import BenchSetup, simulate
-from .flow import inlet_flow_test, outlet_flow_test
+from .adapt import adaptive_allocation, identified_allocation, sweep_levels
 from .log import BenchLog, Sink, log_frame
 from .sealed import sealed_test
 from .step import step_test
@@ -74,35 +73,6 @@ def stepped_sine(frequencies_hz: Sequence[float], *, offset_psi: float, amplitud
         refs.append(offset_psi + amplitude_psi * np.sin(2 * np.pi * f * t))
         freqs.append(np.full(n, f))
     return np.concatenate(refs), np.concatenate(freqs)
-
-
-def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationParams:
-    """Flow maps identified on the twin at its PWM frequency (the full flow tests).
-
-    The maps' dead band and curvature depend on the PWM frequency (the valves' switching
-    times are fixed), so a controller at another frequency needs maps measured there.
-
-    Parameters
-    ----------
-    params : pneuhaptic.sim.params.TwinParams
-        Twin parameters (their PWM frequency [Hz]).
-    seed : int
-        Sensor noise seed of the flow tests.
-
-    Returns
-    -------
-    pneuhaptic.models.flow.AllocationParams
-    """
-    env = params.environment
-    with warnings.catch_warnings():  # the outlet test saturates the meter by design
-        warnings.simplefilter("ignore", PneuhapticWarning)
-        out = PowerFlowModel("out", atmosphere_psia=env.atmosphere_psia).fit(
-            outlet_flow_test(params, seed=seed).frame)
-        inl = PowerFlowModel("in", atmosphere_psia=env.atmosphere_psia,
-                             supply_psig=env.supply_psig).fit(
-            inlet_flow_test(params, seed=seed).frame)
-    return AllocationParams(inlet=inl.map_, outlet=out.map_, atmosphere_psia=env.atmosphere_psia,
-                            supply_psig=env.supply_psig, exhaust_psig=env.exhaust_psig)
 
 
 def identified_pressure_plant(params: TwinParams, *, seed: int = 0) -> tuple[float, float]:
@@ -210,7 +180,11 @@ def prepare_sweep(params: TwinParams, *, offset_psi: float = 5.0, amplitude_psi:
         volume_m3 = v0_id if volume_m3 is None else volume_m3
         valve_delay_s = delay_id if valve_delay_s is None else valve_delay_s
     w_c = crossover_rad_s or tune_crossover(params.pwm_hz, valve_delay_s)
-    alloc = allocation or identified_allocation(params, seed=seed)
+    flow_protocol: dict = {"protocol": "given"}
+    if allocation is None:
+        alloc, flow_protocol = adaptive_allocation(params, seed=seed)
+    else:
+        alloc = allocation
     cycles = 4 if quick else 6
     ref, fcol = stepped_sine(freqs, offset_psi=offset_psi, amplitude_psi=amplitude_psi,
                              sample_hz=fs, cycles=cycles)
@@ -219,7 +193,7 @@ def prepare_sweep(params: TwinParams, *, offset_psi: float = 5.0, amplitude_psi:
             "amplitude_psi": amplitude_psi, "crossover_rad_s": w_c,
             "volume_m3": volume_m3, "valve_delay_s": valve_delay_s,
             "inlet_map": dataclasses.asdict(alloc.inlet),
-            "outlet_map": dataclasses.asdict(alloc.outlet),
+            "outlet_map": dataclasses.asdict(alloc.outlet), "flow_protocol": flow_protocol,
             "params": params.to_dict()}
     return SweepRun(ctrl.build(fs), Profile.hold(ref.size / fs), BenchSetup(initial_psig=offset_psi),
                     ref, fcol, meta)
@@ -336,5 +310,5 @@ def _truncate_sweep(frame: pd.DataFrame, stop_gain_db: float) -> pd.DataFrame:
     return frame.iloc[:end].reset_index(drop=True)
 
 
-__all__ = ["SweepRun", "finish_sweep", "identified_allocation", "identified_pressure_plant",
-           "prepare_sweep", "stepped_sine", "sweep_test"]
+__all__ = ["SweepRun", "adaptive_allocation", "finish_sweep", "identified_allocation",
+           "identified_pressure_plant", "prepare_sweep", "stepped_sine", "sweep_levels", "sweep_test"]

@@ -94,12 +94,17 @@ def sweep_jobs(params: TwinParams, quick: bool, *, volume_m3: float,
     valve_delay_s : float
         Identified inlet dead time [s] (the step test).
 
+    The reference's offset and amplitude follow the supply
+    (:func:`~pneuhaptic.procedures.sweep.sweep_levels`; the logs' metadata record them).
+
     Returns
     -------
     dict
         ``{"sweep_10hz", "sweep_25hz", "sweep_40hz"}`` -> job.
     """
-    kw = {"quick": quick, "volume_m3": float(volume_m3), "valve_delay_s": float(valve_delay_s)}
+    levels = pr.sweep_levels(params.environment.supply_psig)  # the supply is a bench setting
+    kw = {"quick": quick, "volume_m3": float(volume_m3), "valve_delay_s": float(valve_delay_s),
+          "offset_psi": float(levels["offset_psi"]), "amplitude_psi": float(levels["amplitude_psi"])}
     return {f"sweep_{hz:g}hz": (pr.sweep_test, params.replace(pwm_hz=hz), dict(kw))
             for hz in SWEEP_PWM_HZ}
 
