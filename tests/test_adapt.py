@@ -12,7 +12,12 @@ import pytest
 from pneuhaptic.control.design_bounds import DFDZ_BOUND_MAX
 from pneuhaptic.errors import ParameterError, PneuhapticWarning
 from pneuhaptic.ident.frf_fit import BOUNDS
-from pneuhaptic.procedures.adapt import adaptive_allocation, recommended_flow_protocol, sweep_levels
+from pneuhaptic.procedures.adapt import (
+    adaptive_allocation,
+    recommended_flow_protocol,
+    regulated_levels,
+    sweep_levels,
+)
 from pneuhaptic.procedures.flow import opening_duty
 from pneuhaptic.procedures.sweep import prepare_sweep
 from pneuhaptic.sim.params import TwinParams
@@ -39,6 +44,14 @@ def test_the_5_psig_plant_sweep_levels_pass_the_sweeps_own_check() -> None:
     with pytest.raises(ParameterError, match="must stay below the supply"):
         prepare_sweep(p, offset_psi=5.0, amplitude_psi=1.0, volume_m3=7e-5, valve_delay_s=5e-3)
     assert lv["offset_psi"] + lv["amplitude_psi"] < p.environment.supply_psig
+
+
+def test_regulated_levels_never_exceed_the_supply_and_keep_the_paper_at_10_psig() -> None:
+    # a regulator cannot hold more than its supply: the 5 psig plant's outlet-flow levels
+    # were refused by the log reader as "10.03 psi on a 5 psi supply"
+    assert regulated_levels(range(10, 0, -1), 10.0) is None  # the default bench: unchanged
+    low = regulated_levels(range(10, 0, -1), 5.0)
+    assert low is not None and max(low) == pytest.approx(5.0) and min(low) > 0
 
 
 def test_recommended_inlet_protocol_brackets_the_opening_duty() -> None:

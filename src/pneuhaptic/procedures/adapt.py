@@ -1,6 +1,7 @@
 """The bench protocol that adapts to the plant (issue #26 point 2).
 
-* :func:`sweep_levels`: the sweep's offset and amplitude from the supply set point.
+* :func:`sweep_levels`: the sweep's offset and amplitude from the supply set point, and
+  :func:`regulated_levels` the force and outlet-flow tests' regulated pressures.
 * :func:`adaptive_allocation`: the sweep's flow maps, re-measured once with the protocol
   recommended by a threshold search (:func:`~pneuhaptic.procedures.flow.opening_duty`,
   :func:`recommended_flow_protocol`) when the paper's protocol gives a degenerate fit,
@@ -13,6 +14,7 @@ sample rate, PWM frequency, atmosphere and exhaust); the rest reaches the twin o
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -58,6 +60,31 @@ def sweep_levels(supply_psig: float) -> dict[str, float | str]:
     why = ("the paper's levels (supply >= 10 psig)" if scale == 1.0 else
            f"half the {supply_psig:g} psig supply +- a tenth of it (the paper's ratios)")
     return {"offset_psi": offset, "amplitude_psi": amplitude, "reason": why}
+
+
+def regulated_levels(levels_psi: Sequence[float], supply_psig: float) -> tuple[float, ...] | None:
+    """The force and outlet-flow tests' regulated pressures for a supply [psi gauge].
+
+    The paper's levels reach 10 psi on its 10 psig supply; a regulator cannot hold more than
+    its supply, so below 10 psig the levels are scaled by ``supply / 10`` (the same share of
+    the supply, the highest at the supply as on the paper's bench). At or above 10 psig the
+    paper's levels are kept: None (the procedure's defaults).
+
+    Parameters
+    ----------
+    levels_psi : sequence of float
+        The paper's levels [psi gauge].
+    supply_psig : float
+        Supply set point [psi gauge] (a bench setting).
+
+    Returns
+    -------
+    tuple of float or None
+    """
+    scale = supply_psig / (2 * SWEEP_OFFSET_PSI)
+    if scale >= 1.0:
+        return None
+    return tuple(round(float(v) * scale, 6) for v in levels_psi)
 
 
 def identified_allocation(params: TwinParams, *, seed: int = 0) -> AllocationParams:
@@ -139,14 +166,18 @@ def adaptive_allocation(params: TwinParams, *, seed: int = 0) -> tuple[Allocatio
         ``first_fit``, the refusal that triggered it).
     """
     env = params.environment
-    maps, chosen = {}, {}
+    maps: dict[str, Any] = {}
+    chosen: dict[str, dict[str, Any]] = {}
+    levels = regulated_levels(tuple(range(10, 0, -1)), env.supply_psig)
+    base: dict[str, dict[str, Any]] = {"out": {} if levels is None else {"levels_psi": levels}, "in": {}}
     for valve, test in (("out", outlet_flow_test), ("in", inlet_flow_test)):
         model = PowerFlowModel(valve, atmosphere_psia=env.atmosphere_psia,  # type: ignore[arg-type]
                                supply_psig=env.supply_psig)
         with warnings.catch_warnings():  # the outlet test saturates the meter by design
             warnings.simplefilter("ignore", PneuhapticWarning)
             try:
-                maps[valve] = model.fit(test(params, seed=seed).frame, source=f"{valve}let flow test").map_
+                maps[valve] = model.fit(test(params, seed=seed, **base[valve]).frame,
+                                        source=f"{valve}let flow test").map_
                 chosen[valve] = {"protocol": "paper"}
                 continue
             except IdentificationError as exc:
@@ -154,7 +185,7 @@ def adaptive_allocation(params: TwinParams, *, seed: int = 0) -> tuple[Allocatio
                     raise
                 first = str(exc)
             opening = opening_duty(params, valve, seed=seed)
-            kw = recommended_flow_protocol(valve, opening)
+            kw = {**base[valve], **recommended_flow_protocol(valve, opening)}
             try:
                 maps[valve] = model.fit(test(params, seed=seed, **kw).frame,
                                         source=f"{valve}let flow test (recommended protocol)").map_
@@ -170,4 +201,4 @@ def adaptive_allocation(params: TwinParams, *, seed: int = 0) -> tuple[Allocatio
 
 
 __all__ = ["SWEEP_AMPLITUDE_PSI", "SWEEP_OFFSET_PSI", "adaptive_allocation", "identified_allocation",
-           "recommended_flow_protocol", "sweep_levels"]
+           "recommended_flow_protocol", "regulated_levels", "sweep_levels"]

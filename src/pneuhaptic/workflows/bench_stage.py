@@ -23,6 +23,7 @@ from .. import __version__, paper
 from ..errors import PneuhapticWarning
 from ..io.logs import read_metadata
 from ..procedures import catalog as pr
+from ..procedures.adapt import regulated_levels
 from ..procedures.log import BenchStream
 from ..procedures.settings import bench_settings
 from ..progress import note, progress, stage
@@ -49,6 +50,9 @@ def bench_jobs(params: TwinParams, quick: bool) -> dict[str, _Job]:
     """The bench procedures that need no identified model: name -> (procedure, parameters,
     keywords).
 
+    Below a 10 psig supply the force and outlet-flow tests' regulated levels are scaled to
+    it (:func:`~pneuhaptic.procedures.adapt.regulated_levels`; the logs record them).
+
     Parameters
     ----------
     params : pneuhaptic.sim.params.TwinParams
@@ -70,12 +74,18 @@ def bench_jobs(params: TwinParams, quick: bool) -> dict[str, _Job]:
         "flow_out": (pr.outlet_flow_test, params, {}),
         "flow_in": (pr.inlet_flow_test, params, {}),
     }
+    supply = params.environment.supply_psig  # a bench setting: the regulator holds no more
+    for name, paper_levels in (("force", range(11)), ("flow_out", range(10, 0, -1))):
+        levels = regulated_levels(paper_levels, supply)
+        if levels is not None:
+            jobs[name][2]["levels_psi"] = levels
     out = {k: (fn, p, {**kw, "quick": quick}) for k, (fn, p, kw) in jobs.items()}
     # held-out logs (another noise seed, quick protocols) that no model is fitted to
     procedures: tuple[Callable[..., Any], ...] = (pr.force_test, pr.outlet_flow_test,
                                                   pr.inlet_flow_test)
     for name, fn in zip(HOLDOUT_JOBS, procedures, strict=True):
-        out[name] = (fn, params, {"seed": HOLDOUT_SEED, "quick": True})
+        out[name] = (fn, params, {**jobs[name.removeprefix("holdout_")][2], "seed": HOLDOUT_SEED,
+                                  "quick": True})
     return out
 
 
