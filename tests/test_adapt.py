@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pneuhaptic.control.design_bounds import DFDZ_BOUND_MAX
-from pneuhaptic.errors import ParameterError, PneuhapticWarning
+from pneuhaptic.errors import IdentificationError, ParameterError, PneuhapticWarning
 from pneuhaptic.ident.frf_fit import BOUNDS
 from pneuhaptic.procedures.adapt import (
     adaptive_allocation,
@@ -81,13 +81,17 @@ def test_delay_bound_is_physical_and_design_clip_below_one() -> None:
 
 
 @pytest.mark.slow
-def test_small_bladder_flow_maps_are_remeasured_once_and_say_so() -> None:
-    """small-30ml at 10 Hz PWM: the paper's inlet duties give c on its 0 % bound; the
-    recommended protocol from the threshold search gives a map inside its bounds."""
+def test_small_bladder_flow_map_is_remeasured_once_then_refused_with_both_reasons() -> None:
+    """small-30ml at 10 Hz PWM: the paper's inlet duties give c on its 0 % bound; one
+    re-measurement with the protocol recommended by the threshold search runs, and its
+    fit (c again on 0 %: the map's form, docs/validation.md) is refused with both reasons,
+    through the same gates as a user's log."""
     p = plants(["small-30ml"])[0].params().replace(pwm_hz=10.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PneuhapticWarning)
-        alloc, chosen = adaptive_allocation(p)
-    assert chosen["in"]["protocol"] == "recommended"
-    assert "lower bound 0 %" in chosen["in"]["first_fit"]
-    assert alloc.inlet.c > 0.5  # a dead band, not its bound (an opening takes a few ms of 100 ms)
+        with pytest.raises(IdentificationError) as err:
+            adaptive_allocation(p)
+    text = str(err.value)
+    assert "(recommended protocol): degenerate eq. 7 inlet flow map" in text
+    assert "measured once more with the protocol recommended from the opening duty" in text
+    assert "after the paper's protocol gave: inlet flow test: degenerate" in text
