@@ -35,8 +35,8 @@ from ..models.second_order import gain_db
 from .bootstrap import bootstrap_counts, percentile_intervals
 from .guards import at_bounds, rank_deficient
 
-__all__ = ["BOUNDS", "DELAY_ON_ZERO", "FitKind", "ResponseFit", "bandwidth_rad_s", "delay_on_zero",
-           "fit_response", "model_response", "response_guards", "response_intervals"]
+__all__ = ["BOUNDS", "DELAY_ON_ZERO", "LEAD_DELAY_S", "FitKind", "ResponseFit", "bandwidth_rad_s",
+           "delay_on_zero", "fit_response", "model_response", "response_guards", "response_intervals"]
 
 FitKind = Literal["complex", "magnitude", "auto"]
 """The eq. 8 fit: complex response with gain and delay, the paper's dB magnitude, or the
@@ -58,6 +58,11 @@ DELAY_ON_ZERO = (
     "the linear PI design with its 52 ms dead time lags 18-81 deg); fast valves add the least "
     "lag of their own, so their loop leads most")
 """Why an eq. 8 fit sits on ``delay_s = 0`` (a note, not a degeneracy)."""
+
+LEAD_DELAY_S = -0.002
+"""A fit on ``delay_s = 0`` counts as a leading phase (``fit="auto"`` then fits the gain
+in dB) when the same fit with the delay free down to -50 ms puts it below this [s]: a
+true delay of 0 sits on the bound too, and its free fit stays within noise of 0."""
 
 HINTS: dict[str, str] = {
     "gain": "record down to a frequency well below the bandwidth (the DC gain)",
@@ -183,7 +188,8 @@ def _weights(coh: np.ndarray) -> np.ndarray:
 
 def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarray, *,
                  kind: FitKind = "complex", hold_hz: float | None = None,
-                 start: tuple[float, float, float, float] | None = None) -> ResponseFit:
+                 start: tuple[float, float, float, float] | None = None,
+                 delay_min_s: float | None = None) -> ResponseFit:
     """Fit eq. 8 to measured points (see the module doc).
 
     Parameters
@@ -201,6 +207,9 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
     start : tuple of float, optional
         ``(gain, zeta, wn_rad_s, delay_s)`` to start from instead of the grid (for the
         bootstrap's refits).
+    delay_min_s : float, optional
+        Lower bound of the delay [s] (default: its physical bound 0; a negative one only
+        to measure how far the phase leads, :data:`LEAD_DELAY_S`).
 
     Returns
     -------
@@ -224,7 +233,7 @@ def fit_response(freq_hz: np.ndarray, response: np.ndarray, coherence: np.ndarra
     wt = _weights(coherence)
     names = ("gain", "zeta", "wn_rad_s", "delay_s")
     lo = np.array([np.log(BOUNDS["gain"][0]), BOUNDS["zeta"][0], np.log(BOUNDS["wn_rad_s"][0]),
-                   BOUNDS["delay_s"][0]])
+                   BOUNDS["delay_s"][0] if delay_min_s is None else delay_min_s])
     hi = np.array([np.log(BOUNDS["gain"][1]), BOUNDS["zeta"][1], np.log(BOUNDS["wn_rad_s"][1]),
                    BOUNDS["delay_s"][1]])
 

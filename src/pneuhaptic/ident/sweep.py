@@ -38,6 +38,7 @@ from .base import Estimator, fitted_value
 from .bootstrap import DEFAULT_RESAMPLES
 from .frf_fit import (
     DELAY_ON_ZERO,
+    LEAD_DELAY_S,
     FitKind,
     check_kind,
     delay_on_zero,
@@ -187,7 +188,10 @@ class SecondOrderFit(Estimator[SecondOrderModel]):
         kind: FitKind = "complex" if self.fit_kind == "auto" else self.fit_kind
         r = fit_response(f, h, coh, kind=kind, hold_hz=self._hold, start=start)
         reasons = response_guards(r, f)
-        if self.fit_kind == "auto" and (delay_on_zero(r) or reasons) and all(
+        leads = delay_on_zero(r) and fit_response(
+            f, h, coh, kind=kind, hold_hz=self._hold, start=start,
+            delay_min_s=-0.05).delay_s < LEAD_DELAY_S
+        if self.fit_kind == "auto" and (leads or reasons) and all(
                 x.startswith("delay_s") for x in reasons):
             mag = fit_response(f, h, coh, kind="magnitude")
             if not response_guards(mag, f):
@@ -196,7 +200,7 @@ class SecondOrderFit(Estimator[SecondOrderModel]):
                 kind, r, reasons = "magnitude", mag, []
         degenerate = resolve(reasons, source=source, what="eq. 8 fit",
                              allow_degenerate=self.allow_degenerate, stacklevel=4)
-        if kind == "complex" and delay_on_zero(r):  # "auto" and the magnitude fit is degenerate
+        if kind == "complex" and leads:  # on the bound because the phase leads
             warnings.warn(f"{source}: {DELAY_ON_ZERO}", PneuhapticWarning, stacklevel=3)
         ci = response_intervals(f, r, kind=kind, n_resamples=self.n_resamples, seed=self.seed)
         try:
