@@ -183,8 +183,8 @@ def test_zoo_chain_on_two_plants(tmp_path) -> None:
 
 @pytest.mark.slow  # CI runs the two-plant chain above; this one with -m slow
 def test_dask_cluster_runs_the_plants_and_records_their_refusal(tmp_path) -> None:
-    # the 5 psig plant stops in the bench (the sweep's fixed amplitude), a short chain: on a
-    # Dask cluster its row is the one the local pool writes (test_zoo_chain_on_two_plants)
+    # the 5 psig plant (its sweep and regulated levels adapted to the supply): on a Dask
+    # cluster its row is the one the local pool writes (test_zoo_chain_on_two_plants)
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
