@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..paper import heldout
+from ..workflows.comparisons import kind_of
 from .numbers import fixed, interval, sig
 
 
@@ -193,17 +194,19 @@ def format_summary(doc: dict[str, Any]) -> str:
     -------
     str
     """
-    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  95 % interval (twin)"]
+    lines = [f"{'quantity':<34} {'twin':>10} {'paper':>10} {'diff':>8}  {'95 % interval (twin)':<22}"
+             " kind (calibration target: agrees by construction)"]
     for name, ours, paper, ci in summary_rows(doc):
         diff = fixed((ours - paper) / abs(paper) * 100, 1, sign=True) + "%" if paper else ""
         ptxt = f"{sig(paper):>10}" if paper is not None else f"{'-':>10}"
-        lines.append(f"{name:<34} {sig(ours):>10} {ptxt} {diff:>8}  {format_interval(ci)}")
+        kind = kind_of(name) if paper is not None else "-"
+        lines.append(f"{name:<34} {sig(ours):>10} {ptxt} {diff:>8}  {format_interval(ci):<22} {kind}")
     lines.append("")
     ran = describe_protocol(doc)
     if ran:
         lines.append(ran)
         lines.append("")
-    lines.append("Table 1, mean (std) tracking error [N], sliding-mode control:")
+    lines.append("Table 1 (validation: held out), mean (std) tracking error [N], sliding-mode control:")
     lines.append(format_table1(doc["table1"]))
     if doc.get("controllers"):
         lines.append("")
