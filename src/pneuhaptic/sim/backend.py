@@ -39,8 +39,9 @@ from .integrator import advance, initial_state
 from .layouts import LOG, METER_PORTS, SETUP, TRUTH, P, W, Y, pack_plant
 from .params import TwinParams
 from .profiles import Profile
+from .result import NumericalFailure, numerical_failure
 from .sensors import sample_sensors, seed_rng
-from .tick import RATES, SEG_INTEGRATOR, SEG_SENSORS, record, scratch, tick
+from .tick import NO_FAILURE, RATES, SEG_INTEGRATOR, SEG_SENSORS, record, scratch, tick
 from .valves import initial_valves
 
 ACT_P_HARD = ACTUATOR.offset("p_hard_pa")
@@ -288,8 +289,11 @@ class TwinBackend:
             End time [s].
         """
         m_in0, m_out0 = self.y[Y.MASS_IN_KG], self.y[Y.MASS_OUT_KG]
-        advance(self._t, t_end_s, self.y, self.vs, self.pwm, self._drive, self.prm, self.setup,
-                self.kt, self.kz, self.work[SEG_INTEGRATOR], self.work[RATES])
+        bad = advance(self._t, t_end_s, self.y, self.vs, self.pwm, self._drive, self.prm,
+                      self.setup, self.kt, self.kz, self.work[SEG_INTEGRATOR],
+                      self.work[RATES])[1]
+        if bad:  # the state stays finite; the run cannot go on
+            raise NumericalFailure(numerical_failure(self._t, int(bad)))
         if self.k < self.n_ticks:
             record(self.log, self.k, self._t, self._meas, self._truth, self._out, m_in0, m_out0,
                    self.y, self.sample_period_s, *self._cmd)
@@ -313,9 +317,13 @@ class TwinBackend:
             controller(t, meas, out)
 
         empty = np.zeros(0)
-        tick.py_func(self.k, self.n_ticks - self.k, self.prm, self.setup, self.aprm, self.kt,
-                     self.kz, self.y, self.vs, self.pwm, step, empty, empty, self.rng, self.work,
-                     self.log, self.k, 1)
+        k_fail, bad = tick.py_func(self.k, self.n_ticks - self.k, self.prm, self.setup,
+                                   self.aprm, self.kt, self.kz, self.y, self.vs, self.pwm, step,
+                                   empty, empty, self.rng, self.work, self.log, self.k, 1)
+        if k_fail != NO_FAILURE:
+            self.k = k_fail
+            raise NumericalFailure(numerical_failure(k_fail * self.sample_period_s, bad),
+                                   self.log[:k_fail])
         self.k = self.n_ticks
         return self.log
 

@@ -18,14 +18,15 @@ from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..units import PA_PER_PSI
 from .backend import BenchSetup, bench_actuator, prepare
-from .layouts import CHANNELS, LOG
+from .layouts import CHANNELS, LOG, P
 from .loops import batch_for, loop_for
 from .params import TwinParams
 from .profiles import Profile
 from .protection import check_run
 from .relief import relief_metadata
-from .result import SimulationResult, run_metadata
+from .result import NumericalFailure, SimulationResult, numerical_failure, run_metadata
 from .sensors import seed_rng
+from .tick import NO_FAILURE
 from .valves import initial_valves
 
 _P_HARD = ACTUATOR.offset("p_hard_pa")
@@ -148,6 +149,14 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     Returns
     -------
     BatchResult
+
+    Raises
+    ------
+    NumericalFailure
+        The integrator failed in one or more bladders (see :func:`simulate`): each stopped
+        at that tick (its later samples are zero), the others ran to the end; the
+        exception's ``result`` is the whole batch, each failed bladder's metadata holding
+        its ``"failure"``.
     """
     if len(controllers) != len(params_list) or not params_list:
         raise ParameterError("simulate_batch: expected one controller per parameter set (and at least one)")
@@ -192,10 +201,11 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
     cols = np.array([LOG.offset(c) for c in channels], dtype=np.int64)
     out = np.zeros((nb, n_out, cols.size))
     seeds = np.array([seed_rng(s)[0] for s in seeds_in], dtype=np.uint64)
+    fails = np.full((nb, 2), NO_FAILURE, dtype=np.int64)
     if parallel:
         batch_for(kernel)(np.stack(prms), np.stack(sts), np.stack(acts), profile.t_s,
                           profile.z_m, np.stack(y0s), cparams, cstates, n_ticks, seeds, decimate,
-                          cols, out)
+                          cols, out, fails)
     else:  # the compiled single-bladder loop, one bladder after the other: the same tick,
         # in chunks of whole decimation periods (memory bounded as the parallel loop's)
         chunk = min(n_ticks, SERIAL_CHUNK * decimate)
@@ -205,11 +215,16 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
             state, rng, j = cstates[b].copy(), seeds[b:b + 1].copy(), 0
             for k0 in range(0, n_ticks, chunk):
                 n = min(chunk, n_ticks - k0)
-                loop(prms[b], sts[b], acts[b], profile.t_s, profile.z_m, y0s[b], vs, pwm,
-                     cparams[b], state, k0, n, rng, log[:n])
+                k_fail, bad = loop(prms[b], sts[b], acts[b], profile.t_s, profile.z_m, y0s[b],
+                                   vs, pwm, cparams[b], state, k0, n, rng, log[:n])
+                if k_fail != NO_FAILURE:
+                    n = k_fail - k0
+                    fails[b] = k_fail, bad
                 rec = log[:n:decimate][:, cols]
                 out[b, j:j + rec.shape[0]] = rec
                 j += rec.shape[0]
+                if k_fail != NO_FAILURE:
+                    break
     dt = 1.0 / params_list[0].sensors.sample_rate_hz
     meta = []
     for p, c, s, a in zip(params_list, controllers, seeds_in, acts, strict=True):
@@ -218,8 +233,19 @@ def simulate_batch(profile: Profile, controllers: list[CompiledController],
             p, None if person_on_device else "bench procedure, no person on the device")
         m["actuator"] = ACTUATOR.unpack(a)
         meta.append(m)
+    dt_tick = float(prms[0][P.CTRL_DT])
+    failures = [numerical_failure(int(k) * dt_tick, int(bad), bladder=b)
+                for b, (k, bad) in enumerate(fails) if k != NO_FAILURE]
+    for f in failures:
+        meta[f["bladder"]]["failure"] = f
     # tick k runs at k * dt (the tick's own product, so the times equal the single run's)
-    return BatchResult((np.arange(n_out) * decimate) * dt, tuple(channels), out, meta)
+    result = BatchResult((np.arange(n_out) * decimate) * dt, tuple(channels), out, meta)
+    if failures:
+        first = failures[0]
+        more = f" (and {len(failures) - 1} more bladders)" if len(failures) > 1 else ""
+        raise NumericalFailure({**first, "message": first["message"] + more,
+                                "bladders": [f["bladder"] for f in failures]}, result)
+    return result
 
 
 __all__ = ["BATCH_DEFAULT_CHANNELS", "BatchResult", "simulate_batch"]

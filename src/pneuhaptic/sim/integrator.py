@@ -3,7 +3,10 @@
 All corners of the valve lifts, all PWM period starts, all control ticks, fault starts and
 ends and all knots of the compression profile are events, and the integrator (classical
 RK4 or Heun, steps of at most ``P.H_MAX``) lands exactly on each. Between events the
-right-hand side is smooth, so large steps stay accurate. Plant faults (valves stuck, supply
+right-hand side is smooth, so large steps stay accurate. A step whose new state is not finite (or
+has a pressure or mass that is not positive, or a hysteresis variable far outside [-1, 1])
+is not taken: :func:`advance` returns where it
+stopped and which fields failed, so no NaN or inf ever enters the state. Plant faults (valves stuck, supply
 loss, a leak, a power loss that de-energises every valve: the normally closed ones seal
 the bladder and an optional normally-open dump valve opens) act here; sensor faults in
 :mod:`pneuhaptic.sim.sensors`.
@@ -57,6 +60,50 @@ from .valves import lift_rate, process_events, valve_base
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 RK4 = 4.0
 INF = math.inf
+H_BOUND = 1.5
+"""Largest magnitude of the hysteresis variable a step may leave (its exact range is
+[-1, 1], which a stable RK4 or Heun step does not overshoot: their stability functions are
+positive on the real axis; beyond it the step is unstable, e.g. a 40 Hz sine compression,
+and the state would grow to inf)."""
+
+
+@njit(cache=True, inline="always")
+def bad_fields(p, m, h, q, d_in, d_out, s, e):
+    """Bit mask of the state fields of one step that are not finite (or not positive).
+
+    Parameters
+    ----------
+    p, m : float
+        New pressure [Pa abs] and air mass [kg]: bad unless finite and positive.
+    h : float
+        New hysteresis variable: bad unless within :data:`H_BOUND`.
+    q, d_in, d_out, s, e : float
+        New meter reading, increments of the cumulative masses, Maxwell force and robot
+        deflection: bad unless finite.
+
+    Returns
+    -------
+    int
+        ``1 << Y.<field>`` for each bad field (0: none).
+    """
+    bad = 0
+    if not (math.isfinite(p) and p > 0.0):
+        bad |= 1 << Y.PRESSURE_PA
+    if not (math.isfinite(m) and m > 0.0):
+        bad |= 1 << Y.MASS_KG
+    if not (math.isfinite(h) and abs(h) <= H_BOUND):
+        bad |= 1 << Y.HYSTERESIS
+    if not math.isfinite(q):
+        bad |= 1 << Y.METER_SLPM
+    if not math.isfinite(d_in):
+        bad |= 1 << Y.MASS_IN_KG
+    if not math.isfinite(d_out):
+        bad |= 1 << Y.MASS_OUT_KG
+    if not math.isfinite(s):
+        bad |= 1 << Y.VISCO_N
+    if not math.isfinite(e):
+        bad |= 1 << Y.DEFL_M
+    return bad
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -87,8 +134,12 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
 
     Returns
     -------
-    float
-        ``t_end``.
+    t_reached : float
+        ``t_end``, or on a numerical failure the start of the step that failed [s].
+    bad : int
+        0, or on a failure the bits ``1 << Y.<field>`` of the state fields the step made
+        non-finite (or, for the pressure and the mass, not positive); the state is left at
+        ``t_reached``, finite (:func:`bad_fields`).
     """
     hmax = prm[P.H_MAX]
     rk4 = prm[P.METHOD] == RK4
@@ -206,26 +257,38 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
                 p0 + h * c0, m0 + h * c1, h0 + h * c2, q0 + h * c3, s0 + h * c6, e0 + h * c7,
                 zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, g)
             w = h / 6.0
-            y[Y.PRESSURE_PA] = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
-            y[Y.MASS_KG] = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
-            y[Y.HYSTERESIS] = h0 + w * (a2 + 2.0 * (b2 + c2) + d2)
-            y[Y.METER_SLPM] = q0 + w * (a3 + 2.0 * (b3 + c3) + d3)
-            y[Y.MASS_IN_KG] += w * (a4 + 2.0 * (b4 + c4) + d4)
-            y[Y.MASS_OUT_KG] += w * (a5 + 2.0 * (b5 + c5) + d5)
-            y[Y.VISCO_N] = s0 + w * (a6 + 2.0 * (b6 + c6) + d6)
-            y[Y.DEFL_M] = e0 + w * (a7 + 2.0 * (b7 + c7) + d7)
+            pn = p0 + w * (a0 + 2.0 * (b0 + c0) + d0)
+            mn = m0 + w * (a1 + 2.0 * (b1 + c1) + d1)
+            hn = h0 + w * (a2 + 2.0 * (b2 + c2) + d2)
+            qn = q0 + w * (a3 + 2.0 * (b3 + c3) + d3)
+            din = w * (a4 + 2.0 * (b4 + c4) + d4)
+            dout = w * (a5 + 2.0 * (b5 + c5) + d5)
+            sn = s0 + w * (a6 + 2.0 * (b6 + c6) + d6)
+            en = e0 + w * (a7 + 2.0 * (b7 + c7) + d7)
         else:  # Heun (explicit trapezoidal, RK2)
             d0, d1, d2, d3, d4, d5, d6, d7 = derivatives(
                 p0 + h * a0, m0 + h * a1, h0 + h * a2, q0 + h * a3, s0 + h * a6, e0 + h * a7,
                 zm1, zd, x0 + r0 * h, x1 + r1 * h, x2 + r2 * h, g)
-            y[Y.PRESSURE_PA] = p0 + hh * (a0 + d0)
-            y[Y.MASS_KG] = m0 + hh * (a1 + d1)
-            y[Y.HYSTERESIS] = h0 + hh * (a2 + d2)
-            y[Y.METER_SLPM] = q0 + hh * (a3 + d3)
-            y[Y.MASS_IN_KG] += hh * (a4 + d4)
-            y[Y.MASS_OUT_KG] += hh * (a5 + d5)
-            y[Y.VISCO_N] = s0 + hh * (a6 + d6)
-            y[Y.DEFL_M] = e0 + hh * (a7 + d7)
+            pn = p0 + hh * (a0 + d0)
+            mn = m0 + hh * (a1 + d1)
+            hn = h0 + hh * (a2 + d2)
+            qn = q0 + hh * (a3 + d3)
+            din = hh * (a4 + d4)
+            dout = hh * (a5 + d5)
+            sn = s0 + hh * (a6 + d6)
+            en = e0 + hh * (a7 + d7)
+        # a numerical failure never enters the state: one sum is non-finite if any term is
+        if not (math.isfinite(pn + mn + hn + qn + din + dout + sn + en) and pn > 0.0
+                and mn > 0.0 and abs(hn) <= H_BOUND):
+            return t, bad_fields(pn, mn, hn, qn, din, dout, sn, en)
+        y[Y.PRESSURE_PA] = pn
+        y[Y.MASS_KG] = mn
+        y[Y.HYSTERESIS] = hn
+        y[Y.METER_SLPM] = qn
+        y[Y.MASS_IN_KG] += din
+        y[Y.MASS_OUT_KG] += dout
+        y[Y.VISCO_N] = sn
+        y[Y.DEFL_M] = en
         for i in range(N_VALVES):
             x = vs[i, VS.X] + rates[i] * h
             vs[i, VS.X] = min(1.0, max(0.0, x))
@@ -234,7 +297,7 @@ def advance(t, t_end, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates):
             elif rates[i] < 0.0 and x < 1e-9:
                 vs[i, VS.X] = 0.0
         t = tn
-    return t_end
+    return t_end, 0
 
 
 def initial_state(prm: np.ndarray, z0_m: float = 0.0, p0_pa: float | None = None) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from ..codecache import sources_digest, write_if_changed
 from ..jit import njit, prange
 from .layouts import N_VALVES, VS, L, W
-from .tick import scratch, tick
+from .tick import NO_FAILURE, scratch, tick
 from .valves import reset_valves
 
 _N_VS, _N_PWM, _N_LOG = int(VS.SIZE), int(W.SIZE), int(L.SIZE)
@@ -68,9 +68,16 @@ def loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, k0, n
         First tick and number of ticks.
     rng : ndarray of uint64, shape (1,)
     log : ndarray, shape (n_ticks, LOG.size)
+
+    Returns
+    -------
+    k_fail, bad : int
+        As :func:`~pneuhaptic.sim.tick.tick` returns them (``NO_FAILURE, 0``: every tick
+        ran; else the run stopped at tick ``k_fail``, log rows from ``k_fail - k0`` on are
+        not written).
     """
-    tick(k0, n_ticks, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng, scratch(),
-         log, 0, 1)
+    return tick(k0, n_ticks, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng,
+                scratch(), log, 0, 1)
 
 
 @njit(cache=True, inline="always")
@@ -96,7 +103,7 @@ def _keep_rows(log, n, decimate, cols, out, b, j):
 
 @njit(cache=True, parallel=True, inline="always")
 def batch_body(prm2, setup2, aprm2, kt, kz, y0s, loop, cparams2, cstate2, n_ticks, seeds,
-               decimate, cols, out):
+               decimate, cols, out, fails):
     """Many bladders in parallel (rows of ``prm2``), recording every ``decimate`` ticks.
 
     Each bladder runs the compiled single-bladder loop ``loop`` (the run of
@@ -124,18 +131,28 @@ def batch_body(prm2, setup2, aprm2, kt, kz, y0s, loop, cparams2, cstate2, n_tick
         ``LOG`` indices of the recorded channels.
     out : ndarray, shape (n_bladders, n_samples, n_channels)
         Receives the recorded channels (in their log units).
+    fails : ndarray of int64, shape (n_bladders, 2)
+        Receives each bladder's ``k_fail, bad`` (:func:`~pneuhaptic.sim.tick.tick`; a
+        failed bladder stops there, its later samples are left as they were).
     """
     chunk = max(min(BATCH_CHUNK * decimate, n_ticks), 1)
     for b in prange(prm2.shape[0]):
         y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
         log = np.zeros((chunk, _N_LOG))
         j = 0
+        fails[b, 0] = NO_FAILURE
+        fails[b, 1] = 0
         # k from a range, not a counter from 0: the first call would pass k0 as the literal
         # 0 and compile a second specialisation of the loop
         for k in range(0, n_ticks, chunk):
             n = min(chunk, n_ticks - k)
-            loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, cparams2[b], cstate, k, n, rng,
-                 log[:n])
+            k_fail, bad = loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, cparams2[b],
+                               cstate, k, n, rng, log[:n])
+            if k_fail != NO_FAILURE:
+                j += _keep_rows(log, k_fail - k, decimate, cols, out, b, j)
+                fails[b, 0] = k_fail
+                fails[b, 1] = bad
+                break
             j += _keep_rows(log, n, decimate, cols, out, b, j)
 
 
@@ -152,15 +169,15 @@ kernel = _root{tail}
 
 @njit(cache=True)
 def run_loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-    loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0, n_ticks, rng,
-              log)
+    return loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0, n_ticks,
+                     rng, log)
 
 
 @njit(cache=True, parallel=True)
 def run_batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-              cols, out):
+              cols, out, fails):
     batch_body(prm2, setup2, aprm2, kt, kz, y0s, run_loop, cparams2, cstate2, n_ticks, seeds,
-               decimate, cols, out)
+               decimate, cols, out, fails)
 """
 
 _MEMO: dict[Any, tuple[Any, Any]] = {}
@@ -169,21 +186,28 @@ _MEMO: dict[Any, tuple[Any, Any]] = {}
 @njit
 def _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0, n_ticks, rng,
                   log):
-    loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0, n_ticks, rng, log)
+    return loop_body(prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, params, state, k0, n_ticks, rng, log)
 
 
 @njit(parallel=True)
 def _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, ctrl, cparams2, cstate2, n_ticks, seeds,
-                   decimate, cols, out):
+                   decimate, cols, out, fails):
     chunk = max(min(BATCH_CHUNK * decimate, n_ticks), 1)
     for b in prange(prm2.shape[0]):
         y, vs, pwm, cstate, rng = _bladder_start(y0s, cstate2, seeds, b)
         log = np.zeros((chunk, _N_LOG))
         j = 0
+        fails[b, 0] = NO_FAILURE
+        fails[b, 1] = 0
         for k in range(0, n_ticks, chunk):
             n = min(chunk, n_ticks - k)
-            _generic_loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl, cparams2[b],
-                          cstate, k, n, rng, log[:n])
+            k_fail, bad = _generic_loop(prm2[b], setup2[b], aprm2[b], kt, kz, y, vs, pwm, ctrl,
+                                        cparams2[b], cstate, k, n, rng, log[:n])
+            if k_fail != NO_FAILURE:
+                j += _keep_rows(log, k_fail - k, decimate, cols, out, b, j)
+                fails[b, 0] = k_fail
+                fails[b, 1] = bad
+                break
             j += _keep_rows(log, n, decimate, cols, out, b, j)
 
 
@@ -252,13 +276,13 @@ def _loops(kernel: Any) -> tuple[Any, Any]:
         got = _generated(*where)
     else:
         def generic(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log):
-            _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0,
+            return _generic_loop(prm, setup, aprm, kt, kz, y, vs, pwm, kernel, params, state, k0,
                           n_ticks, rng, log)
 
         def generic_batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds,
-                          decimate, cols, out):
+                          decimate, cols, out, fails):
             _generic_batch(prm2, setup2, aprm2, kt, kz, y0s, kernel, cparams2, cstate2, n_ticks,
-                           seeds, decimate, cols, out)
+                           seeds, decimate, cols, out, fails)
         got = (generic, generic_batch)
     _MEMO[kernel] = got
     return got
@@ -275,7 +299,8 @@ def loop_for(kernel: Any) -> Any:
     Returns
     -------
     callable
-        ``loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log)``.
+        ``loop(prm, setup, aprm, kt, kz, y, vs, pwm, params, state, k0, n_ticks, rng, log)``,
+        returning ``k_fail, bad`` as :func:`~pneuhaptic.sim.tick.tick` does.
     """
     return _loops(kernel)[0]
 
@@ -295,7 +320,8 @@ def batch_for(kernel: Any) -> Any:
     -------
     callable
         ``batch(prm2, setup2, aprm2, kt, kz, y0s, cparams2, cstate2, n_ticks, seeds, decimate,
-        cols, out)`` (per-bladder rows of the plant, setup and actuator arrays; ``cols`` the
-        ``LOG`` indices recorded into ``out[bladder, sample, channel]``).
+        cols, out, fails)`` (per-bladder rows of the plant, setup and actuator arrays; ``cols``
+        the ``LOG`` indices recorded into ``out[bladder, sample, channel]``; ``fails[bladder]``
+        receives ``k_fail, bad`` as :func:`~pneuhaptic.sim.tick.tick` returns them).
     """
     return _loops(kernel)[1]

@@ -5,6 +5,11 @@ stream_to=LOG)``) holds only its last chunk (``data``), the per-channel minimum,
 and sum over the whole run (``channel_stats``, enough for :meth:`SimulationResult.summary`)
 and the path of the log on disk; reading a channel or :meth:`~SimulationResult.to_frame`
 reads that log back.
+
+A run whose integrator fails (a step that would put NaN or inf into the true state, or a
+pressure or an air mass that is not positive) stops at that tick: :func:`numerical_failure`
+describes it, and :class:`NumericalFailure` carries the description and what was recorded
+before it.
 """
 
 from __future__ import annotations
@@ -18,6 +23,8 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..errors import PneuhapticError
+from .layouts import STATE
 
 if TYPE_CHECKING:
     from .backend import BenchSetup
@@ -174,6 +181,65 @@ class SimulationResult:
         }
 
 
+_LOG_CHANNEL = {"pressure_pa": "pressure_true_psi", "meter_slpm": "flow_lpm",
+                "mass_in_kg": "flow_in_lpm", "mass_out_kg": "flow_out_lpm",
+                "visco_n": "force_true_N", "hysteresis": "force_true_N", "defl_m": "z_true_mm",
+                "mass_kg": "temperature_K"}
+"""The log channel each integrated state field shows up in."""
+
+
+def numerical_failure(time_s: float, bad: int, bladder: int | None = None) -> dict[str, Any]:
+    """The description of a run stopped by a numerical failure.
+
+    Parameters
+    ----------
+    time_s : float
+        Start of the tick whose integration failed [s] (the last finite state is inside
+        it).
+    bad : int
+        The bit mask ``1 << Y.<field>`` the loop returned (:func:`~pneuhaptic.sim.tick.tick`).
+    bladder : int, optional
+        The bladder's index in a batch.
+
+    Returns
+    -------
+    dict
+        ``reason``, ``time_s``, ``state_fields`` (the ``STATE`` fields that failed),
+        ``channels`` (the log channels they show in), ``message`` (one line) and, in a
+        batch, ``bladder``.
+    """
+    fields = [f for f in STATE.fields if bad & (1 << STATE.offset(f))]
+    channels = sorted({_LOG_CHANNEL.get(f, f) for f in fields})
+    who = "" if bladder is None else f"bladder {bladder}: "
+    message = (f"{who}numerical failure at t = {time_s:.6g} s: the integrator's step would make "
+               f"the true state non-finite or non-physical in {', '.join(fields)} (log channel "
+               f"{', '.join(channels)}); the run stopped there (a slower or smoother profile, or "
+               f"a smaller max_step_s, may integrate)")
+    out: dict[str, Any] = {"reason": "numerical failure", "time_s": float(time_s),
+                           "state_fields": fields, "channels": channels, "message": message}
+    if bladder is not None:
+        out["bladder"] = int(bladder)
+    return out
+
+
+class NumericalFailure(PneuhapticError, ArithmeticError):
+    """A run stopped because its integrator failed (the message is one line).
+
+    Parameters
+    ----------
+    failure : dict
+        :func:`numerical_failure`'s description.
+    result : object, optional
+        What the run recorded up to the failure (a :class:`SimulationResult`, or a batch's
+        ``BatchResult``), its metadata's ``"failure"`` the description.
+    """
+
+    def __init__(self, failure: dict[str, Any], result: Any = None) -> None:
+        super().__init__(failure["message"])
+        self.failure = failure
+        self.result = result
+
+
 def run_metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, seed: int,
                  profile: Profile, extra: dict | None) -> dict:
     """The metadata every twin run records (software, seed, controller, setup, profile, params).
@@ -214,4 +280,5 @@ def run_metadata(params: TwinParams, controller_meta: dict, setup: BenchSetup, s
     return meta
 
 
-__all__ = ["ChannelStats", "SimulationResult", "run_metadata"]
+__all__ = ["ChannelStats", "NumericalFailure", "SimulationResult", "numerical_failure",
+           "run_metadata"]

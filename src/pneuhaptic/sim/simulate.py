@@ -14,14 +14,15 @@ from ..units import PA_PER_PSI
 from .backend import BenchSetup, TwinBackend, bench_actuator, prepare
 from .batch import BatchResult, simulate_batch
 from .faults import events as fault_events
-from .layouts import CHANNELS, LOG, L
+from .layouts import CHANNELS, LOG, L, P
 from .loops import loop_for
 from .params import TwinParams
 from .profiles import Profile
 from .protection import check_run
 from .relief import relief_metadata
-from .result import ChannelStats, SimulationResult, run_metadata
+from .result import ChannelStats, NumericalFailure, SimulationResult, numerical_failure, run_metadata
 from .sensors import seed_rng
+from .tick import NO_FAILURE
 
 __all__ = ["BatchResult", "BenchSetup", "simulate", "simulate_batch", "simulate_python",
            "warm_up"]
@@ -108,6 +109,14 @@ def simulate(profile: Profile, controller: CompiledController, *,
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    NumericalFailure
+        The integrator failed (a step would have made the true state non-finite, or its
+        pressure or air mass not positive): the run stopped at that tick; the exception's
+        ``result`` holds what was recorded before it (a streamed log is left marked
+        incomplete) and its metadata's ``"failure"`` the time and the state fields.
     """
     params = TwinParams() if params is None else params
     aprm = bench_actuator(params) if actuator is None else np.asarray(actuator, dtype=float)
@@ -130,12 +139,17 @@ def simulate(profile: Profile, controller: CompiledController, *,
     marks = _StatusMarks(setup.faults) if (setup.faults and not keep) else None
     loop = loop_for(controller.kernel)
     k0 = n = 0
+    failure = None
     try:
         while k0 < n_ticks:
             n = min(chunk, n_ticks - k0)
             part = log[k0:k0 + n] if keep else log[:n]
-            loop(prm, st, aprm, profile.t_s, profile.z_m, y, vs, pwm, controller.params, state,
-                 k0, n, rng, part)
+            k_fail, bad = loop(prm, st, aprm, profile.t_s, profile.z_m, y, vs, pwm,
+                               controller.params, state, k0, n, rng, part)
+            if k_fail != NO_FAILURE:  # rows from k_fail on were not written
+                failure = numerical_failure(k_fail * float(prm[P.CTRL_DT]), bad)
+                n = k_fail - k0
+                part = part[:n]
             if writer is not None:
                 writer.append(part)
             if stats is not None:
@@ -143,20 +157,34 @@ def simulate(profile: Profile, controller: CompiledController, *,
             if marks is not None:
                 marks.update(part[:, L.TIME_S], part[:, L.STATUS])
             k0 += n
+            if failure is not None:
+                break
+        if failure is not None:
+            meta["failure"] = failure
+            if keep:
+                log = log[:k0]
         if setup.faults:
             t_s, status = (log[:, L.TIME_S], log[:, L.STATUS]) if marks is None else marks.arrays()
             meta["events"] = fault_events(t_s, status, setup.faults)
         if writer is not None:
             writer.metadata.update(meta)
-            writer.finish()
+            if failure is None:
+                writer.finish()
+            else:  # the stream keeps what was recorded, marked incomplete
+                writer.close(complete=False)
     except BaseException:
         if writer is not None:
             writer.close(complete=False)
         raise
     if keep:
-        return SimulationResult(log, CHANNELS, meta)
-    return SimulationResult(log[:n].copy(), CHANNELS, meta, path=Path(stream_to) if stream_to
-                            else None, stats=stats)
+        result = SimulationResult(log, CHANNELS, meta)
+    else:
+        result = SimulationResult(log[:n].copy(), CHANNELS, meta,
+                                  path=Path(stream_to) if stream_to and failure is None else None,
+                                  stats=stats)
+    if failure is not None:
+        raise NumericalFailure(failure, result)
+    return result
 
 
 def simulate_python(profile: Profile,

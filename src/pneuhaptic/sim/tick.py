@@ -30,6 +30,8 @@ MEAS_, TRUTH_, CMD_, DRIVE_, SEG_INTEGRATOR, SEG_SENSORS, RATES = range(7)
 """Positions of the working arrays in the :func:`scratch` tuple."""
 NO_ROW = -1
 """``row`` value of :func:`tick` that records nothing."""
+NO_FAILURE = -1
+"""``k_fail`` of :func:`tick` when every tick was integrated."""
 
 
 @njit(cache=True, inline="always")
@@ -144,6 +146,15 @@ def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng
         Row of ``log`` for tick ``k0``, or :data:`NO_ROW` to record nothing.
     decimate : int
         Record ticks ``k0, k0 + decimate, ...`` in consecutive rows (1: every tick).
+
+    Returns
+    -------
+    k_fail : int
+        :data:`NO_FAILURE`, or the tick whose integration failed (the run stops there: that
+        tick is not recorded, ``y`` holds the last finite state, inside that tick).
+    bad : int
+        0, or the bits ``1 << Y.<field>`` of the failed state fields
+        (:func:`~pneuhaptic.sim.integrator.advance`).
     """
     meas, truth, out, drive, seg, seg_s, rates = work
     dt = prm[P.CTRL_DT]
@@ -162,10 +173,13 @@ def tick(k0, n, prm, setup, aprm, kt, kz, y, vs, pwm, ctrl, cparams, cstate, rng
         actuate(t, meas, out, aprm, pwm, W.ACTUATOR, drive)
         m_in0 = y[Y.MASS_IN_KG]
         m_out0 = y[Y.MASS_OUT_KG]
-        advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)
+        bad = advance(t, (k + 1) * dt, y, vs, pwm, drive, prm, setup, kt, kz, seg, rates)[1]
+        if bad != 0:  # a numerical failure: the state stays finite, the run stops here
+            return k, bad
         if row0 >= 0:
             if skip == 0:
                 record(log, row, t, meas, truth, out, m_in0, m_out0, y, dt, cmd_in, cmd_out)
                 row += 1
                 skip = decimate
             skip -= 1
+    return NO_FAILURE, 0
