@@ -215,11 +215,9 @@ def numerical_failure(time_s: float, bad: int, bladder: int | None = None) -> di
                f"the true state non-finite or non-physical in {', '.join(fields)} (log channel "
                f"{', '.join(channels)}); the run stopped there (a slower or smoother profile, or "
                f"a smaller max_step_s, may integrate)")
-    out: dict[str, Any] = {"reason": "numerical failure", "time_s": float(time_s),
-                           "state_fields": fields, "channels": channels, "message": message}
-    if bladder is not None:
-        out["bladder"] = int(bladder)
-    return out
+    where = {} if bladder is None else {"bladder": int(bladder)}
+    return {"reason": "numerical failure", "time_s": float(time_s), "state_fields": fields,
+            "channels": channels, "message": message, **where}
 
 
 class NumericalFailure(PneuhapticError, ArithmeticError):
