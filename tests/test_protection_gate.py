@@ -169,7 +169,9 @@ def test_default_shoe_is_accepted_and_needs_its_relief_valves():
 
 def test_bench_procedures_stay_exempt():
     params = without_relief(twin(30.0))
-    r = simulate(STEP, OPEN.build(1000), params=params, person_on_device=False)
+    # not STEP: 20 mm in 1 ms is beyond what the 1 ms RK4 step integrates (a numerical failure)
+    r = simulate(Profile.afs_protocol(rate_mm_s=200.0, cycles=1), OPEN.build(1000),
+                 params=params, person_on_device=False)
     assert r.metadata["relief_valve"]["reason"] == "bench procedure, no person on the device"
 
 
