@@ -58,7 +58,7 @@ from pneuhaptic.export.verify import python_replay  # noqa: E402
 from pneuhaptic.ident.sealed_ode import theta_from_pressure, theta_from_volume  # noqa: E402
 from pneuhaptic.models.controller import ControllerModels  # noqa: E402
 from pneuhaptic.physics.lee import lee_flow_slpm, lohm_drive  # noqa: E402
-from pneuhaptic.shoe.config import load_config  # noqa: E402
+from pneuhaptic.shoe.config_file import load_config  # noqa: E402
 from pneuhaptic.shoe.run import simulate_shoe  # noqa: E402
 from pneuhaptic.shoe.terrain import parse_terrain  # noqa: E402
 from pneuhaptic.sim.params import TwinParams  # noqa: E402

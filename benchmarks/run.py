@@ -164,7 +164,7 @@ def bench_batch(n: int = 1000) -> dict:
 
 
 def bench_shoe(n_steps: int = 10) -> dict:
-    from pneuhaptic.shoe.config import load_config
+    from pneuhaptic.shoe.config_file import load_config
     from pneuhaptic.shoe.identify import shoe_models
     from pneuhaptic.shoe.run import simulate_shoe
     from pneuhaptic.shoe.terrain import parse_terrain
