@@ -411,10 +411,12 @@ def bench_compile() -> list[dict]:
             rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
             passes[label] = {"process_s": time.perf_counter() - t0, "rows": rows,
                              "load_avg_1min": [load0, os.getloadavg()[0]]}
-        saved = [f for f in Path(tmp).rglob("*") if f.suffix in (".nbi", ".nbc")]
+        # sizes read before the temporary folder goes
+        saved = [(f.suffix, f.stat().st_size) for f in Path(tmp).rglob("*")
+                 if f.suffix in (".nbi", ".nbc")]
     total = compile_rows(passes["cold"], passes["warm"])
-    total[-1]["cache_entries"] = sum(f.suffix == ".nbc" for f in saved)
-    total[-1]["cache_mb"] = sum(f.stat().st_size for f in saved) / 1e6
+    total[-1]["cache_entries"] = sum(suffix == ".nbc" for suffix, _ in saved)
+    total[-1]["cache_mb"] = sum(size for _, size in saved) / 1e6
     return total
 
 
