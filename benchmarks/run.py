@@ -164,7 +164,7 @@ def bench_batch(n: int = 1000) -> dict:
 
 
 def bench_shoe(n_steps: int = 10) -> dict:
-    from pneuhaptic.shoe.config import load_config
+    from pneuhaptic.shoe.config_file import load_config
     from pneuhaptic.shoe.identify import shoe_models
     from pneuhaptic.shoe.run import simulate_shoe
     from pneuhaptic.shoe.terrain import parse_terrain
@@ -411,10 +411,12 @@ def bench_compile() -> list[dict]:
             rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
             passes[label] = {"process_s": time.perf_counter() - t0, "rows": rows,
                              "load_avg_1min": [load0, os.getloadavg()[0]]}
-        saved = [f for f in Path(tmp).rglob("*") if f.suffix in (".nbi", ".nbc")]
+        # sizes read before the temporary folder goes
+        saved = [(f.suffix, f.stat().st_size) for f in Path(tmp).rglob("*")
+                 if f.suffix in (".nbi", ".nbc")]
     total = compile_rows(passes["cold"], passes["warm"])
-    total[-1]["cache_entries"] = sum(f.suffix == ".nbc" for f in saved)
-    total[-1]["cache_mb"] = sum(f.stat().st_size for f in saved) / 1e6
+    total[-1]["cache_entries"] = sum(suffix == ".nbc" for suffix, _ in saved)
+    total[-1]["cache_mb"] = sum(size for _, size in saved) / 1e6
     return total
 
 
