@@ -113,3 +113,29 @@ def test_cli_exits_non_zero_with_one_line_naming_time_and_channel(monkeypatch, c
     assert len(err) == 1, err
     assert "numerical failure at t = " in err[0] and " s: " in err[0]
     assert "log channel" in err[0]
+
+
+def test_the_shoe_stops_when_a_bladder_fails() -> None:
+    # the shoe's lockstep loop steps its bladders with the same tick: a failure stops the
+    # walk (one line naming the bladder) instead of carrying a stalled state on. A walker of
+    # 10 kN compresses the heel far faster than the 1 ms step integrates the bladder's
+    # hysteresis; the gate that refuses such a walker is bypassed to reach the integrator
+    import dataclasses
+    import warnings
+
+    from pneuhaptic.errors import PneuhapticWarning
+    from pneuhaptic.shoe.config_file import load_config
+    from pneuhaptic.shoe.identify import shoe_models
+    from pneuhaptic.shoe.run import simulate_shoe
+    from pneuhaptic.shoe.terrain import parse_terrain
+
+    cfg = load_config()
+    heavy = dataclasses.replace(cfg, gait=dataclasses.replace(cfg.gait, body_weight_n=1e4))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PneuhapticWarning)
+        models = shoe_models(TwinParams())
+        with pytest.raises(NumericalFailure) as info:
+            simulate_shoe(heavy, parse_terrain("concrete", heavy), n_steps=2, models=models,
+                          _gate=False)
+    assert "bladder" in info.value.failure and info.value.failure["time_s"] > 0
+    assert len(str(info.value).splitlines()) == 1 and "log channel" in str(info.value)

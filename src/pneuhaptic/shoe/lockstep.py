@@ -50,7 +50,7 @@ from ..physics.supply import relax_supply_pa, supply_pressure_pa
 from ..sim.gas import KG_S_PER_SLPM, bladder_force_n
 from ..sim.layouts import VALVE_IN, VS, P, Y
 from ..sim.loops import cache_dir
-from ..sim.tick import scratch, tick
+from ..sim.tick import NO_FAILURE, scratch, tick
 from ..units import PA_PER_PSI
 from .kernel import shoe_step
 
@@ -104,7 +104,7 @@ def _inflow_kg_s(prm2, y2, vs3, n_par, p_sup_psia):
 @njit
 def lockstep_body(mode, n_ticks, fprm, fs, lever, n_par, c_tissue, ref_z_mm, ref_f, load, cop, stance,
                  sup, prm2, setup, aprm, y2, vs3, pwm2, cparams2, cstate2, rng2, logs, zone_z,
-                 zone_f, foot_log):
+                 zone_f, foot_log, fails):
     """Run ``n_ticks`` control periods of the shoe (``mode`` 0) or the reference foot (1).
 
     Not cached itself: :func:`run_lockstep` compiles it into a digest-stamped cached module.
@@ -147,6 +147,11 @@ def lockstep_body(mode, n_ticks, fprm, fs, lever, n_par, c_tissue, ref_z_mm, ref
     zone_z, zone_f : ndarray, shape (n_ticks, n_zones)
         True compression [m] and force on the foot [N] of each zone at each tick.
     foot_log : ndarray, shape (n_ticks, FOOT_LOG.size)
+    fails : ndarray of int64, shape (3,)
+        Receives the failing tick, the failed state fields' bits and the bladder when a
+        bladder's integration fails (:func:`~pneuhaptic.sim.tick.tick`); the walk stops
+        there (its later samples are left as they were). Left at
+        :data:`~pneuhaptic.sim.tick.NO_FAILURE` when the walk ran to the end.
     """
     nb = lever.shape[0]
     dt = fprm[FP.DT_S]
@@ -249,8 +254,13 @@ def lockstep_body(mode, n_ticks, fprm, fs, lever, n_par, c_tissue, ref_z_mm, ref
             kt2[i, 0] = t
             kt2[i, 1] = t + dt
         for b in range(nb):
-            tick(k, 1, prm2[b], setup, aprm, kt2[b], kz2[b], y2[b], vs3[b], pwm2[b], shoe_step,
-                 cparams2[b], cstate2[b], rng2[b], scratch(), logs[b], k, 1)
+            k_fail, bad = tick(k, 1, prm2[b], setup, aprm, kt2[b], kz2[b], y2[b], vs3[b], pwm2[b],
+                               shoe_step, cparams2[b], cstate2[b], rng2[b], scratch(), logs[b], k, 1)
+            if k_fail != NO_FAILURE:  # no non-finite state goes on into the foot
+                fails[0] = k_fail
+                fails[1] = bad
+                fails[2] = b
+                return
 
 
 _TEMPLATE = """\
@@ -264,10 +274,10 @@ from pneuhaptic.shoe.lockstep import lockstep_body
 @njit(cache=True)
 def run_lockstep(mode, n_ticks, fprm, fs, lever, n_par, c_tissue, ref_z_mm, ref_f, load, cop,
                  stance, sup, prm2, setup, aprm, y2, vs3, pwm2, cparams2, cstate2, rng2, logs,
-                 zone_z, zone_f, foot_log):
+                 zone_z, zone_f, foot_log, fails):
     lockstep_body(mode, n_ticks, fprm, fs, lever, n_par, c_tissue, ref_z_mm, ref_f, load, cop,
                   stance, sup, prm2, setup, aprm, y2, vs3, pwm2, cparams2, cstate2, rng2, logs,
-                  zone_z, zone_f, foot_log)
+                  zone_z, zone_f, foot_log, fails)
 """
 _COMPILED: list[Any] = []
 

@@ -29,7 +29,9 @@ from ..sim.integrator import initial_state
 from ..sim.layouts import CHANNELS, LOG, PLANT, pack_plant
 from ..sim.params import TwinParams
 from ..sim.protection import Protection, check_protection
+from ..sim.result import NumericalFailure, numerical_failure
 from ..sim.sensors import seed_rng
+from ..sim.tick import NO_FAILURE
 from ..sim.valves import initial_valves
 from ..terrain.curves import TerrainCurve
 from ..units import PA_PER_PSI
@@ -359,9 +361,13 @@ def simulate_shoe(cfg: ShoeConfig, terrain: ZoneTerrain, *, n_steps: int = 10,
     zone_z = np.zeros((n, nb))
     zone_f = np.zeros((n, nb))
     foot_log = np.full((n, FOOT_LOG.size), math.nan)
+    fails = np.full(3, NO_FAILURE, dtype=np.int64)
     run_lockstep(mode, n, fprm, fs, lever, cfg.bladders(), c_tissue, Z_GRID_MM, ref_f, load.force_n, cop,
                  load.stance.astype(float), sup_arr, prm2, setup, aprm, y2, vs3, pwm2, cparams2,
-                 cstate2, rng2, logs, zone_z, zone_f, foot_log)
+                 cstate2, rng2, logs, zone_z, zone_f, foot_log, fails)
+    if fails[0] != NO_FAILURE:
+        raise NumericalFailure(numerical_failure(float(fails[0]) * dt, int(fails[1]),
+                                                 bladder=int(fails[2])))
     if mode == 0 and _gate:
         _check_walk_rate(cfg, zone_z, dt, checked)
     frames = ({} if mode else
