@@ -168,7 +168,10 @@ def test_predict_and_score_work_on_data(name):
         assert est.score(z, p) < 2e-3 * est.v0_m3_
     else:
         (points,) = data
-        assert est.score(points) == pytest.approx(0.0, abs=1e-6)
+        # exact points of a delay-free loop: the fit's delay sits on its physical bound of 0
+        # (ident/frf_fit.py), where the bounded solver stops within 1e-4 dB RMS, a thousandth
+        # of a sweep's measurement noise (about 0.1 dB)
+        assert est.score(points) == pytest.approx(0.0, abs=1e-4)
         assert est.zeta_ == pytest.approx(0.8, rel=1e-5)
         assert est.wn_rad_s_ == pytest.approx(50.0, rel=1e-5)
 

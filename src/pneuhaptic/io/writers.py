@@ -302,7 +302,7 @@ class StreamingLog:
         if self._suffix == ".csv":
             _finish(self.path, self.final, meta)
         else:
-            if self._pq is None:  # no rows: an empty table with the header's columns
+            if not self._tmp.exists():  # no rows: an empty table with the header's columns
                 pd.DataFrame(columns=list(self.channels), dtype=float).to_parquet(self._tmp)
             _finish(self._tmp, self.final, meta)
             self.path.unlink(missing_ok=True)
