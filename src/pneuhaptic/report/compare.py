@@ -24,7 +24,9 @@ _KIND_TITLE = {"force": "eq. 4 force model", "flow": "flow map (eqs. 6-7)", "swe
 
 
 def compare_title(comparison: Any, role: str = "unknown") -> str:
-    """``"eq. 4 force model on the held-out log (validation): fit 91.3 %"``.
+    """The figure title: the model, what the log is to it, and the fit.
+
+    For example ``"eq. 4 force model on the held-out log (validation): fit 91.3 %"``.
 
     Parameters
     ----------

@@ -26,7 +26,7 @@ def _tables(doc: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def plot_table1_bars(axes: Any, doc: Mapping[str, Any]) -> None:
-    """Per curve (one axes each): mean |F - F_des| [N] per rate, one bar per controller
+    """Per curve (one axes each): mean ``|F - F_des|`` [N] per rate, one bar per controller
     (whisker: the standard deviation), the paper's mean as a black diamond.
 
     Parameters
