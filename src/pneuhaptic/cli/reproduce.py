@@ -30,7 +30,7 @@ def add_parser(sub: Any) -> None:
                                    "logs unless --force.")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true",
-                   help="shortened protocols (about 20 s warm on 2 idle cores; a first run also "
+                   help="shortened protocols (17-20 s warm on 2 idle cores; a first run also "
                         "compiles the loops once)")
     add_params_arg(p, "twin parameters (default: the calibrated bench)")
     add_jobs_arg(p)
