@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 EXAMPLES = sorted((pathlib.Path(__file__).resolve().parents[1] / "examples").glob("plot_*.py"))
 
 
-def _check(name: str, out: str, folder: pathlib.Path) -> None:
+def _check(name: str, out: str, folder: pathlib.Path) -> list[pathlib.Path]:
     assert out.strip(), f"{name} printed nothing"
     assert "nan" not in out.lower(), f"{name} printed a NaN:\n{out}"
     figures = list(folder.glob("*.png"))
@@ -28,6 +28,7 @@ def _check(name: str, out: str, folder: pathlib.Path) -> None:
     # a PNG of a drawn figure is tens of kB; an empty canvas a few hundred bytes
     assert all(f.stat().st_size > 5000 for f in figures), [(f.name, f.stat().st_size) for f in figures]
     assert "figure -> " in out
+    return figures
 
 
 def test_there_are_examples():
@@ -42,7 +43,8 @@ def test_example_runs_in_an_empty_folder_and_writes_its_figure(path, tmp_path, m
         runpy.run_path(str(path), run_name="__main__")
     finally:
         plt.close("all")
-    _check(path.name, capsys.readouterr().out, tmp_path)
+    figures = _check(path.name, capsys.readouterr().out, tmp_path)
+    assert {f.parent for f in figures} == {tmp_path}  # written where it was run, nowhere else
 
 
 @pytest.mark.slow
@@ -52,4 +54,4 @@ def test_example_runs_as_a_script(path, tmp_path):
     run = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=env, capture_output=True,
                          text=True, timeout=1800)
     assert run.returncode == 0, f"{path.name} failed:\n{run.stderr[-3000:]}"
-    _check(path.name, run.stdout, tmp_path)
+    assert _check(path.name, run.stdout, tmp_path)

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from .checks import check_out
 from .common import add_jobs_arg, emit_json, jobs
-from .options import add_json_arg
+from .options import add_json_arg, split_names
 
 VERIFY_CASE: tuple[Literal["smc"], str, float] = ("smc", "C3", 20.0)
 """The evaluation run whose log ``export verify`` replays per plant: law, curve, rate [mm/s]
@@ -45,7 +45,7 @@ def add_parser(sub: Any) -> None:
 def _names(args: argparse.Namespace) -> list[str] | None:
     if args.plants is None:
         return None
-    names = [n.strip() for n in args.plants.split(",") if n.strip()]
+    names = split_names(args.plants)
     if not names:
         from ..errors import ParameterError
 

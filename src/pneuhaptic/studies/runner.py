@@ -140,28 +140,9 @@ def _local(tasks: list[list[Any]], args: tuple, jobs: int) -> Iterator[list[dict
 
 
 def _dask(tasks: list[list[Any]], args: tuple, scheduler: Any) -> Iterator[list[dict[str, Any]]]:
-    try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
-    except ImportError:  # pragma: no cover - dask is a dependency
-        raise ParameterError(
-            "--scheduler: needs dask[distributed] (pip install 'dask[distributed]')") from None
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="3s") if own else scheduler
-    except OSError as exc:
-        raise ParameterError(
-            f"--scheduler={scheduler!r}: cannot connect to a Dask scheduler ({exc})") from None
-    try:
-        futures = [client.submit(evaluate_task, t, *args, pure=False) for t in tasks]
-        try:
-            for fut in dask_completed(futures):
-                yield fut.result()
-        finally:
-            client.cancel(futures)
-    finally:
-        if own:
-            client.close()
+    from ..workflows.pool import dask_results
+
+    return dask_results(scheduler, evaluate_task, [(t, *args) for t in tasks])
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, base: TwinParams | None = None, jobs: int = 1,

@@ -16,8 +16,12 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+from typing import Any
+
+from ..errors import ParameterError
 
 PR_SET_PDEATHSIG = 1
 #: Period of the fallback parent check [s].
@@ -73,4 +77,56 @@ def process_pool(jobs: int) -> ProcessPoolExecutor:
                                initargs=(os.getpid(),))
 
 
-__all__ = ["die_with_parent", "process_pool"]
+def dask_results(scheduler: Any, fn: Callable[..., Any], calls: Iterable[tuple],
+                 **kwargs: Any) -> Iterator[Any]:
+    """``fn(*call, **kwargs)`` for each call on a Dask cluster, yielded as they finish.
+
+    The futures are cancelled when the caller stops early (an error, Ctrl-C), and a client
+    made here from an address is closed at the end.
+
+    Parameters
+    ----------
+    scheduler : str or distributed.Client
+        The scheduler's address (``--scheduler``) or a client.
+    fn : callable
+        The task (importable, so that the workers can unpickle it).
+    calls : iterable of tuple
+        Each task's positional arguments.
+    **kwargs
+        Keyword arguments of every task.
+
+    Yields
+    ------
+    object
+        Each task's result, in the order they finish.
+
+    Raises
+    ------
+    ParameterError
+        When dask[distributed] is missing or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:  # pragma: no cover - dask is a dependency
+        raise ParameterError(
+            "--scheduler: needs dask[distributed] (pip install 'dask[distributed]')") from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout="3s") if own else scheduler
+    except OSError as exc:
+        raise ParameterError(
+            f"--scheduler={scheduler!r}: cannot connect to a Dask scheduler ({exc})") from None
+    try:
+        futures = [client.submit(fn, *call, **kwargs, pure=False) for call in calls]
+        try:
+            for fut in dask_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+    finally:
+        if own:
+            client.close()
+
+
+__all__ = ["dask_results", "die_with_parent", "process_pool"]

@@ -27,9 +27,10 @@ from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
-from ..errors import ParameterError, PneuhapticError
+from ..errors import PneuhapticError
 from ..io.atomic import write_json_atomic
 from .bench_stage import SWEEP_PWM_HZ
+from .pool import dask_results
 from .zoo_plants import Plant, effective_truth, plants
 
 REVERSAL_LIMIT_PER_S = 4.0
@@ -230,26 +231,7 @@ def _local(names: Sequence[str], out: Path, quick: bool, jobs: int,
 
 def _dask(names: Sequence[str], out: Path, quick: bool, check: Check | None,
           scheduler: Any) -> Iterator[dict[str, Any]]:
-    from distributed import Client
-    from distributed import as_completed as dask_completed
-
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="3s") if own else scheduler
-    except OSError as exc:
-        raise ParameterError(
-            f"--scheduler={scheduler!r}: cannot connect to a Dask scheduler ({exc})") from None
-    try:
-        futures = [client.submit(run_plant, n, out, quick=quick, check=check, pure=False)
-                   for n in names]
-        try:
-            for fut in dask_completed(futures):
-                yield fut.result()
-        finally:
-            client.cancel(futures)
-    finally:
-        if own:
-            client.close()
+    return dask_results(scheduler, run_plant, [(n, out) for n in names], quick=quick, check=check)
 
 
 def run_zoo(out: str | Path = "zoo", *, names: Sequence[str] | None = None, quick: bool = True,
